@@ -1,0 +1,146 @@
+//! Shared vocabulary of the pipeline: math type aliases, the structure-of-arrays
+//! particle store, and the small enums every stage agrees on (particle kind,
+//! kernel choice, conduction form).
+//!
+//! Everything is generic over the spatial dimension `D` (2 or 3) through const
+//! generics, so a 2D scene stores two coordinates per particle and pays nothing
+//! for 3D.
+
+use serde::{Deserialize, Serialize};
+
+/// Real numbers: double precision throughout (conduction sums are compared to 1e-12).
+pub type Real = f64;
+/// A position, velocity or gradient in `D` dimensions.
+pub type Vector<const D: usize> = nalgebra::SVector<Real, D>;
+
+/// What a particle is, which decides the terms it takes part in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParticleKind {
+    /// Material that evolves: a conducting solid or (later) a fluid.
+    Material,
+    /// Ghost particle of a wall: carries the boundary condition, never evolves on its own.
+    Wall,
+}
+
+/// Smoothing kernel family (Monaghan 1992; Morris et al. 1997; Wendland 1995).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelChoice {
+    /// M4 cubic spline, support 2h.
+    CubicSpline,
+    /// M6 quintic spline, support 3h.
+    QuinticSpline,
+    /// Wendland C2, support 2h.
+    WendlandC2,
+}
+
+impl KernelChoice {
+    pub const ALL: [KernelChoice; 3] = [
+        KernelChoice::CubicSpline,
+        KernelChoice::QuinticSpline,
+        KernelChoice::WendlandC2,
+    ];
+
+    /// Name as written in case files.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelChoice::CubicSpline => "cubic_spline",
+            KernelChoice::QuinticSpline => "quintic_spline",
+            KernelChoice::WendlandC2 => "wendland_c2",
+        }
+    }
+
+    /// Support radius in units of h.
+    pub fn support_factor(self) -> Real {
+        match self {
+            KernelChoice::CubicSpline | KernelChoice::WendlandC2 => 2.0,
+            KernelChoice::QuinticSpline => 3.0,
+        }
+    }
+}
+
+/// Which discretisation of the conduction term to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConductionForm {
+    /// Paper eq. 6: particle-number-density form, 1/(m_i n_i n_j).
+    Nform,
+    /// Paper eq. 7: standard form, m_j/(ρ_i ρ_j) with ρ_i = Σ_j m_j W_ij.
+    Standard,
+}
+
+/// How the pair conductivity is formed from κ_i and κ_j.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ConductivityMean {
+    /// Paper eq. 5 (Cleary & Monaghan 1999): 4 κ_i κ_j/(κ_i + κ_j), zero when both vanish.
+    Harmonic,
+    /// Paper eq. 4: κ_i + κ_j (smears material interfaces; kept for comparison).
+    Arithmetic,
+}
+
+/// Particle data as structure of arrays. Index `i` addresses the same particle
+/// in every array. Material particles come first, wall ghosts after them, so a
+/// loop over `0..material_count` touches only what evolves.
+#[derive(Clone, Debug, Default)]
+pub struct Particles<const D: usize> {
+    /// Position in m.
+    pub position: Vec<Vector<D>>,
+    /// Mass in kg (2D: kg per metre of depth).
+    pub mass: Vec<Real>,
+    /// Temperature in °C.
+    pub temperature: Vec<Real>,
+    /// Specific heat capacity in J/(kg °C).
+    pub heat_capacity: Vec<Real>,
+    /// Thermal conductivity in W/(m °C); 0 on adiabatic wall ghosts.
+    pub thermal_conductivity: Vec<Real>,
+    /// Material index into the scene's material table.
+    pub material: Vec<u16>,
+    /// Material or wall ghost.
+    pub kind: Vec<ParticleKind>,
+}
+
+impl<const D: usize> Particles<D> {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Appends one particle to every array.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        position: Vector<D>,
+        mass: Real,
+        temperature: Real,
+        heat_capacity: Real,
+        thermal_conductivity: Real,
+        material: u16,
+        kind: ParticleKind,
+    ) {
+        self.position.push(position);
+        self.mass.push(mass);
+        self.temperature.push(temperature);
+        self.heat_capacity.push(heat_capacity);
+        self.thermal_conductivity.push(thermal_conductivity);
+        self.material.push(material);
+        self.kind.push(kind);
+    }
+
+    /// Total thermal energy Σ m_i c_i T_i over material particles, in J (2D: J/m),
+    /// relative to 0 °C.
+    pub fn thermal_energy(&self, material_count: usize) -> Real {
+        (0..material_count)
+            .map(|i| self.mass[i] * self.heat_capacity[i] * self.temperature[i])
+            .sum()
+    }
+}
+
+/// Builds a `Vector<D>` from a slice of exactly `D` components.
+pub fn vector_from_slice<const D: usize>(values: &[Real]) -> Option<Vector<D>> {
+    (values.len() == D).then(|| Vector::<D>::from_column_slice(values))
+}

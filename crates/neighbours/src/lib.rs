@@ -1,0 +1,238 @@
+//! Neighbours: a cell-linked list and gather-style neighbour iteration.
+//!
+//! Particles are binned into cubic cells at least one search radius wide and
+//! sorted by cell (a counting sort, stable in particle index). A query visits
+//! the 3^D surrounding cells in a fixed order, so every particle sees its
+//! neighbours in the same order whatever the thread count: loops in which
+//! each particle sums over its own neighbours ("gather") are deterministic
+//! under rayon without any reduction tricks.
+
+use rayon::prelude::*;
+use sph_core::{Real, Vector};
+
+/// Particles binned by cell.
+#[derive(Clone, Debug)]
+pub struct CellList<const D: usize> {
+    origin: Vector<D>,
+    cell_size: Real,
+    dims: [usize; D],
+    /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for cell `c`.
+    cell_start: Vec<usize>,
+    /// Particle indices ordered by cell, then by index.
+    sorted: Vec<u32>,
+}
+
+impl<const D: usize> CellList<D> {
+    /// Bins `positions` into cells of at least `search_radius`.
+    ///
+    /// The grid covers the particles' bounding box. Should that box be huge
+    /// compared with the radius (scattered particles), cells grow until the
+    /// grid holds at most a few cells per particle: bigger cells still find
+    /// every neighbour, they only cost more distance checks.
+    pub fn build(positions: &[Vector<D>], search_radius: Real) -> Self {
+        assert!(search_radius > 0.0 && search_radius.is_finite(), "search radius must be positive");
+        assert!(positions.len() < u32::MAX as usize, "too many particles for u32 indices");
+        let mut lo = Vector::<D>::repeat(Real::INFINITY);
+        let mut hi = Vector::<D>::repeat(Real::NEG_INFINITY);
+        for p in positions {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        if positions.is_empty() {
+            lo = Vector::<D>::zeros();
+            hi = Vector::<D>::zeros();
+        }
+        let max_cells = (4 * positions.len()).max(1024) as Real;
+        let mut cell_size = search_radius;
+        let dims_for = |size: Real| -> [usize; D] {
+            std::array::from_fn(|a| (((hi[a] - lo[a]) / size).floor() as usize).saturating_add(1))
+        };
+        let mut dims = dims_for(cell_size);
+        while dims.iter().map(|&n| n as Real).product::<Real>() > max_cells {
+            cell_size *= 2.0;
+            dims = dims_for(cell_size);
+        }
+        let cell_count: usize = dims.iter().product();
+        let mut list = CellList { origin: lo, cell_size, dims, cell_start: vec![0; cell_count + 1], sorted: Vec::new() };
+        let cell_of: Vec<usize> = positions.iter().map(|p| list.flat(&list.coords(p))).collect();
+        for &c in &cell_of {
+            list.cell_start[c + 1] += 1;
+        }
+        for c in 0..cell_count {
+            list.cell_start[c + 1] += list.cell_start[c];
+        }
+        let mut fill = list.cell_start.clone();
+        list.sorted = vec![0; positions.len()];
+        for (i, &c) in cell_of.iter().enumerate() {
+            list.sorted[fill[c]] = i as u32;
+            fill[c] += 1;
+        }
+        list
+    }
+
+    fn coords(&self, p: &Vector<D>) -> [usize; D] {
+        std::array::from_fn(|a| {
+            let c = ((p[a] - self.origin[a]) / self.cell_size).floor();
+            (c.max(0.0) as usize).min(self.dims[a] - 1)
+        })
+    }
+
+    fn flat(&self, c: &[usize; D]) -> usize {
+        let mut flat = 0;
+        for a in (0..D).rev() {
+            flat = flat * self.dims[a] + c[a];
+        }
+        flat
+    }
+
+    /// Cell edge length, m (at least the search radius).
+    pub fn cell_size(&self) -> Real {
+        self.cell_size
+    }
+
+    /// Calls `f(j, r_ij, |r_ij|)` for every particle `j` (including `i` itself when
+    /// `point` is particle i's position) with `|r_ij| < radius`, where r_ij = point − x_j.
+    /// `radius` must not exceed the search radius the list was built with.
+    pub fn for_each_near(
+        &self,
+        positions: &[Vector<D>],
+        point: &Vector<D>,
+        radius: Real,
+        mut f: impl FnMut(usize, Vector<D>, Real),
+    ) {
+        debug_assert!(radius <= self.cell_size * (1.0 + 1e-12));
+        let center = self.coords(point);
+        let radius2 = radius * radius;
+        // Iterate the 3^D stencil in lexicographic order (fixed, thread-independent).
+        let stencil = 3usize.pow(D as u32);
+        'cells: for s in 0..stencil {
+            let mut rest = s;
+            let mut c = [0usize; D];
+            for a in 0..D {
+                let offset = (rest % 3) as isize - 1;
+                rest /= 3;
+                let v = center[a] as isize + offset;
+                if v < 0 || v >= self.dims[a] as isize {
+                    continue 'cells;
+                }
+                c[a] = v as usize;
+            }
+            let cell = self.flat(&c);
+            for &j in &self.sorted[self.cell_start[cell]..self.cell_start[cell + 1]] {
+                let j = j as usize;
+                let r = point - positions[j];
+                let d2 = r.norm_squared();
+                if d2 < radius2 {
+                    f(j, r, d2.sqrt());
+                }
+            }
+        }
+    }
+}
+
+/// Compressed neighbour lists: the neighbours of query `q` are
+/// `indices[offsets[q]..offsets[q + 1]]`, sorted by index, self included.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct NeighbourLists {
+    pub offsets: Vec<usize>,
+    pub indices: Vec<u32>,
+}
+
+impl NeighbourLists {
+    pub fn of(&self, q: usize) -> &[u32] {
+        &self.indices[self.offsets[q]..self.offsets[q + 1]]
+    }
+
+    pub fn pair_count(&self) -> usize {
+        self.indices.len()
+    }
+}
+
+/// Neighbour lists of particles `0..query_count` among all `positions`, within `radius`.
+/// Built in parallel; the result does not depend on the thread count.
+pub fn neighbour_lists<const D: usize>(positions: &[Vector<D>], query_count: usize, radius: Real) -> NeighbourLists {
+    let cells = CellList::build(positions, radius);
+    let per_particle: Vec<Vec<u32>> = (0..query_count)
+        .into_par_iter()
+        .map(|i| {
+            let mut near = Vec::with_capacity(64);
+            cells.for_each_near(positions, &positions[i], radius, |j, _, _| near.push(j as u32));
+            near.sort_unstable();
+            near
+        })
+        .collect();
+    let mut offsets = Vec::with_capacity(query_count + 1);
+    offsets.push(0);
+    let mut indices = Vec::with_capacity(per_particle.iter().map(Vec::len).sum());
+    for near in per_particle {
+        indices.extend_from_slice(&near);
+        offsets.push(indices.len());
+    }
+    NeighbourLists { offsets, indices }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute_force<const D: usize>(positions: &[Vector<D>], i: usize, radius: Real) -> Vec<u32> {
+        (0..positions.len())
+            .filter(|&j| (positions[i] - positions[j]).norm() < radius)
+            .map(|j| j as u32)
+            .collect()
+    }
+
+    fn random_cloud<const D: usize>(n: usize, seed: u64, extent: Real) -> Vec<Vector<D>> {
+        let mut rng = fastrand::Rng::with_seed(seed);
+        (0..n).map(|_| Vector::<D>::from_fn(|_, _| (rng.f64() - 0.3) * extent)).collect()
+    }
+
+    fn check_against_brute_force<const D: usize>(seed: u64) {
+        let positions = random_cloud::<D>(700, seed, 1.0);
+        for radius in [0.05, 0.13, 0.4] {
+            let lists = neighbour_lists(&positions, positions.len(), radius);
+            for i in 0..positions.len() {
+                assert_eq!(lists.of(i), brute_force(&positions, i, radius).as_slice(), "particle {i}, radius {radius}");
+            }
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_2d() {
+        for seed in 0..4 {
+            check_against_brute_force::<2>(seed);
+        }
+    }
+
+    #[test]
+    fn matches_brute_force_3d() {
+        for seed in 0..4 {
+            check_against_brute_force::<3>(seed);
+        }
+    }
+
+    #[test]
+    fn scattered_particles_grow_cells_and_stay_correct() {
+        let mut positions = random_cloud::<2>(200, 9, 1.0);
+        positions.push(Vector::<2>::new(1.0e6, -1.0e6));
+        let list = CellList::build(&positions, 0.05);
+        assert!(list.cell_size() >= 0.05);
+        let lists = neighbour_lists(&positions, positions.len(), 0.05);
+        for i in 0..positions.len() {
+            assert_eq!(lists.of(i), brute_force(&positions, i, 0.05).as_slice());
+        }
+    }
+
+    #[test]
+    fn lists_do_not_depend_on_thread_count() {
+        let positions = random_cloud::<3>(2000, 3, 1.0);
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| neighbour_lists(&positions, positions.len(), 0.1))
+        };
+        assert_eq!(run(1), run(2));
+    }
+}

@@ -1,0 +1,70 @@
+//! Number density n_i = Σ_j W_ij (paper, after eq. 1) and the standard mass
+//! density ρ_i = Σ_j m_j W_ij used by the standard conduction form (eq. 7).
+//! With particle-number-density SPH, ρ_i = m_i n_i.
+
+use rayon::prelude::*;
+use sph_core::{Real, Vector};
+use sph_neighbours::NeighbourLists;
+
+use crate::kernel::Kernel;
+
+/// n_i = Σ_j W_ij (self included) for each query particle of `lists`, 1/m^D.
+pub fn number_density<const D: usize>(positions: &[Vector<D>], lists: &NeighbourLists, kernel: &Kernel<D>) -> Vec<Real> {
+    weighted_sum(positions, lists, kernel, |_| 1.0)
+}
+
+/// ρ_i = Σ_j m_j W_ij (self included) for each query particle of `lists`, kg/m^D.
+pub fn mass_density<const D: usize>(
+    positions: &[Vector<D>],
+    mass: &[Real],
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+) -> Vec<Real> {
+    weighted_sum(positions, lists, kernel, |j| mass[j])
+}
+
+fn weighted_sum<const D: usize>(
+    positions: &[Vector<D>],
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+    weight: impl Fn(usize) -> Real + Sync,
+) -> Vec<Real> {
+    (0..lists.offsets.len() - 1)
+        .into_par_iter()
+        .map(|i| {
+            lists
+                .of(i)
+                .iter()
+                .map(|&j| {
+                    let j = j as usize;
+                    weight(j) * kernel.value((positions[i] - positions[j]).norm())
+                })
+                .sum()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::KernelChoice;
+    use sph_neighbours::neighbour_lists;
+
+    /// On a lattice of spacing dx the number density approaches 1/dx^D.
+    #[test]
+    fn lattice_number_density_is_one_over_volume() {
+        let dx = 0.01;
+        let positions: Vec<Vector<2>> =
+            (0..40).flat_map(|i| (0..40).map(move |j| Vector::<2>::new(i as Real * dx, j as Real * dx))).collect();
+        for choice in KernelChoice::ALL {
+            let kernel = Kernel::<2>::new(choice, 1.5 * dx);
+            let lists = neighbour_lists(&positions, positions.len(), kernel.support_radius());
+            let n = number_density(&positions, &lists, &kernel);
+            let centre = 20 * 40 + 20;
+            let rel = n[centre] * dx * dx - 1.0;
+            assert!(rel.abs() < 0.01, "{choice:?}: n dx² − 1 = {rel}");
+            let rho = mass_density(&positions, &vec![2.0; positions.len()], &lists, &kernel);
+            assert!((rho[centre] - 2.0 * n[centre]).abs() < 1e-12 * rho[centre]);
+        }
+    }
+}

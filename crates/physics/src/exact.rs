@@ -1,0 +1,157 @@
+//! Exact solutions the simulations are verified against.
+//!
+//! - [`fixed_edge_box`]: a rectangle (box in 3D) at uniform initial temperature
+//!   T0 whose faces are held at T_w from t = 0 (Carslaw & Jaeger 1959, §§ 3.4, 6.3).
+//!   Its solution is T_w + (T0 − T_w) Π_a S(x_a, L_a, t), with the 1D factor
+//!   S(x, L, t) = Σ_{n odd} 4/(nπ) sin(nπx/L) exp(−α (nπ/L)² t).
+//! - [`steady_two_material_bar`]: the piecewise-linear steady profile across two
+//!   materials in series, continuous in temperature and heat flux.
+
+use std::f64::consts::PI;
+
+use sph_core::Real;
+
+/// Summation stops when the bound on the remaining terms of each 1D factor is below this.
+const FACTOR_TOLERANCE: Real = 1e-12;
+/// A safety cap on the number of odd terms (reached only for t ≲ 1e-12 L²/α).
+const MAX_TERMS: usize = 10_000_000;
+
+/// The 1D factor S(x, L, t) for 0 ≤ x ≤ L, diffusivity `alpha` in m²/s.
+///
+/// The tail after term N is bounded by 4/(Nπ) e^{−k N²} / (1 − e^{−4kN}),
+/// k = α π² t / L², since every later term is smaller by at least e^{−4kN}.
+pub fn slab_factor(x: Real, length: Real, alpha: Real, t: Real) -> Real {
+    if x <= 0.0 || x >= length {
+        return 0.0;
+    }
+    if t <= 0.0 {
+        return 1.0;
+    }
+    let k = alpha * PI * PI * t / (length * length);
+    let mut sum = 0.0;
+    let mut n = 1usize;
+    for _ in 0..MAX_TERMS {
+        let nf = n as Real;
+        let decay = (-k * nf * nf).exp();
+        sum += 4.0 / (nf * PI) * (nf * PI * x / length).sin() * decay;
+        let next = nf + 2.0;
+        let tail = 4.0 / (next * PI) * (-k * next * next).exp() / (1.0 - (-4.0 * k * next).exp());
+        if tail < FACTOR_TOLERANCE {
+            break;
+        }
+        n += 2;
+    }
+    sum
+}
+
+/// Temperature in °C at `x` (m, each coordinate measured from the box's lower corner)
+/// at time `t` (s) in a box of edge `lengths` (m) with diffusivity `alpha` (m²/s),
+/// initially at `initial` and with all faces held at `wall` (°C).
+/// Converged to better than 1e-6 °C for |initial − wall| ≤ 1e5 °C.
+pub fn fixed_edge_box(x: &[Real], lengths: &[Real], alpha: Real, t: Real, initial: Real, wall: Real) -> Real {
+    let product: Real = x.iter().zip(lengths).map(|(&xa, &la)| slab_factor(xa, la, alpha, t)).product();
+    wall + (initial - wall) * product
+}
+
+/// Steady temperature, °C, at `x` in a bar from `x_left` to `x_right` (m) whose
+/// material changes at `x_interface`, with conductivities `kappa_left`, `kappa_right`
+/// (W/(m °C)) and end temperatures `t_left`, `t_right` (°C).
+pub fn steady_two_material_bar(
+    x: Real,
+    x_left: Real,
+    x_interface: Real,
+    x_right: Real,
+    kappa_left: Real,
+    kappa_right: Real,
+    t_left: Real,
+    t_right: Real,
+) -> Real {
+    let t_interface = two_material_interface_temperature(x_left, x_interface, x_right, kappa_left, kappa_right, t_left, t_right);
+    if x <= x_interface {
+        t_left + (t_interface - t_left) * (x - x_left) / (x_interface - x_left)
+    } else {
+        t_interface + (t_right - t_interface) * (x - x_interface) / (x_right - x_interface)
+    }
+}
+
+/// Interface temperature of the steady two-material bar: equal flux on both sides,
+/// T_I = (G_l T_l + G_r T_r)/(G_l + G_r) with conductances G = κ/L.
+pub fn two_material_interface_temperature(
+    x_left: Real,
+    x_interface: Real,
+    x_right: Real,
+    kappa_left: Real,
+    kappa_right: Real,
+    t_left: Real,
+    t_right: Real,
+) -> Real {
+    let gl = kappa_left / (x_interface - x_left);
+    let gr = kappa_right / (x_right - x_interface);
+    (gl * t_left + gr * t_right) / (gl + gr)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ALPHA_STEEL: Real = 52.0 / (7850.0 * 460.0);
+
+    #[test]
+    fn paper_plate_probe_is_182_13() {
+        let t = fixed_edge_box(&[0.4, 0.3], &[0.6, 0.4], ALPHA_STEEL, 190.0, 0.0, 1000.0);
+        assert!((t - 182.13).abs() < 0.005, "{t}");
+    }
+
+    #[test]
+    fn satisfies_the_heat_equation_and_boundary_values() {
+        let (l, alpha) = ([0.6, 0.4], ALPHA_STEEL);
+        let f = |x: Real, y: Real, t: Real| fixed_edge_box(&[x, y], &l, alpha, t, 0.0, 1000.0);
+        let (x, y, t) = (0.21, 0.13, 150.0);
+        let (dx, dt) = (1e-3, 1e-2);
+        let dtdt = (f(x, y, t + dt) - f(x, y, t - dt)) / (2.0 * dt);
+        let lap = (f(x + dx, y, t) + f(x - dx, y, t) + f(x, y + dx, t) + f(x, y - dx, t) - 4.0 * f(x, y, t)) / (dx * dx);
+        assert!((dtdt - alpha * lap).abs() < 1e-3 * dtdt.abs(), "{dtdt} vs {}", alpha * lap);
+        assert_eq!(f(0.0, 0.2, 10.0), 1000.0);
+        assert_eq!(f(0.3, 0.4, 10.0), 1000.0);
+        // Long after, the plate reaches the wall temperature.
+        assert!((f(0.3, 0.2, 1.0e5) - 1000.0).abs() < 1e-6);
+        // Early on, the centre has not felt the walls.
+        assert!(f(0.3, 0.2, 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn converged_to_a_micro_degree() {
+        // Compare against a sum with many more terms than the stopping rule keeps.
+        let (x, len, t) = (0.17, 0.4, 3.0);
+        let k = ALPHA_STEEL * PI * PI * t / (len * len);
+        let brute: Real = (0..200_000)
+            .map(|m| {
+                let n = (2 * m + 1) as Real;
+                4.0 / (n * PI) * (n * PI * x / len).sin() * (-k * n * n).exp()
+            })
+            .sum();
+        assert!((slab_factor(x, len, ALPHA_STEEL, t) - brute).abs() * 1000.0 < 1e-6);
+    }
+
+    #[test]
+    fn cube_is_a_triple_product_symmetric_in_its_axes() {
+        let l = [0.1; 3];
+        let a = fixed_edge_box(&[0.02, 0.05, 0.07], &l, 1e-5, 40.0, 20.0, 100.0);
+        let b = fixed_edge_box(&[0.07, 0.02, 0.05], &l, 1e-5, 40.0, 20.0, 100.0);
+        assert!((a - b).abs() < 1e-12);
+        let s = slab_factor(0.02, 0.1, 1e-5, 40.0) * slab_factor(0.05, 0.1, 1e-5, 40.0) * slab_factor(0.07, 0.1, 1e-5, 40.0);
+        assert!((a - (100.0 - 80.0 * s)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn two_material_bar_has_continuous_flux() {
+        let (xl, xi, xr, kl, kr) = (0.0, 0.3, 1.0, 100.0, 1.0);
+        let ti = two_material_interface_temperature(xl, xi, xr, kl, kr, 100.0, 0.0);
+        let flux_left = kl * (100.0 - ti) / (xi - xl);
+        let flux_right = kr * (ti - 0.0) / (xr - xi);
+        assert!((flux_left - flux_right).abs() < 1e-10);
+        assert_eq!(steady_two_material_bar(xl, xl, xi, xr, kl, kr, 100.0, 0.0), 100.0);
+        assert!((steady_two_material_bar(xi, xl, xi, xr, kl, kr, 100.0, 0.0) - ti).abs() < 1e-12);
+        assert!(steady_two_material_bar(xr, xl, xi, xr, kl, kr, 100.0, 0.0).abs() < 1e-12);
+    }
+}

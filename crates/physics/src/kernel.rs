@@ -1,0 +1,182 @@
+//! Smoothing kernels W(r, h) = σ_D / h^D · f(q), q = r/h.
+//!
+//! Shapes and normalisations as in `shared/notes/physics.md`, each checked by
+//! numerical integration in the tests below:
+//! cubic spline (Monaghan 1992), quintic spline (Morris, Fox & Zhu 1997),
+//! Wendland C2 (Wendland 1995; Dehnen & Aly 2012 normalisation).
+
+use std::f64::consts::PI;
+
+use sph_core::{KernelChoice, Real, Vector};
+
+/// A kernel of a given family and smoothing length, in `D` dimensions.
+#[derive(Clone, Copy, Debug)]
+pub struct Kernel<const D: usize> {
+    pub choice: KernelChoice,
+    /// Smoothing length h, m.
+    pub smoothing_length: Real,
+    /// σ_D / h^D.
+    scale: Real,
+}
+
+impl<const D: usize> Kernel<D> {
+    pub fn new(choice: KernelChoice, smoothing_length: Real) -> Self {
+        assert!(D == 2 || D == 3, "kernels are normalised for 2D and 3D only");
+        let sigma = match (choice, D) {
+            (KernelChoice::CubicSpline, 2) => 10.0 / (7.0 * PI),
+            (KernelChoice::CubicSpline, _) => 1.0 / PI,
+            (KernelChoice::QuinticSpline, 2) => 7.0 / (478.0 * PI),
+            (KernelChoice::QuinticSpline, _) => 1.0 / (120.0 * PI),
+            (KernelChoice::WendlandC2, 2) => 7.0 / (4.0 * PI),
+            (KernelChoice::WendlandC2, _) => 21.0 / (16.0 * PI),
+        };
+        Kernel { choice, smoothing_length, scale: sigma / smoothing_length.powi(D as i32) }
+    }
+
+    /// Radius beyond which W vanishes, m.
+    pub fn support_radius(&self) -> Real {
+        self.choice.support_factor() * self.smoothing_length
+    }
+
+    /// W(r), 1/m^D.
+    pub fn value(&self, r: Real) -> Real {
+        self.scale * shape(self.choice, r / self.smoothing_length)
+    }
+
+    /// ∂W/∂r, 1/m^(D+1); zero at r = 0 and beyond the support.
+    pub fn derivative(&self, r: Real) -> Real {
+        self.scale * shape_derivative(self.choice, r / self.smoothing_length) / self.smoothing_length
+    }
+
+    /// ∇_i W_ij = ∂W/∂r · r_ij/|r_ij| with r_ij = x_i − x_j; zero for coincident points.
+    pub fn gradient(&self, r_ij: &Vector<D>, r: Real) -> Vector<D> {
+        if r > 0.0 { r_ij * (self.derivative(r) / r) } else { Vector::<D>::zeros() }
+    }
+}
+
+/// f(q).
+fn shape(choice: KernelChoice, q: Real) -> Real {
+    match choice {
+        KernelChoice::CubicSpline => {
+            if q < 1.0 {
+                1.0 - 1.5 * q * q + 0.75 * q * q * q
+            } else if q < 2.0 {
+                0.25 * (2.0 - q).powi(3)
+            } else {
+                0.0
+            }
+        }
+        KernelChoice::QuinticSpline => {
+            let term = |a: Real| if q < a { (a - q).powi(5) } else { 0.0 };
+            term(3.0) - 6.0 * term(2.0) + 15.0 * term(1.0)
+        }
+        KernelChoice::WendlandC2 => {
+            if q < 2.0 {
+                (1.0 - 0.5 * q).powi(4) * (2.0 * q + 1.0)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+/// df/dq.
+fn shape_derivative(choice: KernelChoice, q: Real) -> Real {
+    match choice {
+        KernelChoice::CubicSpline => {
+            if q < 1.0 {
+                -3.0 * q + 2.25 * q * q
+            } else if q < 2.0 {
+                -0.75 * (2.0 - q).powi(2)
+            } else {
+                0.0
+            }
+        }
+        KernelChoice::QuinticSpline => {
+            let term = |a: Real| if q < a { (a - q).powi(4) } else { 0.0 };
+            -5.0 * term(3.0) + 30.0 * term(2.0) - 75.0 * term(1.0)
+        }
+        KernelChoice::WendlandC2 => {
+            if q < 2.0 {
+                -5.0 * q * (1.0 - 0.5 * q).powi(3)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ∫ g(r) dr over [0, R] by composite Simpson, split at the kernel's knots.
+    fn integrate(g: impl Fn(Real) -> Real, support: Real, h: Real) -> Real {
+        let pieces = (support / h).round() as usize;
+        let n = 4000;
+        let mut total = 0.0;
+        for p in 0..pieces {
+            let (a, b) = (p as Real * h, (p + 1) as Real * h);
+            let step = (b - a) / n as Real;
+            let mut s = g(a) + g(b);
+            for k in 1..n {
+                s += g(a + k as Real * step) * if k % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            total += s * step / 3.0;
+        }
+        total
+    }
+
+    fn normalisation<const D: usize>(choice: KernelChoice, h: Real) -> Real {
+        let k = Kernel::<D>::new(choice, h);
+        let shell = |r: Real| if D == 2 { 2.0 * PI * r } else { 4.0 * PI * r * r };
+        integrate(|r| k.value(r) * shell(r), k.support_radius(), h)
+    }
+
+    #[test]
+    fn kernels_integrate_to_one_in_2d_and_3d() {
+        for choice in KernelChoice::ALL {
+            for h in [0.01, 0.7, 1.3] {
+                let n2 = normalisation::<2>(choice, h);
+                let n3 = normalisation::<3>(choice, h);
+                assert!((n2 - 1.0).abs() < 1e-10, "{choice:?} 2D h={h}: {n2}");
+                assert!((n3 - 1.0).abs() < 1e-10, "{choice:?} 3D h={h}: {n3}");
+            }
+        }
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference_and_vanishes_outside() {
+        for choice in KernelChoice::ALL {
+            let k = Kernel::<2>::new(choice, 0.9);
+            for i in 1..60 {
+                let r = i as Real * k.support_radius() / 60.0;
+                let eps = 1e-6;
+                let fd = (k.value(r + eps) - k.value(r - eps)) / (2.0 * eps);
+                assert!((fd - k.derivative(r)).abs() < 1e-7 * k.value(0.0).max(1.0), "{choice:?} r={r}");
+                assert!(k.derivative(r) <= 0.0, "kernels decrease monotonically");
+            }
+            assert_eq!(k.value(k.support_radius()), 0.0);
+            assert_eq!(k.derivative(k.support_radius() * 1.01), 0.0);
+            assert_eq!(k.derivative(0.0), 0.0);
+        }
+    }
+
+    #[test]
+    fn gradient_is_antisymmetric() {
+        let mut rng = fastrand::Rng::with_seed(5);
+        for choice in KernelChoice::ALL {
+            let k = Kernel::<3>::new(choice, 0.3);
+            for _ in 0..200 {
+                let xi = Vector::<3>::from_fn(|_, _| rng.f64() * 0.5);
+                let xj = Vector::<3>::from_fn(|_, _| rng.f64() * 0.5);
+                let (rij, rji) = (xi - xj, xj - xi);
+                let gi = k.gradient(&rij, rij.norm());
+                let gj = k.gradient(&rji, rji.norm());
+                assert!((gi + gj).norm() <= 1e-14 * gi.norm().max(1e-300));
+                // Points down the slope: r_ij · ∇_i W_ij ≤ 0.
+                assert!(rij.dot(&gi) <= 0.0);
+            }
+        }
+    }
+}

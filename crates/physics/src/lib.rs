@@ -1,0 +1,16 @@
+//! Physics: the SPH operators, each a small unit a scene switches on.
+//!
+//! - [`kernel`]: cubic spline, quintic spline and Wendland C2, normalised in 2D and 3D;
+//! - [`density`]: number density n_i = Σ_j W_ij (ρ_i = m_i n_i) and mass density;
+//! - [`conduction`]: the paper's NForm (eq. 6) and standard form (eq. 7) with the
+//!   harmonic-mean conductivity of eq. 5;
+//! - [`interpolate`]: sampling a field at a probe point;
+//! - [`exact`]: exact solutions the verification compares with.
+
+pub mod conduction;
+pub mod density;
+pub mod exact;
+pub mod interpolate;
+pub mod kernel;
+
+pub use kernel::Kernel;

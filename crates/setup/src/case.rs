@@ -1,0 +1,599 @@
+//! The case file: its TOML schema, `--set` overrides and validation.
+//!
+//! Every key is documented with its unit in `cases/README.md`. Parsing goes
+//! TOML text → table → overrides applied → typed [`Case`] (unknown and missing
+//! keys refused, with the key path) → [`Case::validate`] (impossible values
+//! refused). No input makes this panic.
+
+use std::path::Path;
+
+use serde::Deserialize;
+use sph_core::{ConductionForm, ConductivityMean, KernelChoice, Real};
+
+use crate::CaseError;
+
+/// Default cap on the particle count, so a typo in the spacing cannot exhaust memory.
+pub const DEFAULT_MAX_PARTICLES: usize = 20_000_000;
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub case: CaseInfo,
+    pub domain: Domain,
+    pub resolution: Resolution,
+    #[serde(rename = "material")]
+    pub materials: Vec<MaterialSpec>,
+    pub initial: Initial,
+    #[serde(default, rename = "region")]
+    pub regions: Vec<RegionSpec>,
+    pub walls: Walls,
+    #[serde(default)]
+    pub conduction: Conduction,
+    pub time: Time,
+    #[serde(default, rename = "probe")]
+    pub probes: Vec<ProbeSpec>,
+    #[serde(default)]
+    pub reference: Reference,
+    /// The case as resolved after `--set` overrides, as TOML text (run metadata).
+    #[serde(skip)]
+    pub resolved_toml: String,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseInfo {
+    /// Short name, used in summaries and reports.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Spatial dimension: 2 or 3.
+    pub dimension: usize,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner of the material block, m.
+    pub min: Vec<Real>,
+    /// Upper corner of the material block, m.
+    pub max: Vec<Real>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Resolution {
+    /// Lattice spacing dx, m.
+    pub spacing: Real,
+    /// Smoothing length over spacing, h/dx.
+    #[serde(default = "default_smoothing_ratio")]
+    pub smoothing_length_ratio: Real,
+    #[serde(default = "default_kernel")]
+    pub kernel: KernelChoice,
+    /// Refuse scenes with more particles than this (material plus wall).
+    #[serde(default = "default_max_particles")]
+    pub max_particles: usize,
+}
+
+fn default_smoothing_ratio() -> Real {
+    1.5
+}
+fn default_kernel() -> KernelChoice {
+    KernelChoice::QuinticSpline
+}
+fn default_max_particles() -> usize {
+    DEFAULT_MAX_PARTICLES
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    pub name: String,
+    /// kg/m³.
+    pub density: Real,
+    /// J/(kg °C).
+    pub heat_capacity: Real,
+    /// W/(m °C).
+    pub thermal_conductivity: Real,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// Material of every particle not inside a region.
+    pub material: String,
+    /// Initial temperature, °C, of every particle not inside a region.
+    pub temperature: Real,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Lower corner, m.
+    pub min: Vec<Real>,
+    /// Upper corner, m.
+    pub max: Vec<Real>,
+    /// Material inside the region (default: keep the initial material).
+    pub material: Option<String>,
+    /// Initial temperature inside the region, °C (default: keep).
+    pub temperature: Option<Real>,
+}
+
+/// Thermal condition on one face of the domain.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Thermal {
+    /// Held at `temperature`; ghosts mirror the material (T_g = 2 T_wall − T_image).
+    FixedTemperature,
+    /// No heat flux: ghosts have κ = 0, so eq. 5 gives zero pair conductivity.
+    Adiabatic,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Face {
+    pub thermal: Thermal,
+    /// Wall temperature, °C; required for `fixed_temperature`, refused otherwise.
+    pub temperature: Option<Real>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Walls {
+    /// Ghost layers; default: enough to cover one kernel support.
+    pub layers: Option<usize>,
+    pub x_min: Option<Face>,
+    pub x_max: Option<Face>,
+    pub y_min: Option<Face>,
+    pub y_max: Option<Face>,
+    pub z_min: Option<Face>,
+    pub z_max: Option<Face>,
+}
+
+impl Walls {
+    pub const FACE_NAMES: [&'static str; 6] = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
+
+    /// Face by axis and side (0 = min, 1 = max).
+    pub fn face(&self, axis: usize, side: usize) -> Option<&Face> {
+        match (axis, side) {
+            (0, 0) => self.x_min.as_ref(),
+            (0, 1) => self.x_max.as_ref(),
+            (1, 0) => self.y_min.as_ref(),
+            (1, 1) => self.y_max.as_ref(),
+            (2, 0) => self.z_min.as_ref(),
+            (2, 1) => self.z_max.as_ref(),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conduction {
+    #[serde(default = "default_form")]
+    pub form: ConductionForm,
+    #[serde(default = "default_mean")]
+    pub conductivity_mean: ConductivityMean,
+}
+
+impl Default for Conduction {
+    fn default() -> Self {
+        Conduction { form: default_form(), conductivity_mean: default_mean() }
+    }
+}
+fn default_form() -> ConductionForm {
+    ConductionForm::Nform
+}
+fn default_mean() -> ConductivityMean {
+    ConductivityMean::Harmonic
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Time {
+    /// Simulated end time, s.
+    pub end: Real,
+    /// C in the diffusion limit dt = C h² ρ c / κ.
+    #[serde(default = "default_diffusion_number")]
+    pub diffusion_number: Real,
+    /// Fixed time step, s; overrides the limits (refused if above the stability bound).
+    pub dt: Option<Real>,
+}
+
+fn default_diffusion_number() -> Real {
+    0.1
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProbeSpec {
+    pub name: String,
+    /// m.
+    pub position: Vec<Real>,
+}
+
+/// Exact solution the probes are compared with.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ReferenceSolution {
+    /// No exact solution: probe reference and error are null.
+    #[default]
+    None,
+    /// Rectangle (box in 3D) at a uniform initial temperature with every face
+    /// held at one temperature: product of 1D Fourier series.
+    FixedEdgeBox,
+    /// Steady profile of a bar of two materials along x, x faces fixed, other faces adiabatic.
+    SteadyTwoMaterialBar,
+}
+
+#[derive(Clone, Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Reference {
+    #[serde(default)]
+    pub solution: ReferenceSolution,
+}
+
+impl Case {
+    /// Reads, overrides and validates a case file.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Case, CaseError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CaseError::new(&file, "", format!("cannot read the file: {e}")))?;
+        Case::from_toml(&text, &file, overrides)
+    }
+
+    /// Parses case text; `file` names the source in errors.
+    pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
+        let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+            CaseError::new(file, "", format!("invalid TOML: {}", e.message().trim())).with_span(text, e.span())
+        })?;
+        let mut root = toml::Value::Table(table);
+        for assignment in overrides {
+            apply_override(&mut root, assignment).map_err(|(key, reason)| {
+                CaseError::new(file, &key, format!("in --set {assignment}: {reason}"))
+            })?;
+        }
+        let resolved_toml = toml::to_string(&root).unwrap_or_default();
+        let mut case: Case = serde_path_to_error::deserialize(root).map_err(|e| {
+            let key = e.path().to_string();
+            let key = if key == "." { String::new() } else { key };
+            CaseError::new(file, &key, e.into_inner().to_string())
+        })?;
+        case.validate(file)?;
+        case.resolved_toml = resolved_toml;
+        Ok(case)
+    }
+
+    /// Smoothing length h, m.
+    pub fn smoothing_length(&self) -> Real {
+        self.resolution.spacing * self.resolution.smoothing_length_ratio
+    }
+
+    /// Kernel support radius, m.
+    pub fn support_radius(&self) -> Real {
+        self.smoothing_length() * self.resolution.kernel.support_factor()
+    }
+
+    /// Wall ghost layers: as given, or the fewest that cover one kernel support.
+    pub fn wall_layers(&self) -> usize {
+        self.walls.layers.unwrap_or_else(|| {
+            // Small tolerance so that a support of exactly k spacings needs k layers.
+            (self.support_radius() / self.resolution.spacing - 1e-9).ceil().max(1.0) as usize
+        })
+    }
+
+    /// Lattice cells per axis.
+    pub fn cells_per_axis(&self) -> Vec<usize> {
+        (0..self.case.dimension)
+            .map(|a| ((self.domain.max[a] - self.domain.min[a]) / self.resolution.spacing).round() as usize)
+            .collect()
+    }
+
+    pub fn material_index(&self, name: &str) -> Option<usize> {
+        self.materials.iter().position(|m| m.name == name)
+    }
+
+    /// Checks every value a scene depends on. Errors name the key.
+    pub fn validate(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension;
+        if d != 2 && d != 3 {
+            return err("case.dimension", format!("must be 2 or 3, got {d}"));
+        }
+        if self.case.name.trim().is_empty() {
+            return err("case.name", "must not be empty".into());
+        }
+        check_point(file, "domain.min", &self.domain.min, d)?;
+        check_point(file, "domain.max", &self.domain.max, d)?;
+        let dx = self.resolution.spacing;
+        if !(dx.is_finite() && dx > 0.0) {
+            return err("resolution.spacing", format!("must be a positive length in m, got {dx}"));
+        }
+        let ratio = self.resolution.smoothing_length_ratio;
+        if !(ratio.is_finite() && (0.5..=4.0).contains(&ratio)) {
+            return err(
+                "resolution.smoothing_length_ratio",
+                format!("h/dx must lie in [0.5, 4], got {ratio}"),
+            );
+        }
+        for a in 0..d {
+            let length = self.domain.max[a] - self.domain.min[a];
+            let axis = ["x", "y", "z"][a];
+            if !(length > 0.0) {
+                return err("domain.max", format!("must exceed domain.min along {axis}"));
+            }
+            if length < dx {
+                return err(
+                    "resolution.spacing",
+                    format!("the domain is {length} m along {axis}, smaller than the spacing {dx} m"),
+                );
+            }
+            let cells = length / dx;
+            if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+                return err(
+                    "resolution.spacing",
+                    format!(
+                        "the domain length {length} m along {axis} is not a whole number of spacings ({cells:.4}); \
+                         the lattice must end exactly on the domain edge, where the walls sit"
+                    ),
+                );
+            }
+        }
+        let layers = self.wall_layers();
+        let needed = (self.support_radius() / dx - 1e-9).ceil() as usize;
+        if layers < needed {
+            return err(
+                "walls.layers",
+                format!(
+                    "{layers} layers of {dx} m are thinner than the kernel support {:.6} m; need at least {needed}",
+                    self.support_radius()
+                ),
+            );
+        }
+        let cells = self.cells_per_axis();
+        for (a, &n) in cells.iter().enumerate() {
+            if n < layers {
+                return err(
+                    "resolution.spacing",
+                    format!(
+                        "only {n} particles along {} but walls need {layers} layers of mirror images inside the domain; refine the spacing",
+                        ["x", "y", "z"][a]
+                    ),
+                );
+            }
+        }
+        let material_count: f64 = cells.iter().map(|&n| n as f64).product();
+        let total: f64 = cells.iter().map(|&n| (n + 2 * layers) as f64).product();
+        if total > self.resolution.max_particles as f64 {
+            return err(
+                "resolution.spacing",
+                format!(
+                    "the scene would hold {total:.3e} particles ({material_count:.3e} material), above resolution.max_particles = {}",
+                    self.resolution.max_particles
+                ),
+            );
+        }
+
+        if self.materials.is_empty() {
+            return err("material", "at least one [[material]] is required".into());
+        }
+        if self.materials.len() > u16::MAX as usize {
+            return err("material", "too many materials".into());
+        }
+        for (k, m) in self.materials.iter().enumerate() {
+            let key = |f: &str| format!("material[{k}].{f}");
+            if m.name.trim().is_empty() {
+                return err(&key("name"), "must not be empty".into());
+            }
+            if self.materials[..k].iter().any(|o| o.name == m.name) {
+                return err(&key("name"), format!("material `{}` is defined twice", m.name));
+            }
+            if !(m.density.is_finite() && m.density > 0.0) {
+                return err(&key("density"), format!("must be positive (kg/m³), got {}", m.density));
+            }
+            if !(m.heat_capacity.is_finite() && m.heat_capacity > 0.0) {
+                return err(&key("heat_capacity"), format!("must be positive (J/(kg °C)), got {}", m.heat_capacity));
+            }
+            if !(m.thermal_conductivity.is_finite() && m.thermal_conductivity >= 0.0) {
+                return err(
+                    &key("thermal_conductivity"),
+                    format!("must be zero or positive (W/(m °C)), got {}", m.thermal_conductivity),
+                );
+            }
+        }
+        if self.material_index(&self.initial.material).is_none() {
+            return err("initial.material", format!("no [[material]] is named `{}`", self.initial.material));
+        }
+        check_temperature(file, "initial.temperature", self.initial.temperature)?;
+        for (k, r) in self.regions.iter().enumerate() {
+            check_point(file, &format!("region[{k}].min"), &r.min, d)?;
+            check_point(file, &format!("region[{k}].max"), &r.max, d)?;
+            if (0..d).any(|a| r.max[a] <= r.min[a]) {
+                return err(&format!("region[{k}].max"), "must exceed region.min on every axis".into());
+            }
+            if let Some(name) = &r.material
+                && self.material_index(name).is_none()
+            {
+                return err(&format!("region[{k}].material"), format!("no [[material]] is named `{name}`"));
+            }
+            if let Some(t) = r.temperature {
+                check_temperature(file, &format!("region[{k}].temperature"), t)?;
+            }
+        }
+
+        for axis in 0..3 {
+            for side in 0..2 {
+                let name = Walls::FACE_NAMES[2 * axis + side];
+                let face = self.walls.face(axis, side);
+                match (axis < d, face) {
+                    (true, None) => {
+                        return err(&format!("walls.{name}"), "missing: every face needs a wall".into());
+                    }
+                    (false, Some(_)) => {
+                        return err(&format!("walls.{name}"), format!("a {d}D case has no such face"));
+                    }
+                    (true, Some(f)) => match (f.thermal, f.temperature) {
+                        (Thermal::FixedTemperature, None) => {
+                            return err(&format!("walls.{name}.temperature"), "missing: a fixed_temperature wall needs one".into());
+                        }
+                        (Thermal::FixedTemperature, Some(t)) => {
+                            check_temperature(file, &format!("walls.{name}.temperature"), t)?
+                        }
+                        (Thermal::Adiabatic, Some(_)) => {
+                            return err(&format!("walls.{name}.temperature"), "an adiabatic wall takes no temperature".into());
+                        }
+                        (Thermal::Adiabatic, None) => {}
+                    },
+                    (false, None) => {}
+                }
+            }
+        }
+
+        let t = &self.time;
+        if !(t.end.is_finite() && t.end > 0.0) {
+            return err("time.end", format!("must be a positive time in s, got {}", t.end));
+        }
+        if !(t.diffusion_number.is_finite() && t.diffusion_number > 0.0 && t.diffusion_number <= 1.0) {
+            return err("time.diffusion_number", format!("must lie in (0, 1], got {}", t.diffusion_number));
+        }
+        if let Some(dt) = t.dt
+            && !(dt.is_finite() && dt > 0.0)
+        {
+            return err("time.dt", format!("must be a positive time in s, got {dt}"));
+        }
+
+        for (k, p) in self.probes.iter().enumerate() {
+            check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
+            if (0..d).any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a]) {
+                return err(&format!("probe[{k}].position"), format!("{:?} m lies outside the domain", p.position));
+            }
+            if self.probes[..k].iter().any(|o| o.name == p.name) {
+                return err(&format!("probe[{k}].name"), format!("probe `{}` is defined twice", p.name));
+            }
+        }
+        self.validate_reference(file)
+    }
+
+    /// The exact solutions hold only for the setups they were derived for.
+    fn validate_reference(&self, file: &str) -> Result<(), CaseError> {
+        let key = "reference.solution";
+        let d = self.case.dimension;
+        let faces = || (0..d).flat_map(|a| (0..2).map(move |s| (a, s)));
+        match self.reference.solution {
+            ReferenceSolution::None => Ok(()),
+            ReferenceSolution::FixedEdgeBox => {
+                let why = if self.materials.len() != 1 || !self.regions.is_empty() {
+                    Some("needs one material, a uniform initial temperature and no regions")
+                } else {
+                    let temps: Vec<Option<Real>> =
+                        faces().map(|(a, s)| self.walls.face(a, s).and_then(|f| f.temperature)).collect();
+                    (temps.iter().any(|t| t.is_none()) || temps.iter().any(|t| *t != temps[0]))
+                        .then_some("needs every face fixed at the same temperature")
+                };
+                match why {
+                    Some(reason) => Err(CaseError::new(file, key, format!("fixed_edge_box {reason}"))),
+                    None => Ok(()),
+                }
+            }
+            ReferenceSolution::SteadyTwoMaterialBar => {
+                let fixed_x = (0..2).all(|s| {
+                    self.walls.face(0, s).is_some_and(|f| f.thermal == Thermal::FixedTemperature)
+                });
+                let adiabatic_rest = faces()
+                    .filter(|&(a, _)| a > 0)
+                    .all(|(a, s)| self.walls.face(a, s).is_some_and(|f| f.thermal == Thermal::Adiabatic));
+                if !(fixed_x && adiabatic_rest) {
+                    return Err(CaseError::new(
+                        file,
+                        key,
+                        "steady_two_material_bar needs fixed x faces and adiabatic other faces".into(),
+                    ));
+                }
+                if self.regions.len() != 1 || self.regions[0].material.is_none() {
+                    return Err(CaseError::new(
+                        file,
+                        key,
+                        "steady_two_material_bar needs exactly one region giving the second material".into(),
+                    ));
+                }
+                let r = &self.regions[0];
+                let spans = |a: usize| r.min[a] <= self.domain.min[a] && r.max[a] >= self.domain.max[a];
+                let starts_inside = r.min[0] > self.domain.min[0] && r.min[0] < self.domain.max[0];
+                if !(starts_inside && r.max[0] >= self.domain.max[0] && (1..d).all(spans)) {
+                    return Err(CaseError::new(
+                        file,
+                        key,
+                        "steady_two_material_bar needs the region to fill the bar from an interface x = region.min[0] to x = domain.max[0]".into(),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+fn check_point(file: &str, key: &str, p: &[Real], d: usize) -> Result<(), CaseError> {
+    if p.len() != d {
+        return Err(CaseError::new(file, key, format!("needs {d} coordinates for a {d}D case, got {}", p.len())));
+    }
+    if let Some(v) = p.iter().find(|v| !v.is_finite()) {
+        return Err(CaseError::new(file, key, format!("coordinates must be finite, got {v}")));
+    }
+    Ok(())
+}
+
+fn check_temperature(file: &str, key: &str, t: Real) -> Result<(), CaseError> {
+    // Below absolute zero is impossible whatever the scale; °C throughout.
+    if !(t.is_finite() && t >= -273.15) {
+        return Err(CaseError::new(file, key, format!("must be a finite temperature ≥ −273.15 °C, got {t}")));
+    }
+    Ok(())
+}
+
+/// Applies `key.path=value` to the table. The value is read as a TOML value
+/// (number, boolean, array, quoted string), or taken as a bare string.
+/// Array elements are addressed by index: `probe.0.position=[0.1, 0.2]`.
+fn apply_override(root: &mut toml::Value, assignment: &str) -> Result<(), (String, String)> {
+    let (key, raw) = assignment
+        .split_once('=')
+        .ok_or_else(|| (String::new(), "expected key=value".to_string()))?;
+    let key = key.trim();
+    let raw = raw.trim();
+    if key.is_empty() || key.split('.').any(|p| p.is_empty()) {
+        return Err((key.to_string(), "empty key".into()));
+    }
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").expect("the key v was just written"),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node: &mut toml::Value = root;
+    for (depth, part) in parts.iter().enumerate() {
+        let last = depth + 1 == parts.len();
+        let walked = parts[..=depth].join(".");
+        node = match node {
+            toml::Value::Table(t) => {
+                if last {
+                    t.insert(part.to_string(), value);
+                    return Ok(());
+                }
+                t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            }
+            toml::Value::Array(items) => {
+                let index: usize = part
+                    .parse()
+                    .map_err(|_| (walked.clone(), "an array is indexed by a number".to_string()))?;
+                let len = items.len();
+                let slot = items
+                    .get_mut(index)
+                    .ok_or_else(|| (walked.clone(), format!("index {index} is past the {len} entries")))?;
+                if last {
+                    *slot = value;
+                    return Ok(());
+                }
+                slot
+            }
+            _ => return Err((walked, "is a value, not a table".into())),
+        };
+    }
+    Ok(())
+}
