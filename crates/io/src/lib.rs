@@ -1,1 +1,65 @@
+//! Io: what a run leaves behind.
+//!
+//! For now the JSON run summary ([`RunSummary`]). Streams of frames (MCAP) will
+//! sit beside it: the time loop hands out read-only views of the simulation
+//! after each output interval, and a writer here turns them into messages, so
+//! no physics code learns about file formats.
 
+use std::path::Path;
+
+use serde::Serialize;
+use sph_integrate::{ProbeReading, Status, TimeStepLimits};
+
+/// The JSON summary of one run (`sph-cli run --summary FILE`).
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    /// Case name.
+    pub case: String,
+    /// Case file path.
+    pub case_file: String,
+    pub dimension: usize,
+    /// Material particles (the ones that evolve).
+    pub particles: usize,
+    /// Wall ghost particles.
+    pub wall_particles: usize,
+    pub steps: u64,
+    /// Simulated time reached, s.
+    pub end_time: f64,
+    /// Wall-clock time of the time loop, s.
+    pub wall_seconds: f64,
+    /// Material particles × steps / wall_seconds.
+    pub particle_steps_per_second: f64,
+    pub threads: usize,
+    /// `"completed"`, or what stopped the run.
+    pub status: String,
+    /// Machine-readable details of a failure; null when completed.
+    pub failure: Option<Status>,
+    pub time_step: TimeStepLimits,
+    /// Thermal energy Σ m c T at the start and the end, J (2D: J per metre of depth).
+    pub thermal_energy_initial: f64,
+    pub thermal_energy_final: f64,
+    /// Heat that entered through the walls, J (2D: J/m).
+    pub wall_heat: f64,
+    /// RMS difference between particle temperatures and the exact field, °C; null without one.
+    pub rms_error: Option<f64>,
+    pub probes: Vec<ProbeReading>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    #[error("cannot write {path}: {source}")]
+    Write { path: String, source: std::io::Error },
+}
+
+/// Writes the summary as pretty JSON. Written to a temporary file and renamed,
+/// so a reader never sees half a summary.
+pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<(), OutputError> {
+    let text = serde_json::to_string_pretty(summary).expect("summaries always serialise");
+    let tmp = path.with_extension("json.partial");
+    let wrap = |source| OutputError::Write { path: path.display().to_string(), source };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(wrap)?;
+    }
+    std::fs::write(&tmp, text + "\n").map_err(wrap)?;
+    std::fs::rename(&tmp, path).map_err(wrap)
+}

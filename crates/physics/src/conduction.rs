@@ -7,8 +7,8 @@
 //! - NForm (eq. 6): C_ij = K_ij F_ij / (n_i n_j);
 //! - standard (eq. 7): C_ij = m_i m_j K_ij F_ij / (ρ_i ρ_j), ρ_i = Σ_j m_j W_ij;
 //!
-//! where F_ij = r_ij·∇_i W_ij / (|r_ij|² + η²), η² = 0.01 h² (Brookshaw 1985
-//! Laplacian; Cleary & Monaghan 1999) and K_ij the pair conductivity. The two
+//! where F_ij = r_ij·∇_i W_ij / (|r_ij|² + η²) (Brookshaw 1985 Laplacian;
+//! Cleary & Monaghan 1999; η defaults to 0, see [`brookshaw_factor`]) and K_ij the pair conductivity. The two
 //! coincide when all masses are equal, since then ρ_i = m n_i. Symmetry of
 //! C_ij makes every pair exchange equal and opposite, so energy is conserved
 //! to rounding.
@@ -37,12 +37,24 @@ pub fn pair_conductivity(mean: ConductivityMean, kappa_i: Real, kappa_j: Real) -
     }
 }
 
-/// The geometric factor F_ij = r_ij·∇_i W_ij / (|r_ij|² + η²), η² = 0.01 h², in 1/m^(D+2).
-/// Symmetric in i and j and never positive.
+/// The geometric factor F_ij = r_ij·∇_i W_ij / (|r_ij|² + η²), in 1/m^(D+2), with
+/// η² = `regularisation` · h². Symmetric in i and j and never positive.
+///
+/// Morris et al. (1997) add η² = 0.01 h² to keep the denominator from vanishing.
+/// The three kernels here have ∂W/∂r ∝ r near 0, so with η = 0 the factor is
+/// (∂W/∂r)/r, bounded everywhere, and is evaluated without dividing by r. A
+/// regularisation proportional to h is not harmless: it lowers the effective
+/// conductivity by a fixed fraction that refinement never removes (−0.83 % for
+/// the quintic spline at h = 1.5 dx, −2.3 °C at the paper's plate probe).
 #[inline]
-pub fn brookshaw_factor<const D: usize>(kernel: &Kernel<D>, r: Real) -> Real {
-    let h = kernel.smoothing_length;
-    r * kernel.derivative(r) / (r * r + 0.01 * h * h)
+pub fn brookshaw_factor<const D: usize>(kernel: &Kernel<D>, r: Real, regularisation: Real) -> Real {
+    let over_r = kernel.derivative_over_r(r);
+    if regularisation == 0.0 {
+        over_r
+    } else {
+        let h = kernel.smoothing_length;
+        over_r * r * r / (r * r + regularisation * h * h)
+    }
 }
 
 /// Inputs to assemble the conduction operator for particles `0..query_count`.
@@ -56,6 +68,8 @@ pub struct ConductionInputs<'a, const D: usize> {
     pub mass_density: &'a [Real],
     pub form: ConductionForm,
     pub mean: ConductivityMean,
+    /// η²/h² in the Brookshaw denominator |r|² + η² (see [`brookshaw_factor`]).
+    pub regularisation: Real,
 }
 
 /// The assembled conduction operator of a static scene (CSR rows for the
@@ -104,23 +118,29 @@ impl ConductionOperator {
         self.offsets.len() - 1
     }
 
-    /// Heat flowing into each row particle, W (2D: W/m): q_i = Σ_j C_ij (T_i − T_j).
+    /// Heat flowing into each row particle, W (2D: W/m): q_i = Σ_j C_ij (T_i − T_j),
+    /// and the part of it that comes from columns `first_ghost..` (the walls).
     /// Gather-style: bitwise identical for any thread count.
-    pub fn heat_rates(&self, temperature: &[Real], out: &mut [Real]) {
-        out.par_iter_mut().enumerate().for_each(|(i, q)| {
-            *q = self.row_heat_rate(i, temperature);
+    pub fn heat_rates(&self, temperature: &[Real], first_ghost: usize, total: &mut [Real], from_walls: &mut [Real]) {
+        total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate().for_each(|(i, (q, w))| {
+            (*q, *w) = self.row_flows(i, temperature, first_ghost);
         });
     }
 
+    /// (q_i, the part of q_i from columns `first_ghost..`) for one row.
     #[inline]
-    pub fn row_heat_rate(&self, i: usize, temperature: &[Real]) -> Real {
+    pub fn row_flows(&self, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
         let ti = temperature[i];
         let range = self.offsets[i]..self.offsets[i + 1];
-        self.neighbours[range.clone()]
-            .iter()
-            .zip(&self.coefficient[range])
-            .map(|(&j, &c)| c * (ti - temperature[j as usize]))
-            .sum()
+        let (mut total, mut wall) = (0.0, 0.0);
+        for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
+            let flow = c * (ti - temperature[j as usize]);
+            total += flow;
+            if j as usize >= first_ghost {
+                wall += flow;
+            }
+        }
+        (total, wall)
     }
 
     /// A forward-Euler step that is guaranteed stable, s (Gershgorin discs of
@@ -158,7 +178,7 @@ pub fn pair_coefficient<const D: usize>(inputs: &ConductionInputs<'_, D>, kernel
     if k == 0.0 {
         return 0.0;
     }
-    let f = brookshaw_factor(kernel, r);
+    let f = brookshaw_factor(kernel, r, inputs.regularisation);
     match inputs.form {
         // Eq. 6: (1/m_i) Σ_j 1/(n_i n_j) K (T_i − T_j) F, so m_i dU_i/dt carries 1/(n_i n_j).
         ConductionForm::Nform => k * f / (inputs.number_density[i] * inputs.number_density[j]),
@@ -213,6 +233,7 @@ mod tests {
                 mass_density: &rho,
                 form,
                 mean: ConductivityMean::Harmonic,
+                regularisation: 0.01,
             };
             for i in 0..positions.len() {
                 for &j in lists.of(i) {
@@ -231,7 +252,7 @@ mod tests {
             }
             let op = ConductionOperator::assemble(&inputs, &lists, &kernel);
             let mut q = vec![0.0; positions.len()];
-            op.heat_rates(&temperature, &mut q);
+            op.heat_rates(&temperature, usize::MAX, &mut q, &mut vec![0.0; positions.len()]);
             let total: Real = q.iter().sum();
             let scale: Real = q.iter().map(|v| v.abs()).sum();
             assert!(total.abs() < 1e-12 * scale, "{form:?}: net heat {total} of {scale}");
@@ -261,10 +282,11 @@ mod tests {
                 mass_density: &rho,
                 form,
                 mean: ConductivityMean::Harmonic,
+                regularisation: 0.01,
             };
             let op = ConductionOperator::assemble(&inputs, &lists, &kernel);
             let mut q = vec![0.0; positions.len()];
-            op.heat_rates(&temperature, &mut q);
+            op.heat_rates(&temperature, usize::MAX, &mut q, &mut vec![0.0; positions.len()]);
             q
         };
         let (a, b) = (rates(ConductionForm::Nform), rates(ConductionForm::Standard));

@@ -48,6 +48,13 @@ impl<const D: usize> Kernel<D> {
         self.scale * shape_derivative(self.choice, r / self.smoothing_length) / self.smoothing_length
     }
 
+    /// (∂W/∂r)/r, 1/m^(D+2), evaluated without division so it is exact at r = 0,
+    /// where it tends to ∂²W/∂r² (all three kernels have ∂W/∂r ∝ r near 0).
+    pub fn derivative_over_r(&self, r: Real) -> Real {
+        let h = self.smoothing_length;
+        self.scale * shape_derivative_over_q(self.choice, r / h) / (h * h)
+    }
+
     /// ∇_i W_ij = ∂W/∂r · r_ij/|r_ij| with r_ij = x_i − x_j; zero for coincident points.
     pub fn gradient(&self, r_ij: &Vector<D>, r: Real) -> Vector<D> {
         if r > 0.0 { r_ij * (self.derivative(r) / r) } else { Vector::<D>::zeros() }
@@ -99,6 +106,36 @@ fn shape_derivative(choice: KernelChoice, q: Real) -> Real {
         KernelChoice::WendlandC2 => {
             if q < 2.0 {
                 -5.0 * q * (1.0 - 0.5 * q).powi(3)
+            } else {
+                0.0
+            }
+        }
+    }
+}
+
+/// (df/dq)/q, finite at q = 0.
+fn shape_derivative_over_q(choice: KernelChoice, q: Real) -> Real {
+    match choice {
+        KernelChoice::CubicSpline => {
+            if q < 1.0 {
+                -3.0 + 2.25 * q
+            } else if q < 2.0 {
+                -0.75 * (2.0 - q).powi(2) / q
+            } else {
+                0.0
+            }
+        }
+        KernelChoice::QuinticSpline => {
+            if q < 1.0 {
+                // −5(3−q)⁴ + 30(2−q)⁴ − 75(1−q)⁴ = −120 q + 120 q³ − 50 q⁴, divided by q.
+                -120.0 + q * q * (120.0 - 50.0 * q)
+            } else {
+                shape_derivative(choice, q) / q
+            }
+        }
+        KernelChoice::WendlandC2 => {
+            if q < 2.0 {
+                -5.0 * (1.0 - 0.5 * q).powi(3)
             } else {
                 0.0
             }
@@ -159,6 +196,15 @@ mod tests {
             assert_eq!(k.value(k.support_radius()), 0.0);
             assert_eq!(k.derivative(k.support_radius() * 1.01), 0.0);
             assert_eq!(k.derivative(0.0), 0.0);
+            for i in 1..90 {
+                let r = i as Real * k.support_radius() / 80.0;
+                let expected = k.derivative(r) / r;
+                assert!((k.derivative_over_r(r) - expected).abs() <= 1e-12 * expected.abs().max(1e-12), "{choice:?} r={r}");
+            }
+            // At r = 0 it is the second derivative.
+            let eps = 1e-5;
+            let second = (k.derivative(eps) - k.derivative(0.0)) / eps;
+            assert!((k.derivative_over_r(0.0) - second).abs() < 1e-4 * second.abs());
         }
     }
 

@@ -173,11 +173,14 @@ pub struct Conduction {
     pub form: ConductionForm,
     #[serde(default = "default_mean")]
     pub conductivity_mean: ConductivityMean,
+    /// η²/h² in the denominator |r|² + η² of eqs. 6-7; 0 by default (see cases/README.md).
+    #[serde(default)]
+    pub regularisation: Real,
 }
 
 impl Default for Conduction {
     fn default() -> Self {
-        Conduction { form: default_form(), conductivity_mean: default_mean() }
+        Conduction { form: default_form(), conductivity_mean: default_mean(), regularisation: 0.0 }
     }
 }
 fn default_form() -> ConductionForm {
@@ -448,6 +451,10 @@ impl Case {
             }
         }
 
+        let eta = self.conduction.regularisation;
+        if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
+            return err("conduction.regularisation", format!("η²/h² must lie in [0, 1], got {eta}"));
+        }
         let t = &self.time;
         if !(t.end.is_finite() && t.end > 0.0) {
             return err("time.end", format!("must be a positive time in s, got {}", t.end));

@@ -109,6 +109,8 @@ pub struct Scene<const D: usize> {
     pub kernel: KernelChoice,
     pub conduction_form: ConductionForm,
     pub conductivity_mean: ConductivityMean,
+    /// η²/h² of the conduction denominator.
+    pub regularisation: Real,
     /// Domain corners, m.
     pub domain_min: Vector<D>,
     pub domain_max: Vector<D>,
@@ -302,6 +304,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         kernel: case.resolution.kernel,
         conduction_form: case.conduction.form,
         conductivity_mean: case.conduction.conductivity_mean,
+        regularisation: case.conduction.regularisation,
         domain_min: min,
         domain_max: max,
         end_time: case.time.end,
