@@ -532,6 +532,17 @@ impl Case {
                         "steady_two_material_bar needs the region to fill the bar from an interface x = region.min[0] to x = domain.max[0]".into(),
                     ));
                 }
+                let cells = (r.min[0] - self.domain.min[0]) / self.resolution.spacing;
+                if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+                    return Err(CaseError::new(
+                        file,
+                        "region[0].min",
+                        format!(
+                            "the interface x = {} m must lie on a lattice line (a whole number of spacings from domain.min)",
+                            r.min[0]
+                        ),
+                    ));
+                }
                 Ok(())
             }
         }
