@@ -4,7 +4,10 @@ use std::path::PathBuf;
 
 /// The repository root (this crate lives in `tests/`).
 pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ has a parent")
+        .to_path_buf()
 }
 
 /// Every shipped case file.
@@ -31,7 +34,11 @@ pub fn sph_cli(args: &[&str]) -> Outcome {
     let mut err = Vec::new();
     let argv = std::iter::once("sph-cli").chain(args.iter().copied());
     let code = sph_cli::execute(argv, &mut out, &mut err);
-    Outcome { code, stdout: String::from_utf8_lossy(&out).into(), stderr: String::from_utf8_lossy(&err).into() }
+    Outcome {
+        code,
+        stdout: String::from_utf8_lossy(&out).into(),
+        stderr: String::from_utf8_lossy(&err).into(),
+    }
 }
 
 /// A fresh scratch directory under the system temp dir.

@@ -62,7 +62,13 @@ pub struct TimeStepLimits {
 pub enum Status {
     Completed,
     /// A temperature became NaN or infinite.
-    NonFinite { particle: usize, position: Vec<Real>, time: Real, step: u64, limiter: Limiter },
+    NonFinite {
+        particle: usize,
+        position: Vec<Real>,
+        time: Real,
+        step: u64,
+        limiter: Limiter,
+    },
 }
 
 impl Status {
@@ -74,7 +80,13 @@ impl Status {
     pub fn describe(&self) -> String {
         match self {
             Status::Completed => "completed".into(),
-            Status::NonFinite { particle, position, time, step, limiter } => format!(
+            Status::NonFinite {
+                particle,
+                position,
+                time,
+                step,
+                limiter,
+            } => format!(
                 "temperature of particle {particle} at {position:?} m became non-finite at t = {time} s (step {step}, \
                  time step limited by {}); reduce time.dt or time.diffusion_number",
                 limiter.name()
@@ -147,7 +159,8 @@ impl<const D: usize> Simulation<D> {
             regularisation: scene.regularisation,
         };
         let operator = ConductionOperator::assemble(&inputs, &lists, &kernel);
-        let heat_capacity_mass: Vec<Real> = (0..rows).map(|i| p.mass[i] * p.heat_capacity[i]).collect();
+        let heat_capacity_mass: Vec<Real> =
+            (0..rows).map(|i| p.mass[i] * p.heat_capacity[i]).collect();
         let limits = Self::limits(&scene, &operator, &heat_capacity_mass);
         let cells = CellList::build(&p.position, kernel.support_radius());
         Simulation {
@@ -167,14 +180,19 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    fn limits(scene: &Scene<D>, operator: &ConductionOperator, heat_capacity_mass: &[Real]) -> TimeStepLimits {
+    fn limits(
+        scene: &Scene<D>,
+        operator: &ConductionOperator,
+        heat_capacity_mass: &[Real],
+    ) -> TimeStepLimits {
         let h = scene.smoothing_length;
         let p = &scene.particles;
         let diffusion = (0..scene.material_count)
             .filter(|&i| p.thermal_conductivity[i] > 0.0)
             .map(|i| {
                 let rho = p.mass[i] / scene.spacing.powi(D as i32);
-                scene.diffusion_number * h * h * rho * p.heat_capacity[i] / p.thermal_conductivity[i]
+                scene.diffusion_number * h * h * rho * p.heat_capacity[i]
+                    / p.thermal_conductivity[i]
             })
             .fold(Real::INFINITY, Real::min);
         let first_ghost = scene.material_count;
@@ -190,9 +208,18 @@ impl<const D: usize> Simulation<D> {
             None => (diffusion, Limiter::Diffusion),
         };
         // Nothing conducts: one step covers the run.
-        let (chosen, limiter) =
-            if chosen.is_finite() { (chosen, limiter) } else { (scene.end_time, Limiter::EndTime) };
-        TimeStepLimits { diffusion, stability, fixed: scene.fixed_dt, chosen, limiter }
+        let (chosen, limiter) = if chosen.is_finite() {
+            (chosen, limiter)
+        } else {
+            (scene.end_time, Limiter::EndTime)
+        };
+        TimeStepLimits {
+            diffusion,
+            stability,
+            fixed: scene.fixed_dt,
+            chosen,
+            limiter,
+        }
     }
 
     pub fn time_step_limits(&self) -> TimeStepLimits {
@@ -215,7 +242,9 @@ impl<const D: usize> Simulation<D> {
 
     /// Σ m_i c_i T_i over material particles, J (2D: J/m).
     pub fn thermal_energy(&self) -> Real {
-        self.scene.particles.thermal_energy(self.scene.material_count)
+        self.scene
+            .particles
+            .thermal_energy(self.scene.material_count)
     }
 
     pub fn finished(&self) -> bool {
@@ -233,16 +262,29 @@ impl<const D: usize> Simulation<D> {
         let first_ghost = self.scene.material_count;
         let temperature = &self.scene.particles.temperature;
         // Heat rates, and the part of each that crosses a wall (for the energy balance).
-        self.operator.heat_rates(temperature, first_ghost, &mut self.heat_rate, &mut self.wall_rate);
+        self.operator.heat_rates(
+            temperature,
+            first_ghost,
+            &mut self.heat_rate,
+            &mut self.wall_rate,
+        );
         let p = &mut self.scene.particles;
         for i in 0..first_ghost {
             p.temperature[i] += dt * self.heat_rate[i] / self.heat_capacity_mass[i];
         }
         // Sequential sum: the same order on any thread count.
         self.wall_heat += dt * self.wall_rate.iter().sum::<Real>();
-        for (g, (&image, thermal)) in self.scene.ghost_image.iter().zip(&self.scene.ghost_thermal).enumerate() {
+        for (g, (&image, thermal)) in self
+            .scene
+            .ghost_image
+            .iter()
+            .zip(&self.scene.ghost_thermal)
+            .enumerate()
+        {
             p.temperature[first_ghost + g] = match *thermal {
-                GhostThermal::Fixed { wall_temperature } => 2.0 * wall_temperature - p.temperature[image],
+                GhostThermal::Fixed { wall_temperature } => {
+                    2.0 * wall_temperature - p.temperature[image]
+                }
                 GhostThermal::Adiabatic => p.temperature[image],
             };
         }
@@ -264,7 +306,7 @@ impl<const D: usize> Simulation<D> {
     pub fn run(&mut self, every: u64, mut progress: impl FnMut(&Self)) {
         while !self.finished() {
             self.step();
-            if self.step_count % every.max(1) == 0 {
+            if self.step_count.is_multiple_of(every.max(1)) {
                 progress(self);
             }
         }
@@ -274,7 +316,13 @@ impl<const D: usize> Simulation<D> {
     /// Temperature at a point by quadratic moving least squares, °C.
     pub fn sample_temperature(&self, point: &Vector<D>) -> Option<Real> {
         let p = &self.scene.particles;
-        interpolate::sample(&p.position, &p.temperature, &self.cells, &self.kernel, point)
+        interpolate::sample(
+            &p.position,
+            &p.temperature,
+            &self.cells,
+            &self.kernel,
+            point,
+        )
     }
 
     /// The exact temperature at a point and the current time, if the scene has one.
@@ -317,31 +365,60 @@ impl<const D: usize> Simulation<D> {
 
     /// Count of material and wall particles.
     pub fn counts(&self) -> (usize, usize) {
-        let walls = self.scene.particles.kind.iter().filter(|k| **k == ParticleKind::Wall).count();
+        let walls = self
+            .scene
+            .particles
+            .kind
+            .iter()
+            .filter(|k| **k == ParticleKind::Wall)
+            .count();
         (self.scene.material_count, walls)
     }
 }
 
 /// The exact temperature of `scene`'s reference problem at `point` and time `t`.
-pub fn reference_temperature<const D: usize>(scene: &Scene<D>, point: &Vector<D>, t: Real) -> Option<Real> {
+pub fn reference_temperature<const D: usize>(
+    scene: &Scene<D>,
+    point: &Vector<D>,
+    t: Real,
+) -> Option<Real> {
     match scene.reference {
         Reference::None => None,
-        Reference::FixedEdgeBox { initial, wall, diffusivity } => {
+        Reference::FixedEdgeBox {
+            initial,
+            wall,
+            diffusivity,
+        } => {
             let x: Vec<Real> = (0..D).map(|a| point[a] - scene.domain_min[a]).collect();
-            let lengths: Vec<Real> = (0..D).map(|a| scene.domain_max[a] - scene.domain_min[a]).collect();
-            Some(exact::fixed_edge_box(&x, &lengths, diffusivity, t, initial, wall))
+            let lengths: Vec<Real> = (0..D)
+                .map(|a| scene.domain_max[a] - scene.domain_min[a])
+                .collect();
+            Some(exact::fixed_edge_box(
+                &x,
+                &lengths,
+                diffusivity,
+                t,
+                initial,
+                wall,
+            ))
         }
-        Reference::SteadyTwoMaterialBar { x_interface, kappa_left, kappa_right, t_left, t_right } => {
-            Some(exact::steady_two_material_bar(
-                point[0],
-                scene.domain_min[0],
+        Reference::SteadyTwoMaterialBar {
+            x_interface,
+            kappa_left,
+            kappa_right,
+            t_left,
+            t_right,
+        } => {
+            let bar = exact::TwoMaterialBar {
+                x_left: scene.domain_min[0],
                 x_interface,
-                scene.domain_max[0],
+                x_right: scene.domain_max[0],
                 kappa_left,
                 kappa_right,
                 t_left,
                 t_right,
-            ))
+            };
+            Some(bar.temperature(point[0]))
         }
     }
 }

@@ -30,8 +30,14 @@ impl<const D: usize> CellList<D> {
     /// grid holds at most a few cells per particle: bigger cells still find
     /// every neighbour, they only cost more distance checks.
     pub fn build(positions: &[Vector<D>], search_radius: Real) -> Self {
-        assert!(search_radius > 0.0 && search_radius.is_finite(), "search radius must be positive");
-        assert!(positions.len() < u32::MAX as usize, "too many particles for u32 indices");
+        assert!(
+            search_radius > 0.0 && search_radius.is_finite(),
+            "search radius must be positive"
+        );
+        assert!(
+            positions.len() < u32::MAX as usize,
+            "too many particles for u32 indices"
+        );
         let mut lo = Vector::<D>::repeat(Real::INFINITY);
         let mut hi = Vector::<D>::repeat(Real::NEG_INFINITY);
         for p in positions {
@@ -53,8 +59,17 @@ impl<const D: usize> CellList<D> {
             dims = dims_for(cell_size);
         }
         let cell_count: usize = dims.iter().product();
-        let mut list = CellList { origin: lo, cell_size, dims, cell_start: vec![0; cell_count + 1], sorted: Vec::new() };
-        let cell_of: Vec<usize> = positions.iter().map(|p| list.flat(&list.coords(p))).collect();
+        let mut list = CellList {
+            origin: lo,
+            cell_size,
+            dims,
+            cell_start: vec![0; cell_count + 1],
+            sorted: Vec::new(),
+        };
+        let cell_of: Vec<usize> = positions
+            .iter()
+            .map(|p| list.flat(&list.coords(p)))
+            .collect();
         for &c in &cell_of {
             list.cell_start[c + 1] += 1;
         }
@@ -150,13 +165,19 @@ impl NeighbourLists {
 
 /// Neighbour lists of particles `0..query_count` among all `positions`, within `radius`.
 /// Built in parallel; the result does not depend on the thread count.
-pub fn neighbour_lists<const D: usize>(positions: &[Vector<D>], query_count: usize, radius: Real) -> NeighbourLists {
+pub fn neighbour_lists<const D: usize>(
+    positions: &[Vector<D>],
+    query_count: usize,
+    radius: Real,
+) -> NeighbourLists {
     let cells = CellList::build(positions, radius);
     let per_particle: Vec<Vec<u32>> = (0..query_count)
         .into_par_iter()
         .map(|i| {
             let mut near = Vec::with_capacity(64);
-            cells.for_each_near(positions, &positions[i], radius, |j, _, _| near.push(j as u32));
+            cells.for_each_near(positions, &positions[i], radius, |j, _, _| {
+                near.push(j as u32)
+            });
             near.sort_unstable();
             near
         })
@@ -184,7 +205,9 @@ mod tests {
 
     fn random_cloud<const D: usize>(n: usize, seed: u64, extent: Real) -> Vec<Vector<D>> {
         let mut rng = fastrand::Rng::with_seed(seed);
-        (0..n).map(|_| Vector::<D>::from_fn(|_, _| (rng.f64() - 0.3) * extent)).collect()
+        (0..n)
+            .map(|_| Vector::<D>::from_fn(|_, _| (rng.f64() - 0.3) * extent))
+            .collect()
     }
 
     fn check_against_brute_force<const D: usize>(seed: u64) {
@@ -192,7 +215,11 @@ mod tests {
         for radius in [0.05, 0.13, 0.4] {
             let lists = neighbour_lists(&positions, positions.len(), radius);
             for i in 0..positions.len() {
-                assert_eq!(lists.of(i), brute_force(&positions, i, radius).as_slice(), "particle {i}, radius {radius}");
+                assert_eq!(
+                    lists.of(i),
+                    brute_force(&positions, i, radius).as_slice(),
+                    "particle {i}, radius {radius}"
+                );
             }
         }
     }

@@ -9,7 +9,11 @@ use sph_neighbours::NeighbourLists;
 use crate::kernel::Kernel;
 
 /// n_i = Σ_j W_ij (self included) for each query particle of `lists`, 1/m^D.
-pub fn number_density<const D: usize>(positions: &[Vector<D>], lists: &NeighbourLists, kernel: &Kernel<D>) -> Vec<Real> {
+pub fn number_density<const D: usize>(
+    positions: &[Vector<D>],
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+) -> Vec<Real> {
     weighted_sum(positions, lists, kernel, |_| 1.0)
 }
 
@@ -54,8 +58,9 @@ mod tests {
     #[test]
     fn lattice_number_density_is_one_over_volume() {
         let dx = 0.01;
-        let positions: Vec<Vector<2>> =
-            (0..40).flat_map(|i| (0..40).map(move |j| Vector::<2>::new(i as Real * dx, j as Real * dx))).collect();
+        let positions: Vec<Vector<2>> = (0..40)
+            .flat_map(|i| (0..40).map(move |j| Vector::<2>::new(i as Real * dx, j as Real * dx)))
+            .collect();
         for choice in KernelChoice::ALL {
             let kernel = Kernel::<2>::new(choice, 1.5 * dx);
             let lists = neighbour_lists(&positions, positions.len(), kernel.support_radius());

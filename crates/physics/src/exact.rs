@@ -4,7 +4,7 @@
 //!   T0 whose faces are held at T_w from t = 0 (Carslaw & Jaeger 1959, §§ 3.4, 6.3).
 //!   Its solution is T_w + (T0 − T_w) Π_a S(x_a, L_a, t), with the 1D factor
 //!   S(x, L, t) = Σ_{n odd} 4/(nπ) sin(nπx/L) exp(−α (nπ/L)² t).
-//! - [`steady_two_material_bar`]: the piecewise-linear steady profile across two
+//! - [`TwoMaterialBar`]: the piecewise-linear steady profile across two
 //!   materials in series, continuous in temperature and heat flux.
 
 use std::f64::consts::PI;
@@ -48,46 +48,54 @@ pub fn slab_factor(x: Real, length: Real, alpha: Real, t: Real) -> Real {
 /// at time `t` (s) in a box of edge `lengths` (m) with diffusivity `alpha` (m²/s),
 /// initially at `initial` and with all faces held at `wall` (°C).
 /// Converged to better than 1e-6 °C for |initial − wall| ≤ 1e5 °C.
-pub fn fixed_edge_box(x: &[Real], lengths: &[Real], alpha: Real, t: Real, initial: Real, wall: Real) -> Real {
-    let product: Real = x.iter().zip(lengths).map(|(&xa, &la)| slab_factor(xa, la, alpha, t)).product();
+pub fn fixed_edge_box(
+    x: &[Real],
+    lengths: &[Real],
+    alpha: Real,
+    t: Real,
+    initial: Real,
+    wall: Real,
+) -> Real {
+    let product: Real = x
+        .iter()
+        .zip(lengths)
+        .map(|(&xa, &la)| slab_factor(xa, la, alpha, t))
+        .product();
     wall + (initial - wall) * product
 }
 
-/// Steady temperature, °C, at `x` in a bar from `x_left` to `x_right` (m) whose
-/// material changes at `x_interface`, with conductivities `kappa_left`, `kappa_right`
-/// (W/(m °C)) and end temperatures `t_left`, `t_right` (°C).
-pub fn steady_two_material_bar(
-    x: Real,
-    x_left: Real,
-    x_interface: Real,
-    x_right: Real,
-    kappa_left: Real,
-    kappa_right: Real,
-    t_left: Real,
-    t_right: Real,
-) -> Real {
-    let t_interface = two_material_interface_temperature(x_left, x_interface, x_right, kappa_left, kappa_right, t_left, t_right);
-    if x <= x_interface {
-        t_left + (t_interface - t_left) * (x - x_left) / (x_interface - x_left)
-    } else {
-        t_interface + (t_right - t_interface) * (x - x_interface) / (x_right - x_interface)
-    }
+/// The steady two-material bar: material `left` from `x_left` to `x_interface`,
+/// `right` from there to `x_right` (m), conductivities in W/(m °C), ends held at
+/// `t_left`, `t_right` (°C), sides insulated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoMaterialBar {
+    pub x_left: Real,
+    pub x_interface: Real,
+    pub x_right: Real,
+    pub kappa_left: Real,
+    pub kappa_right: Real,
+    pub t_left: Real,
+    pub t_right: Real,
 }
 
-/// Interface temperature of the steady two-material bar: equal flux on both sides,
-/// T_I = (G_l T_l + G_r T_r)/(G_l + G_r) with conductances G = κ/L.
-pub fn two_material_interface_temperature(
-    x_left: Real,
-    x_interface: Real,
-    x_right: Real,
-    kappa_left: Real,
-    kappa_right: Real,
-    t_left: Real,
-    t_right: Real,
-) -> Real {
-    let gl = kappa_left / (x_interface - x_left);
-    let gr = kappa_right / (x_right - x_interface);
-    (gl * t_left + gr * t_right) / (gl + gr)
+impl TwoMaterialBar {
+    /// Interface temperature: equal flux on both sides,
+    /// T_I = (G_l T_l + G_r T_r)/(G_l + G_r) with conductances G = κ/L.
+    pub fn interface_temperature(&self) -> Real {
+        let gl = self.kappa_left / (self.x_interface - self.x_left);
+        let gr = self.kappa_right / (self.x_right - self.x_interface);
+        (gl * self.t_left + gr * self.t_right) / (gl + gr)
+    }
+
+    /// Steady temperature at `x`, °C: linear in each material.
+    pub fn temperature(&self, x: Real) -> Real {
+        let ti = self.interface_temperature();
+        if x <= self.x_interface {
+            self.t_left + (ti - self.t_left) * (x - self.x_left) / (self.x_interface - self.x_left)
+        } else {
+            ti + (self.t_right - ti) * (x - self.x_interface) / (self.x_right - self.x_interface)
+        }
+    }
 }
 
 #[cfg(test)]
@@ -109,8 +117,14 @@ mod tests {
         let (x, y, t) = (0.21, 0.13, 150.0);
         let (dx, dt) = (1e-3, 1e-2);
         let dtdt = (f(x, y, t + dt) - f(x, y, t - dt)) / (2.0 * dt);
-        let lap = (f(x + dx, y, t) + f(x - dx, y, t) + f(x, y + dx, t) + f(x, y - dx, t) - 4.0 * f(x, y, t)) / (dx * dx);
-        assert!((dtdt - alpha * lap).abs() < 1e-3 * dtdt.abs(), "{dtdt} vs {}", alpha * lap);
+        let lap = (f(x + dx, y, t) + f(x - dx, y, t) + f(x, y + dx, t) + f(x, y - dx, t)
+            - 4.0 * f(x, y, t))
+            / (dx * dx);
+        assert!(
+            (dtdt - alpha * lap).abs() < 1e-3 * dtdt.abs(),
+            "{dtdt} vs {}",
+            alpha * lap
+        );
         assert_eq!(f(0.0, 0.2, 10.0), 1000.0);
         assert_eq!(f(0.3, 0.4, 10.0), 1000.0);
         // Long after, the plate reaches the wall temperature.
@@ -139,19 +153,29 @@ mod tests {
         let a = fixed_edge_box(&[0.02, 0.05, 0.07], &l, 1e-5, 40.0, 20.0, 100.0);
         let b = fixed_edge_box(&[0.07, 0.02, 0.05], &l, 1e-5, 40.0, 20.0, 100.0);
         assert!((a - b).abs() < 1e-12);
-        let s = slab_factor(0.02, 0.1, 1e-5, 40.0) * slab_factor(0.05, 0.1, 1e-5, 40.0) * slab_factor(0.07, 0.1, 1e-5, 40.0);
+        let s = slab_factor(0.02, 0.1, 1e-5, 40.0)
+            * slab_factor(0.05, 0.1, 1e-5, 40.0)
+            * slab_factor(0.07, 0.1, 1e-5, 40.0);
         assert!((a - (100.0 - 80.0 * s)).abs() < 1e-12);
     }
 
     #[test]
     fn two_material_bar_has_continuous_flux() {
-        let (xl, xi, xr, kl, kr) = (0.0, 0.3, 1.0, 100.0, 1.0);
-        let ti = two_material_interface_temperature(xl, xi, xr, kl, kr, 100.0, 0.0);
-        let flux_left = kl * (100.0 - ti) / (xi - xl);
-        let flux_right = kr * (ti - 0.0) / (xr - xi);
+        let bar = TwoMaterialBar {
+            x_left: 0.0,
+            x_interface: 0.3,
+            x_right: 1.0,
+            kappa_left: 100.0,
+            kappa_right: 1.0,
+            t_left: 100.0,
+            t_right: 0.0,
+        };
+        let ti = bar.interface_temperature();
+        let flux_left: Real = 100.0 * (100.0 - ti) / 0.3;
+        let flux_right: Real = ti / 0.7;
         assert!((flux_left - flux_right).abs() < 1e-10);
-        assert_eq!(steady_two_material_bar(xl, xl, xi, xr, kl, kr, 100.0, 0.0), 100.0);
-        assert!((steady_two_material_bar(xi, xl, xi, xr, kl, kr, 100.0, 0.0) - ti).abs() < 1e-12);
-        assert!(steady_two_material_bar(xr, xl, xi, xr, kl, kr, 100.0, 0.0).abs() < 1e-12);
+        assert_eq!(bar.temperature(0.0), 100.0);
+        assert!((bar.temperature(0.3) - ti).abs() < 1e-12);
+        assert!(bar.temperature(1.0).abs() < 1e-12);
     }
 }

@@ -21,7 +21,10 @@ pub struct Kernel<const D: usize> {
 
 impl<const D: usize> Kernel<D> {
     pub fn new(choice: KernelChoice, smoothing_length: Real) -> Self {
-        assert!(D == 2 || D == 3, "kernels are normalised for 2D and 3D only");
+        assert!(
+            D == 2 || D == 3,
+            "kernels are normalised for 2D and 3D only"
+        );
         let sigma = match (choice, D) {
             (KernelChoice::CubicSpline, 2) => 10.0 / (7.0 * PI),
             (KernelChoice::CubicSpline, _) => 1.0 / PI,
@@ -30,7 +33,11 @@ impl<const D: usize> Kernel<D> {
             (KernelChoice::WendlandC2, 2) => 7.0 / (4.0 * PI),
             (KernelChoice::WendlandC2, _) => 21.0 / (16.0 * PI),
         };
-        Kernel { choice, smoothing_length, scale: sigma / smoothing_length.powi(D as i32) }
+        Kernel {
+            choice,
+            smoothing_length,
+            scale: sigma / smoothing_length.powi(D as i32),
+        }
     }
 
     /// Radius beyond which W vanishes, m.
@@ -45,7 +52,8 @@ impl<const D: usize> Kernel<D> {
 
     /// ∂W/∂r, 1/m^(D+1); zero at r = 0 and beyond the support.
     pub fn derivative(&self, r: Real) -> Real {
-        self.scale * shape_derivative(self.choice, r / self.smoothing_length) / self.smoothing_length
+        self.scale * shape_derivative(self.choice, r / self.smoothing_length)
+            / self.smoothing_length
     }
 
     /// (∂W/∂r)/r, 1/m^(D+2), evaluated without division so it is exact at r = 0,
@@ -57,7 +65,11 @@ impl<const D: usize> Kernel<D> {
 
     /// ∇_i W_ij = ∂W/∂r · r_ij/|r_ij| with r_ij = x_i − x_j; zero for coincident points.
     pub fn gradient(&self, r_ij: &Vector<D>, r: Real) -> Vector<D> {
-        if r > 0.0 { r_ij * (self.derivative(r) / r) } else { Vector::<D>::zeros() }
+        if r > 0.0 {
+            r_ij * (self.derivative(r) / r)
+        } else {
+            Vector::<D>::zeros()
+        }
     }
 }
 
@@ -166,7 +178,13 @@ mod tests {
 
     fn normalisation<const D: usize>(choice: KernelChoice, h: Real) -> Real {
         let k = Kernel::<D>::new(choice, h);
-        let shell = |r: Real| if D == 2 { 2.0 * PI * r } else { 4.0 * PI * r * r };
+        let shell = |r: Real| {
+            if D == 2 {
+                2.0 * PI * r
+            } else {
+                4.0 * PI * r * r
+            }
+        };
         integrate(|r| k.value(r) * shell(r), k.support_radius(), h)
     }
 
@@ -190,7 +208,10 @@ mod tests {
                 let r = i as Real * k.support_radius() / 60.0;
                 let eps = 1e-6;
                 let fd = (k.value(r + eps) - k.value(r - eps)) / (2.0 * eps);
-                assert!((fd - k.derivative(r)).abs() < 1e-7 * k.value(0.0).max(1.0), "{choice:?} r={r}");
+                assert!(
+                    (fd - k.derivative(r)).abs() < 1e-7 * k.value(0.0).max(1.0),
+                    "{choice:?} r={r}"
+                );
                 assert!(k.derivative(r) <= 0.0, "kernels decrease monotonically");
             }
             assert_eq!(k.value(k.support_radius()), 0.0);
@@ -199,7 +220,10 @@ mod tests {
             for i in 1..90 {
                 let r = i as Real * k.support_radius() / 80.0;
                 let expected = k.derivative(r) / r;
-                assert!((k.derivative_over_r(r) - expected).abs() <= 1e-12 * expected.abs().max(1e-12), "{choice:?} r={r}");
+                assert!(
+                    (k.derivative_over_r(r) - expected).abs() <= 1e-12 * expected.abs().max(1e-12),
+                    "{choice:?} r={r}"
+                );
             }
             // At r = 0 it is the second derivative.
             let eps = 1e-5;

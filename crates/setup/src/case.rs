@@ -150,7 +150,8 @@ pub struct Walls {
 }
 
 impl Walls {
-    pub const FACE_NAMES: [&'static str; 6] = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
+    pub const FACE_NAMES: [&'static str; 6] =
+        ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
 
     /// Face by axis and side (0 = min, 1 = max).
     pub fn face(&self, axis: usize, side: usize) -> Option<&Face> {
@@ -180,7 +181,11 @@ pub struct Conduction {
 
 impl Default for Conduction {
     fn default() -> Self {
-        Conduction { form: default_form(), conductivity_mean: default_mean(), regularisation: 0.0 }
+        Conduction {
+            form: default_form(),
+            conductivity_mean: default_mean(),
+            regularisation: 0.0,
+        }
     }
 }
 fn default_form() -> ConductionForm {
@@ -247,7 +252,8 @@ impl Case {
     /// Parses case text; `file` names the source in errors.
     pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
         let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            CaseError::new(file, "", format!("invalid TOML: {}", e.message().trim())).with_span(text, e.span())
+            CaseError::new(file, "", format!("invalid TOML: {}", e.message().trim()))
+                .with_span(text, e.span())
         })?;
         let mut root = toml::Value::Table(table);
         for assignment in overrides {
@@ -280,14 +286,19 @@ impl Case {
     pub fn wall_layers(&self) -> usize {
         self.walls.layers.unwrap_or_else(|| {
             // Small tolerance so that a support of exactly k spacings needs k layers.
-            (self.support_radius() / self.resolution.spacing - 1e-9).ceil().max(1.0) as usize
+            (self.support_radius() / self.resolution.spacing - 1e-9)
+                .ceil()
+                .max(1.0) as usize
         })
     }
 
     /// Lattice cells per axis.
     pub fn cells_per_axis(&self) -> Vec<usize> {
         (0..self.case.dimension)
-            .map(|a| ((self.domain.max[a] - self.domain.min[a]) / self.resolution.spacing).round() as usize)
+            .map(|a| {
+                ((self.domain.max[a] - self.domain.min[a]) / self.resolution.spacing).round()
+                    as usize
+            })
             .collect()
     }
 
@@ -309,7 +320,10 @@ impl Case {
         check_point(file, "domain.max", &self.domain.max, d)?;
         let dx = self.resolution.spacing;
         if !(dx.is_finite() && dx > 0.0) {
-            return err("resolution.spacing", format!("must be a positive length in m, got {dx}"));
+            return err(
+                "resolution.spacing",
+                format!("must be a positive length in m, got {dx}"),
+            );
         }
         let ratio = self.resolution.smoothing_length_ratio;
         if !(ratio.is_finite() && (0.5..=4.0).contains(&ratio)) {
@@ -321,13 +335,15 @@ impl Case {
         for a in 0..d {
             let length = self.domain.max[a] - self.domain.min[a];
             let axis = ["x", "y", "z"][a];
-            if !(length > 0.0) {
+            if length.is_nan() || length <= 0.0 {
                 return err("domain.max", format!("must exceed domain.min along {axis}"));
             }
             if length < dx {
                 return err(
                     "resolution.spacing",
-                    format!("the domain is {length} m along {axis}, smaller than the spacing {dx} m"),
+                    format!(
+                        "the domain is {length} m along {axis}, smaller than the spacing {dx} m"
+                    ),
                 );
             }
             let cells = length / dx;
@@ -388,35 +404,56 @@ impl Case {
                 return err(&key("name"), "must not be empty".into());
             }
             if self.materials[..k].iter().any(|o| o.name == m.name) {
-                return err(&key("name"), format!("material `{}` is defined twice", m.name));
+                return err(
+                    &key("name"),
+                    format!("material `{}` is defined twice", m.name),
+                );
             }
             if !(m.density.is_finite() && m.density > 0.0) {
-                return err(&key("density"), format!("must be positive (kg/m³), got {}", m.density));
+                return err(
+                    &key("density"),
+                    format!("must be positive (kg/m³), got {}", m.density),
+                );
             }
             if !(m.heat_capacity.is_finite() && m.heat_capacity > 0.0) {
-                return err(&key("heat_capacity"), format!("must be positive (J/(kg °C)), got {}", m.heat_capacity));
+                return err(
+                    &key("heat_capacity"),
+                    format!("must be positive (J/(kg °C)), got {}", m.heat_capacity),
+                );
             }
             if !(m.thermal_conductivity.is_finite() && m.thermal_conductivity >= 0.0) {
                 return err(
                     &key("thermal_conductivity"),
-                    format!("must be zero or positive (W/(m °C)), got {}", m.thermal_conductivity),
+                    format!(
+                        "must be zero or positive (W/(m °C)), got {}",
+                        m.thermal_conductivity
+                    ),
                 );
             }
         }
         if self.material_index(&self.initial.material).is_none() {
-            return err("initial.material", format!("no [[material]] is named `{}`", self.initial.material));
+            return err(
+                "initial.material",
+                format!("no [[material]] is named `{}`", self.initial.material),
+            );
         }
         check_temperature(file, "initial.temperature", self.initial.temperature)?;
         for (k, r) in self.regions.iter().enumerate() {
             check_point(file, &format!("region[{k}].min"), &r.min, d)?;
             check_point(file, &format!("region[{k}].max"), &r.max, d)?;
             if (0..d).any(|a| r.max[a] <= r.min[a]) {
-                return err(&format!("region[{k}].max"), "must exceed region.min on every axis".into());
+                return err(
+                    &format!("region[{k}].max"),
+                    "must exceed region.min on every axis".into(),
+                );
             }
             if let Some(name) = &r.material
                 && self.material_index(name).is_none()
             {
-                return err(&format!("region[{k}].material"), format!("no [[material]] is named `{name}`"));
+                return err(
+                    &format!("region[{k}].material"),
+                    format!("no [[material]] is named `{name}`"),
+                );
             }
             if let Some(t) = r.temperature {
                 check_temperature(file, &format!("region[{k}].temperature"), t)?;
@@ -429,20 +466,32 @@ impl Case {
                 let face = self.walls.face(axis, side);
                 match (axis < d, face) {
                     (true, None) => {
-                        return err(&format!("walls.{name}"), "missing: every face needs a wall".into());
+                        return err(
+                            &format!("walls.{name}"),
+                            "missing: every face needs a wall".into(),
+                        );
                     }
                     (false, Some(_)) => {
-                        return err(&format!("walls.{name}"), format!("a {d}D case has no such face"));
+                        return err(
+                            &format!("walls.{name}"),
+                            format!("a {d}D case has no such face"),
+                        );
                     }
                     (true, Some(f)) => match (f.thermal, f.temperature) {
                         (Thermal::FixedTemperature, None) => {
-                            return err(&format!("walls.{name}.temperature"), "missing: a fixed_temperature wall needs one".into());
+                            return err(
+                                &format!("walls.{name}.temperature"),
+                                "missing: a fixed_temperature wall needs one".into(),
+                            );
                         }
                         (Thermal::FixedTemperature, Some(t)) => {
                             check_temperature(file, &format!("walls.{name}.temperature"), t)?
                         }
                         (Thermal::Adiabatic, Some(_)) => {
-                            return err(&format!("walls.{name}.temperature"), "an adiabatic wall takes no temperature".into());
+                            return err(
+                                &format!("walls.{name}.temperature"),
+                                "an adiabatic wall takes no temperature".into(),
+                            );
                         }
                         (Thermal::Adiabatic, None) => {}
                     },
@@ -453,14 +502,26 @@ impl Case {
 
         let eta = self.conduction.regularisation;
         if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
-            return err("conduction.regularisation", format!("η²/h² must lie in [0, 1], got {eta}"));
+            return err(
+                "conduction.regularisation",
+                format!("η²/h² must lie in [0, 1], got {eta}"),
+            );
         }
         let t = &self.time;
         if !(t.end.is_finite() && t.end > 0.0) {
-            return err("time.end", format!("must be a positive time in s, got {}", t.end));
+            return err(
+                "time.end",
+                format!("must be a positive time in s, got {}", t.end),
+            );
         }
-        if !(t.diffusion_number.is_finite() && t.diffusion_number > 0.0 && t.diffusion_number <= 1.0) {
-            return err("time.diffusion_number", format!("must lie in (0, 1], got {}", t.diffusion_number));
+        if !(t.diffusion_number.is_finite()
+            && t.diffusion_number > 0.0
+            && t.diffusion_number <= 1.0)
+        {
+            return err(
+                "time.diffusion_number",
+                format!("must lie in (0, 1], got {}", t.diffusion_number),
+            );
         }
         if let Some(dt) = t.dt
             && !(dt.is_finite() && dt > 0.0)
@@ -470,11 +531,19 @@ impl Case {
 
         for (k, p) in self.probes.iter().enumerate() {
             check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
-            if (0..d).any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a]) {
-                return err(&format!("probe[{k}].position"), format!("{:?} m lies outside the domain", p.position));
+            if (0..d)
+                .any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a])
+            {
+                return err(
+                    &format!("probe[{k}].position"),
+                    format!("{:?} m lies outside the domain", p.position),
+                );
             }
             if self.probes[..k].iter().any(|o| o.name == p.name) {
-                return err(&format!("probe[{k}].name"), format!("probe `{}` is defined twice", p.name));
+                return err(
+                    &format!("probe[{k}].name"),
+                    format!("probe `{}` is defined twice", p.name),
+                );
             }
         }
         self.validate_reference(file)
@@ -491,28 +560,38 @@ impl Case {
                 let why = if self.materials.len() != 1 || !self.regions.is_empty() {
                     Some("needs one material, a uniform initial temperature and no regions")
                 } else {
-                    let temps: Vec<Option<Real>> =
-                        faces().map(|(a, s)| self.walls.face(a, s).and_then(|f| f.temperature)).collect();
+                    let temps: Vec<Option<Real>> = faces()
+                        .map(|(a, s)| self.walls.face(a, s).and_then(|f| f.temperature))
+                        .collect();
                     (temps.iter().any(|t| t.is_none()) || temps.iter().any(|t| *t != temps[0]))
                         .then_some("needs every face fixed at the same temperature")
                 };
                 match why {
-                    Some(reason) => Err(CaseError::new(file, key, format!("fixed_edge_box {reason}"))),
+                    Some(reason) => Err(CaseError::new(
+                        file,
+                        key,
+                        format!("fixed_edge_box {reason}"),
+                    )),
                     None => Ok(()),
                 }
             }
             ReferenceSolution::SteadyTwoMaterialBar => {
                 let fixed_x = (0..2).all(|s| {
-                    self.walls.face(0, s).is_some_and(|f| f.thermal == Thermal::FixedTemperature)
+                    self.walls
+                        .face(0, s)
+                        .is_some_and(|f| f.thermal == Thermal::FixedTemperature)
                 });
-                let adiabatic_rest = faces()
-                    .filter(|&(a, _)| a > 0)
-                    .all(|(a, s)| self.walls.face(a, s).is_some_and(|f| f.thermal == Thermal::Adiabatic));
+                let adiabatic_rest = faces().filter(|&(a, _)| a > 0).all(|(a, s)| {
+                    self.walls
+                        .face(a, s)
+                        .is_some_and(|f| f.thermal == Thermal::Adiabatic)
+                });
                 if !(fixed_x && adiabatic_rest) {
                     return Err(CaseError::new(
                         file,
                         key,
-                        "steady_two_material_bar needs fixed x faces and adiabatic other faces".into(),
+                        "steady_two_material_bar needs fixed x faces and adiabatic other faces"
+                            .into(),
                     ));
                 }
                 if self.regions.len() != 1 || self.regions[0].material.is_none() {
@@ -523,7 +602,8 @@ impl Case {
                     ));
                 }
                 let r = &self.regions[0];
-                let spans = |a: usize| r.min[a] <= self.domain.min[a] && r.max[a] >= self.domain.max[a];
+                let spans =
+                    |a: usize| r.min[a] <= self.domain.min[a] && r.max[a] >= self.domain.max[a];
                 let starts_inside = r.min[0] > self.domain.min[0] && r.min[0] < self.domain.max[0];
                 if !(starts_inside && r.max[0] >= self.domain.max[0] && (1..d).all(spans)) {
                     return Err(CaseError::new(
@@ -551,10 +631,18 @@ impl Case {
 
 fn check_point(file: &str, key: &str, p: &[Real], d: usize) -> Result<(), CaseError> {
     if p.len() != d {
-        return Err(CaseError::new(file, key, format!("needs {d} coordinates for a {d}D case, got {}", p.len())));
+        return Err(CaseError::new(
+            file,
+            key,
+            format!("needs {d} coordinates for a {d}D case, got {}", p.len()),
+        ));
     }
     if let Some(v) = p.iter().find(|v| !v.is_finite()) {
-        return Err(CaseError::new(file, key, format!("coordinates must be finite, got {v}")));
+        return Err(CaseError::new(
+            file,
+            key,
+            format!("coordinates must be finite, got {v}"),
+        ));
     }
     Ok(())
 }
@@ -562,7 +650,11 @@ fn check_point(file: &str, key: &str, p: &[Real], d: usize) -> Result<(), CaseEr
 fn check_temperature(file: &str, key: &str, t: Real) -> Result<(), CaseError> {
     // Below absolute zero is impossible whatever the scale; °C throughout.
     if !(t.is_finite() && t >= -273.15) {
-        return Err(CaseError::new(file, key, format!("must be a finite temperature ≥ −273.15 °C, got {t}")));
+        return Err(CaseError::new(
+            file,
+            key,
+            format!("must be a finite temperature ≥ −273.15 °C, got {t}"),
+        ));
     }
     Ok(())
 }
@@ -594,16 +686,23 @@ fn apply_override(root: &mut toml::Value, assignment: &str) -> Result<(), (Strin
                     t.insert(part.to_string(), value);
                     return Ok(());
                 }
-                t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                t.entry(part.to_string())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()))
             }
             toml::Value::Array(items) => {
-                let index: usize = part
-                    .parse()
-                    .map_err(|_| (walked.clone(), "an array is indexed by a number".to_string()))?;
+                let index: usize = part.parse().map_err(|_| {
+                    (
+                        walked.clone(),
+                        "an array is indexed by a number".to_string(),
+                    )
+                })?;
                 let len = items.len();
-                let slot = items
-                    .get_mut(index)
-                    .ok_or_else(|| (walked.clone(), format!("index {index} is past the {len} entries")))?;
+                let slot = items.get_mut(index).ok_or_else(|| {
+                    (
+                        walked.clone(),
+                        format!("index {index} is past the {len} entries"),
+                    )
+                })?;
                 if last {
                     *slot = value;
                     return Ok(());

@@ -15,7 +15,9 @@
 pub mod case;
 
 pub use case::{Case, ReferenceSolution, Thermal};
-use sph_core::{ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Vector};
+use sph_core::{
+    ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Vector,
+};
 
 /// A case-file problem: which file, which key, and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -29,7 +31,11 @@ pub struct CaseError {
 
 impl CaseError {
     pub fn new(file: &str, key: &str, reason: String) -> Self {
-        CaseError { file: file.to_string(), key: key.to_string(), reason }
+        CaseError {
+            file: file.to_string(),
+            key: key.to_string(),
+            reason,
+        }
     }
 
     /// Adds the line and column of a TOML syntax error.
@@ -38,7 +44,12 @@ impl CaseError {
             let start = span.start.min(text.len());
             let before = &text.as_bytes()[..start];
             let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-            let column = start - before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1) + 1;
+            let column = start
+                - before
+                    .iter()
+                    .rposition(|&b| b == b'\n')
+                    .map_or(0, |p| p + 1)
+                + 1;
             self.reason = format!("{} (line {line}, column {column})", self.reason);
         }
         self
@@ -59,9 +70,19 @@ pub enum GhostThermal {
 pub enum Reference {
     None,
     /// Uniform initial temperature, all faces at `wall`, one material of diffusivity `diffusivity` (m²/s).
-    FixedEdgeBox { initial: Real, wall: Real, diffusivity: Real },
+    FixedEdgeBox {
+        initial: Real,
+        wall: Real,
+        diffusivity: Real,
+    },
     /// Steady profile along x: material `kappa_left` up to `x_interface` (m), `kappa_right` after.
-    SteadyTwoMaterialBar { x_interface: Real, kappa_left: Real, kappa_right: Real, t_left: Real, t_right: Real },
+    SteadyTwoMaterialBar {
+        x_interface: Real,
+        kappa_left: Real,
+        kappa_right: Real,
+        t_left: Real,
+        t_right: Real,
+    },
 }
 
 /// A probe: a named point where the temperature is sampled.
@@ -141,7 +162,10 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         return Err(CaseError::new(
             file,
             "case.dimension",
-            format!("the scene builder was asked for {D}D but the case is {}D", case.case.dimension),
+            format!(
+                "the scene builder was asked for {D}D but the case is {}D",
+                case.case.dimension
+            ),
         ));
     }
     let dx = case.resolution.spacing;
@@ -149,7 +173,9 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
     let max = Vector::<D>::from_column_slice(&case.domain.max);
     let cells = case.cells_per_axis();
     let layers = case.wall_layers();
-    let default_material = case.material_index(&case.initial.material).expect("validated") as u16;
+    let default_material = case
+        .material_index(&case.initial.material)
+        .expect("validated") as u16;
     let materials: Vec<Material> = case
         .materials
         .iter()
@@ -235,7 +261,11 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         let mut image = k;
         for &(a, side) in &outside {
             let n = cells[a] as i64;
-            image[a] = if side == 0 { -1 - k[a] } else { 2 * n - 1 - k[a] };
+            image[a] = if side == 0 {
+                -1 - k[a]
+            } else {
+                2 * n - 1 - k[a]
+            };
         }
         let image = flat_index(&image);
         // Corner ghosts take the fixed faces they lie beyond (mean temperature if
@@ -247,12 +277,15 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         let thermal = if fixed.is_empty() {
             GhostThermal::Adiabatic
         } else {
-            GhostThermal::Fixed { wall_temperature: fixed.iter().sum::<Real>() / fixed.len() as Real }
+            GhostThermal::Fixed {
+                wall_temperature: fixed.iter().sum::<Real>() / fixed.len() as Real,
+            }
         };
         let (temperature, conductivity) = match thermal {
-            GhostThermal::Fixed { wall_temperature } => {
-                (2.0 * wall_temperature - particles.temperature[image], particles.thermal_conductivity[image])
-            }
+            GhostThermal::Fixed { wall_temperature } => (
+                2.0 * wall_temperature - particles.temperature[image],
+                particles.thermal_conductivity[image],
+            ),
             GhostThermal::Adiabatic => (particles.temperature[image], 0.0),
         };
         particles.push(
@@ -272,25 +305,42 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         ReferenceSolution::None => Reference::None,
         ReferenceSolution::FixedEdgeBox => Reference::FixedEdgeBox {
             initial: case.initial.temperature,
-            wall: case.walls.face(0, 0).and_then(|f| f.temperature).expect("validated"),
+            wall: case
+                .walls
+                .face(0, 0)
+                .and_then(|f| f.temperature)
+                .expect("validated"),
             diffusivity: materials[default_material as usize].diffusivity(),
         },
         ReferenceSolution::SteadyTwoMaterialBar => {
             let region = &case.regions[0];
-            let right = case.material_index(region.material.as_deref().expect("validated")).expect("validated");
+            let right = case
+                .material_index(region.material.as_deref().expect("validated"))
+                .expect("validated");
             Reference::SteadyTwoMaterialBar {
                 x_interface: region.min[0],
                 kappa_left: materials[default_material as usize].thermal_conductivity,
                 kappa_right: materials[right].thermal_conductivity,
-                t_left: case.walls.face(0, 0).and_then(|f| f.temperature).expect("validated"),
-                t_right: case.walls.face(0, 1).and_then(|f| f.temperature).expect("validated"),
+                t_left: case
+                    .walls
+                    .face(0, 0)
+                    .and_then(|f| f.temperature)
+                    .expect("validated"),
+                t_right: case
+                    .walls
+                    .face(0, 1)
+                    .and_then(|f| f.temperature)
+                    .expect("validated"),
             }
         }
     };
     let probes = case
         .probes
         .iter()
-        .map(|p| Probe { name: p.name.clone(), position: Vector::<D>::from_column_slice(&p.position) })
+        .map(|p| Probe {
+            name: p.name.clone(),
+            position: Vector::<D>::from_column_slice(&p.position),
+        })
         .collect();
     Ok(Scene {
         name: case.case.name.clone(),

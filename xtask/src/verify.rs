@@ -1,0 +1,639 @@
+//! `cargo xtask verify`: the conduction verification cases, each with its tolerance.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use sph_core::{KernelChoice, Real, Vector};
+use sph_integrate::Simulation;
+use sph_physics::conduction::brookshaw_factor;
+use sph_physics::{Kernel, exact};
+use sph_setup::{Case, build_scene};
+
+use crate::plot::{self, Series};
+
+/// One pass/fail line of the report.
+pub struct Check {
+    pub item: String,
+    pub measured: String,
+    pub tolerance: String,
+    pub pass: bool,
+}
+
+pub struct Report {
+    pub dir: PathBuf,
+    pub checks: Vec<Check>,
+    pub body: String,
+}
+
+impl Report {
+    fn check(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
+        println!(
+            "  [{}] {item}: {measured} (tolerance {tolerance})",
+            if pass { "pass" } else { "FAIL" }
+        );
+        self.checks.push(Check {
+            item: item.into(),
+            measured,
+            tolerance: tolerance.into(),
+            pass,
+        });
+    }
+}
+
+/// The kernel and h/dx each kernel is studied at: the default quintic at 1.5,
+/// the cubic at 1.5 and Wendland C2 at 2.0 (shorter Wendland supports are
+/// several percent off on a lattice, see the lattice-factor table).
+pub const STUDY: [(KernelChoice, Real); 3] = [
+    (KernelChoice::CubicSpline, 1.5),
+    (KernelChoice::QuinticSpline, 1.5),
+    (KernelChoice::WendlandC2, 2.0),
+];
+
+fn case_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../cases")
+        .join(name)
+}
+
+fn load(name: &str, overrides: &[String]) -> Result<Case> {
+    Ok(Case::load(&case_path(name), overrides)?)
+}
+
+fn run<const D: usize>(case: &Case) -> Result<(Simulation<D>, f64)> {
+    let scene = build_scene::<D>(case, &case.case.name)?;
+    let mut sim = Simulation::new(scene);
+    let start = Instant::now();
+    sim.run(u64::MAX, |_| {});
+    let seconds = start.elapsed().as_secs_f64();
+    anyhow::ensure!(
+        sim.status.is_completed(),
+        "{}: {}",
+        case.case.name,
+        sim.status.describe()
+    );
+    Ok((sim, seconds))
+}
+
+fn probe(sim: &Simulation<2>, k: usize) -> (f64, f64) {
+    let r = &sim.probe_readings()[k];
+    (
+        r.value.expect("probe inside"),
+        r.reference.expect("case has a reference"),
+    )
+}
+
+fn set(pairs: &[(&str, String)]) -> Vec<String> {
+    pairs.iter().map(|(k, v)| format!("{k}={v}")).collect()
+}
+
+pub fn verify(dir: &Path) -> Result<Report> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    plot::register_font()?;
+    let mut report = Report {
+        dir: dir.to_path_buf(),
+        checks: Vec::new(),
+        body: String::new(),
+    };
+    plate_forms(&mut report)?;
+    convergence(&mut report)?;
+    lattice_factors(&mut report)?;
+    energy(&mut report)?;
+    two_materials(&mut report)?;
+    cube(&mut report)?;
+    Ok(report)
+}
+
+/// Item 1: the paper's plate at 5 mm with both forms.
+fn plate_forms(report: &mut Report) -> Result<()> {
+    println!("1. plate probe, NForm and standard form, 5 mm");
+    let nform = load("plate-conduction.toml", &[])?;
+    let standard = load(
+        "plate-conduction.toml",
+        &set(&[("conduction.form", "standard".into())]),
+    )?;
+    let (a, seconds) = run::<2>(&nform)?;
+    let (b, _) = run::<2>(&standard)?;
+    let (va, exact_value) = probe(&a, 0);
+    let (vb, _) = probe(&b, 0);
+    let n = a.scene.material_count;
+    let max_rel = (0..n)
+        .map(|i| {
+            ((a.temperature()[i] - b.temperature()[i]) / a.temperature()[i].abs().max(1.0)).abs()
+        })
+        .fold(0.0, f64::max);
+    let rate = n as f64 * a.step_count as f64 / seconds;
+    report.check(
+        "1. plate probe, NForm (eq. 6)",
+        format!(
+            "{va:.3} °C vs exact {exact_value:.3} °C (error {:+.3})",
+            va - exact_value
+        ),
+        "0.5 °C",
+        (va - exact_value).abs() < 0.5,
+    );
+    report.check(
+        "1. plate probe, standard form (eq. 7)",
+        format!("{vb:.3} °C (error {:+.3})", vb - exact_value),
+        "0.5 °C",
+        (vb - exact_value).abs() < 0.5,
+    );
+    report.check(
+        "1. NForm vs standard, equal masses",
+        format!("max relative difference {max_rel:.2e}"),
+        "1e-9",
+        max_rel < 1e-9,
+    );
+
+    let positions: Vec<(f64, f64)> = a.scene.particles.position[..n]
+        .iter()
+        .map(|p| (p.x, p.y))
+        .collect();
+    let error: Vec<f64> = (0..n)
+        .map(|i| {
+            a.temperature()[i]
+                - a.reference_temperature(&a.scene.particles.position[i])
+                    .unwrap()
+        })
+        .collect();
+    plot::field_picture(
+        &report.dir.join("plate-temperature.png"),
+        "Plate at 190 s, NForm, 5 mm: temperature",
+        &positions,
+        &a.temperature()[..n],
+        a.scene.spacing,
+        "T (°C)",
+    )?;
+    plot::field_picture(
+        &report.dir.join("plate-error.png"),
+        "Plate at 190 s: SPH − exact",
+        &positions,
+        &error,
+        a.scene.spacing,
+        "error (°C)",
+    )?;
+    let threads = rayon::current_num_threads();
+    writeln!(
+        report.body,
+        "## 1. The paper's plate (section 2.1)\n\n\
+         0.6 m × 0.4 m steel plate, edges at 1000 °C, probe (0.4, 0.3) m at 190 s, 5 mm spacing ({n} plate particles), \
+         quintic spline, h = 1.5 dx. The exact value is {exact_value:.4} °C (the paper quotes 186.5 °C as benchmark; its SPH gave 183.52 °C).\n\n\
+         | form | probe (°C) | error (°C) | RMS error over the plate (°C) |\n|---|---|---|---|\n\
+         | NForm (eq. 6) | {va:.4} | {:+.4} | {:.4} |\n| standard (eq. 7) | {vb:.4} | {:+.4} | {:.4} |\n\n\
+         Largest relative difference between the two forms' particle temperatures: {max_rel:.2e} (masses equal).\n\n\
+         Wall time of the NForm run: {seconds:.3} s for {} steps on {threads} thread(s), {rate:.3e} particle-steps/s.\n\n\
+         ![temperature](plate-temperature.png)\n![error](plate-error.png)\n",
+        va - exact_value,
+        a.rms_error().unwrap(),
+        vb - exact_value,
+        b.rms_error().unwrap(),
+        a.step_count,
+    )?;
+    Ok(())
+}
+
+/// Item 2: convergence at 20, 10, 5, 2.5 mm for each kernel.
+fn convergence(report: &mut Report) -> Result<()> {
+    println!("2. convergence study");
+    let spacings = [0.02, 0.01, 0.005, 0.0025];
+    let mut table = String::from(
+        "| kernel | h/dx | dx (mm) | particles | steps | wall (s) | probe error (°C) | order | RMS error (°C) | order |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let (mut probe_series, mut rms_series) = (Vec::new(), Vec::new());
+    for (kernel, ratio) in STUDY {
+        let mut rows: Vec<(f64, f64, f64)> = Vec::new();
+        for dx in spacings {
+            let case = load(
+                "plate-conduction.toml",
+                &set(&[
+                    ("resolution.spacing", dx.to_string()),
+                    ("resolution.kernel", kernel.name().into()),
+                    ("resolution.smoothing_length_ratio", ratio.to_string()),
+                ]),
+            )?;
+            let (sim, seconds) = run::<2>(&case)?;
+            let (v, r) = probe(&sim, 0);
+            let rms = sim.rms_error().unwrap();
+            let order =
+                |prev: Option<&(f64, f64, f64)>, now: f64, pick: fn(&(f64, f64, f64)) -> f64| {
+                    prev.map_or("".to_string(), |p| {
+                        format!("{:.2}", (pick(p) / now).ln() / 2f64.ln())
+                    })
+                };
+            let probe_order = order(rows.last(), (v - r).abs(), |p| p.1);
+            let rms_order = order(rows.last(), rms, |p| p.2);
+            writeln!(
+                table,
+                "| {} | {ratio} | {} | {} | {} | {seconds:.2} | {:+.4} | {probe_order} | {rms:.4} | {rms_order} |",
+                kernel.name(),
+                dx * 1000.0,
+                sim.scene.material_count,
+                sim.step_count,
+                v - r
+            )?;
+            rows.push((dx, (v - r).abs(), rms));
+        }
+        if kernel == KernelChoice::QuinticSpline {
+            let monotone = rows.windows(2).all(|w| w[1].2 < w[0].2);
+            let last = &rows[rows.len() - 2..];
+            let order = (last[0].2 / last[1].2).ln() / 2f64.ln();
+            report.check(
+                "2. default kernel converges (RMS error, 5 → 2.5 mm)",
+                format!("order {order:.2}, monotone: {monotone}"),
+                "order ≥ 1 and monotone",
+                monotone && order >= 1.0,
+            );
+        }
+        let label = format!("{} h = {ratio} dx", kernel.name());
+        probe_series.push(Series {
+            label: label.clone(),
+            points: rows.iter().map(|r| (r.0 * 1000.0, r.1)).collect(),
+            dashed: false,
+        });
+        rms_series.push(Series {
+            label,
+            points: rows.iter().map(|r| (r.0 * 1000.0, r.2)).collect(),
+            dashed: false,
+        });
+    }
+    let slope = |series: &mut Vec<Series>, anchor: f64| {
+        series.push(Series {
+            label: "second order".into(),
+            points: spacings
+                .iter()
+                .map(|&dx| (dx * 1000.0, anchor * (dx / 0.02).powi(2)))
+                .collect(),
+            dashed: true,
+        })
+    };
+    let top = |s: &[Series]| s.iter().map(|s| s.points[0].1).fold(0.0, f64::max);
+    let anchor = top(&probe_series);
+    slope(&mut probe_series, anchor);
+    let anchor = top(&rms_series);
+    slope(&mut rms_series, anchor);
+    plot::line_chart(
+        &report.dir.join("convergence-probe.png"),
+        "Plate probe |error| at 190 s",
+        "spacing (mm)",
+        "|T − T_exact| (°C)",
+        &probe_series,
+        true,
+        true,
+    )?;
+    plot::line_chart(
+        &report.dir.join("convergence-rms.png"),
+        "Plate RMS error at 190 s",
+        "spacing (mm)",
+        "RMS error (°C)",
+        &rms_series,
+        true,
+        true,
+    )?;
+    writeln!(
+        report.body,
+        "## 2. Convergence on the plate\n\nProbe error and RMS error over the plate against the exact field at 190 s. \
+         The observed order is log2 of the ratio of successive errors. At fixed h/dx the lattice factor (section 2b) \
+         is a resolution-independent error, so a kernel whose factor is not 1 stalls once it dominates.\n\n{table}\n\
+         ![probe](convergence-probe.png)\n![rms](convergence-rms.png)\n"
+    )?;
+    Ok(())
+}
+
+/// The effective-conductivity factor of the operator on an infinite square lattice:
+/// the discrete Laplacian of x² over its exact value 2, −Σ_j F_ij x_ij² / n (2D).
+pub fn lattice_factor(kernel: KernelChoice, ratio: Real, regularisation: Real) -> Real {
+    let k = Kernel::<2>::new(kernel, ratio);
+    let reach = (k.support_radius().ceil() as i64) + 1;
+    let (mut n, mut sum) = (0.0, 0.0);
+    for i in -reach..=reach {
+        for j in -reach..=reach {
+            let r = Vector::<2>::new(i as Real, j as Real).norm();
+            n += k.value(r);
+            if r > 0.0 {
+                sum -= brookshaw_factor(&k, r, regularisation) * (i * i) as Real;
+            }
+        }
+    }
+    // F over n_j for the lattice volume, and 2Σ(...)/2 for the Laplacian of x².
+    sum / n
+}
+
+fn lattice_factors(report: &mut Report) -> Result<()> {
+    println!("2b. lattice factors and stable diffusion numbers");
+    let ratios = [1.0, 1.2, 1.3, 1.5, 2.0, 2.5];
+    let mut table = String::from("| kernel |");
+    for r in ratios {
+        write!(table, " h = {r} dx |")?;
+    }
+    table.push_str("\n|---|");
+    table.push_str(&"---|".repeat(ratios.len()));
+    table.push('\n');
+    for kernel in KernelChoice::ALL {
+        write!(table, "| {} |", kernel.name())?;
+        for r in ratios {
+            write!(
+                table,
+                " {:.5} ({:.5}) |",
+                lattice_factor(kernel, r, 0.0),
+                lattice_factor(kernel, r, 0.01)
+            )?;
+        }
+        table.push('\n');
+    }
+    let quintic = lattice_factor(KernelChoice::QuinticSpline, 1.5, 0.0);
+    report.check(
+        "2b. default kernel's lattice factor",
+        format!("{quintic:.6}"),
+        "within 1e-4 of 1",
+        (quintic - 1.0).abs() < 1e-4,
+    );
+
+    // The Gershgorin-stable diffusion number C = dt_stable / (h² ρ c / κ) for each kernel.
+    let mut stable =
+        String::from("| kernel | h/dx | guaranteed-stable C (Gershgorin) |\n|---|---|---|\n");
+    for (kernel, ratio) in STUDY {
+        let case = load(
+            "plate-conduction.toml",
+            &set(&[
+                ("resolution.spacing", "0.01".into()),
+                ("resolution.kernel", kernel.name().into()),
+                ("resolution.smoothing_length_ratio", ratio.to_string()),
+            ]),
+        )?;
+        let sim = Simulation::<2>::new(build_scene::<2>(&case, "plate")?);
+        let limits = sim.time_step_limits();
+        let c = limits.stability / limits.diffusion * case.time.diffusion_number;
+        writeln!(stable, "| {} | {ratio} | {c:.3} |", kernel.name())?;
+    }
+    writeln!(
+        report.body,
+        "## 2b. Lattice factors and time-step limits\n\nEffective conductivity of the conduction operator on a square lattice relative to exact \
+         (the discrete Laplacian of x² over 2), with η = 0 and, in brackets, with the common η² = 0.01 h². \
+         A factor of 0.99 makes the plate probe about 3 °C low at 190 s, at any resolution.\n\n{table}\n\
+         The time step is the smaller of the diffusion limit dt = C h² ρ c/κ (C = 0.1 by default) and the Gershgorin bound \
+         of the assembled operator, under which forward Euler is provably stable. The bound expressed as a diffusion number:\n\n{stable}"
+    )?;
+    Ok(())
+}
+
+/// Item 3: energy conservation (adiabatic) and balance (isothermal walls).
+fn energy(report: &mut Report) -> Result<()> {
+    println!("3. energy");
+    let case = load("adiabatic-plate.toml", &[])?;
+    let scene = build_scene::<2>(&case, "adiabatic")?;
+    let mut sim = Simulation::new(scene);
+    let e0 = sim.thermal_energy();
+    let mut drift: Vec<(f64, f64)> = Vec::new();
+    let mut worst: f64 = 0.0;
+    sim.run(100, |s| {
+        let rel = (s.thermal_energy() - e0) / e0;
+        worst = worst.max(rel.abs());
+        drift.push((s.step_count as f64, rel.abs().max(1e-18)));
+    });
+    anyhow::ensure!(sim.status.is_completed());
+    let steps = sim.step_count;
+    let spread = {
+        let t = &sim.temperature()[..sim.scene.material_count];
+        t.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            - t.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    report.check(
+        "3. adiabatic walls: thermal energy over 10,000 steps",
+        format!("{steps} steps, largest relative drift {worst:.2e}"),
+        "1e-12",
+        worst < 1e-12 && steps == 10_000,
+    );
+    plot::line_chart(
+        &report.dir.join("energy-drift.png"),
+        "Adiabatic plate: |E(t) − E(0)| / E(0)",
+        "step",
+        "relative drift",
+        &[Series {
+            label: "thermal energy".into(),
+            points: drift,
+            dashed: false,
+        }],
+        false,
+        true,
+    )?;
+
+    // Isothermal walls: energy gained equals the heat through the walls; both against the exact gain.
+    let plate = load("plate-conduction.toml", &[])?;
+    let (sim, _) = run::<2>(&plate)?;
+    let m = &sim.scene.materials[0];
+    let e_start = 0.0; // the plate starts at 0 °C
+    let gained = sim.thermal_energy() - e_start;
+    let balance = (gained - sim.wall_heat).abs() / gained;
+    let (lx, ly) = (0.6, 0.4);
+    let alpha = m.diffusivity();
+    let mean_factor = |l: f64| -> f64 {
+        // Mean over the slab of the 1D factor: Σ_{n odd} 8/(n²π²) exp(−α (nπ/L)² t).
+        let k = alpha * std::f64::consts::PI.powi(2) * 190.0 / (l * l);
+        (0..100_000)
+            .map(|j| {
+                let n = (2 * j + 1) as f64;
+                8.0 / (n * n * std::f64::consts::PI.powi(2)) * (-k * n * n).exp()
+            })
+            .sum()
+    };
+    let exact_gain =
+        m.density * m.heat_capacity * lx * ly * 1000.0 * (1.0 - mean_factor(lx) * mean_factor(ly));
+    let vs_exact = (gained - exact_gain) / exact_gain;
+    report.check(
+        "3. isothermal walls: energy gained vs heat through walls",
+        format!("relative mismatch {balance:.2e}"),
+        "1e-10",
+        balance < 1e-10,
+    );
+    report.check(
+        "3. isothermal walls: energy gained vs exact",
+        format!(
+            "{gained:.5e} J/m vs {exact_gain:.5e} J/m ({:+.3} %)",
+            100.0 * vs_exact
+        ),
+        "1 %",
+        vs_exact.abs() < 0.01,
+    );
+    writeln!(
+        report.body,
+        "## 3. Energy\n\nAdiabatic plate (`cases/adiabatic-plate.toml`: κ = 0 ghosts, a hot square in a cold plate, \
+         {steps} steps of 1 s, temperature spread {spread:.2} °C at the end): largest relative drift of Σ m c T {worst:.2e}.\n\n\
+         ![drift](energy-drift.png)\n\n\
+         Plate with walls at 1000 °C, 190 s: energy gained {gained:.6e} J/m, heat through the walls {:.6e} J/m (mismatch {balance:.2e}); \
+         the exact gain ρ c A (T_w − T_0)(1 − S̄_x S̄_y) is {exact_gain:.6e} J/m ({:+.3} %).\n",
+        sim.wall_heat,
+        100.0 * vs_exact
+    )?;
+    Ok(())
+}
+
+/// Temperatures averaged over each lattice column: (x, T) along the bar.
+fn column_profile(sim: &Simulation<2>) -> Vec<(f64, f64)> {
+    let mut columns: std::collections::BTreeMap<i64, (f64, f64, usize)> = Default::default();
+    for i in 0..sim.scene.material_count {
+        let x = sim.scene.particles.position[i].x;
+        let key = (x / sim.scene.spacing).floor() as i64;
+        let e = columns.entry(key).or_insert((x, 0.0, 0));
+        e.1 += sim.temperature()[i];
+        e.2 += 1;
+    }
+    columns
+        .values()
+        .map(|&(x, t, n)| (x, t / n as f64))
+        .collect()
+}
+
+/// Least-squares line through points, evaluated at `at`.
+fn line_fit_at(points: &[(f64, f64)], at: f64) -> f64 {
+    let n = points.len() as f64;
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (mx, my) = (sx / n, sy / n);
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| {
+        (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
+    });
+    my + sxy / sxx * (at - mx)
+}
+
+/// Item 4: two materials, harmonic vs arithmetic mean.
+fn two_materials(report: &mut Report) -> Result<()> {
+    println!("4. two-material bar");
+    let mut table = String::from(
+        "| mean | form | interface T (°C) | error (% of ΔT) | largest particle error (% of ΔT) | change over the last 200 s (°C) |\n|---|---|---|---|---|---|\n",
+    );
+    let mut series = Vec::new();
+    let (t_left, t_right, x_i) = (100.0, 0.0, 0.05);
+    let bar = exact::TwoMaterialBar {
+        x_left: 0.0,
+        x_interface: x_i,
+        x_right: 0.1,
+        kappa_left: 100.0,
+        kappa_right: 1.0,
+        t_left,
+        t_right,
+    };
+    let exact_interface = bar.interface_temperature();
+    for (mean, form) in [
+        ("harmonic", "nform"),
+        ("harmonic", "standard"),
+        ("arithmetic", "nform"),
+    ] {
+        let case = load(
+            "two-material-bar.toml",
+            &set(&[
+                ("conduction.conductivity_mean", mean.into()),
+                ("conduction.form", form.into()),
+            ]),
+        )?;
+        let scene = build_scene::<2>(&case, "bar")?;
+        let mut sim = Simulation::new(scene);
+        let end = sim.scene.end_time;
+        sim.scene.end_time = end - 200.0;
+        sim.run(u64::MAX, |_| {});
+        let before = sim.temperature().to_vec();
+        sim.scene.end_time = end;
+        sim.run(u64::MAX, |_| {});
+        anyhow::ensure!(sim.status.is_completed());
+        let change = (0..sim.scene.material_count)
+            .map(|i| (sim.temperature()[i] - before[i]).abs())
+            .fold(0.0, f64::max);
+        let profile = column_profile(&sim);
+        // The interface temperature from the insulator's straight profile, away from the
+        // interface and the wall by one kernel support.
+        let support = sim.kernel.support_radius();
+        let far: Vec<(f64, f64)> = profile
+            .iter()
+            .copied()
+            .filter(|p| p.0 > x_i + support && p.0 < 0.1 - support)
+            .collect();
+        let interface = line_fit_at(&far, x_i);
+        let error_pct = 100.0 * (interface - exact_interface) / (t_left - t_right);
+        let worst = profile
+            .iter()
+            .map(|&(x, t)| (t - bar.temperature(x)).abs())
+            .fold(0.0, f64::max);
+        writeln!(
+            table,
+            "| {mean} | {form} | {interface:.4} | {error_pct:+.3} | {:.3} | {change:.2e} |",
+            100.0 * worst / (t_left - t_right)
+        )?;
+        if mean == "harmonic" && form == "nform" {
+            report.check(
+                &format!("4. two-material interface temperature, harmonic mean, {form}"),
+                format!(
+                    "{interface:.3} °C vs exact {exact_interface:.3} °C ({error_pct:+.3} % of ΔT)"
+                ),
+                "1 % of ΔT",
+                error_pct.abs() < 1.0,
+            );
+        }
+        series.push(Series {
+            label: format!("SPH, {mean} mean, {form}"),
+            points: profile,
+            dashed: false,
+        });
+    }
+    let exact_points: Vec<(f64, f64)> = (0..=200)
+        .map(|k| k as f64 * 0.1 / 200.0)
+        .map(|x| (x, bar.temperature(x)))
+        .collect();
+    series.push(Series {
+        label: "exact".into(),
+        points: exact_points,
+        dashed: true,
+    });
+    plot::line_chart(
+        &report.dir.join("two-material-bar.png"),
+        "Steady bar: κ = 100 | κ = 1 W/(m °C)",
+        "x (m)",
+        "T (°C)",
+        &series,
+        false,
+        false,
+    )?;
+    writeln!(
+        report.body,
+        "## 4. Two materials (eq. 5)\n\n`cases/two-material-bar.toml`: κ = 100 and 1 W/(m °C) in series, ends at 100 °C and 0 °C, 600 s \
+         (steady: see the last column). The exact interface temperature is {exact_interface:.4} °C. \
+         The SPH interface temperature is the insulator's straight profile (particles more than one support from the interface and the wall, \
+         column averages, least squares) extended to the interface.\n\n{table}\n\
+         The standard form (eq. 7) takes ρ_i = Σ_j m_j W_ij, which near the interface mixes the two materials' masses (here 100× apart): an insulator particle beside the conductor sees a density up to about 50× its own, so its pair coefficients m_i m_j/(ρ_i ρ_j) shrink and the interface acts as a thermal resistance. The NForm's 1/(n_i n_j) depends on particle positions only, which is the paper's reason for it. The arithmetic mean (eq. 4) over-conducts across the interface instead.\n\n![bar](two-material-bar.png)\n"
+    )?;
+    Ok(())
+}
+
+/// Item 5: a cube in 3D against its triple series.
+fn cube(report: &mut Report) -> Result<()> {
+    println!("5. cube in 3D");
+    let case = load("cube-conduction.toml", &[])?;
+    let (sim, seconds) = run::<3>(&case)?;
+    let mut rows = String::from(
+        "| probe | position (m) | SPH (°C) | exact (°C) | error (% of range) |\n|---|---|---|---|---|\n",
+    );
+    for r in sim.probe_readings() {
+        let (v, e) = (r.value.unwrap(), r.reference.unwrap());
+        let pct = 100.0 * (v - e) / 1000.0;
+        writeln!(
+            rows,
+            "| {} | {:?} | {v:.3} | {e:.3} | {pct:+.3} |",
+            r.name, r.position
+        )?;
+        report.check(
+            &format!("5. cube probe `{}`", r.name),
+            format!("{v:.2} °C vs exact {e:.2} °C ({pct:+.3} % of range)"),
+            "1 % of the range",
+            pct.abs() < 1.0,
+        );
+    }
+    writeln!(
+        report.body,
+        "## 5. 3D from the same code\n\n`cases/cube-conduction.toml`: 0.1 m steel cube, faces at 1000 °C, 60 s, 5 mm spacing \
+         ({} particles, {} steps, {seconds:.2} s). RMS error over the cube {:.3} °C.\n\n{rows}",
+        sim.scene.material_count,
+        sim.step_count,
+        sim.rms_error().unwrap()
+    )?;
+    Ok(())
+}
