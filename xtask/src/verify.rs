@@ -117,6 +117,12 @@ fn plate_forms(report: &mut Report) -> Result<()> {
     let (b, _) = run::<2>(&standard)?;
     let (va, exact_value) = probe(&a, 0);
     let (vb, _) = probe(&b, 0);
+    let held = load(
+        "plate-conduction.toml",
+        &set(&[("walls.ghost_temperature", "held".into())]),
+    )?;
+    let (c, _) = run::<2>(&held)?;
+    let (vc, _) = probe(&c, 0);
     let n = a.scene.material_count;
     let max_rel = (0..n)
         .map(|i| {
@@ -180,7 +186,8 @@ fn plate_forms(report: &mut Report) -> Result<()> {
          0.6 m × 0.4 m steel plate, edges at 1000 °C, probe (0.4, 0.3) m at 190 s, 5 mm spacing ({n} plate particles), \
          quintic spline, h = 1.5 dx. The exact value is {exact_value:.4} °C (the paper quotes 186.5 °C as benchmark; its SPH gave 183.52 °C).\n\n\
          | form | probe (°C) | error (°C) | RMS error over the plate (°C) |\n|---|---|---|---|\n\
-         | NForm (eq. 6) | {va:.4} | {:+.4} | {:.4} |\n| standard (eq. 7) | {vb:.4} | {:+.4} | {:.4} |\n\n\
+         | NForm (eq. 6) | {va:.4} | {:+.4} | {:.4} |\n| standard (eq. 7) | {vb:.4} | {:+.4} | {:.4} |\n\
+         | NForm, ghosts held at T_wall instead of mirrored | {vc:.4} | {:+.4} | {:.4} |\n\n\
          Largest relative difference between the two forms' particle temperatures: {max_rel:.2e} (masses equal).\n\n\
          Wall time of the NForm run: {seconds:.3} s for {} steps on {threads} thread(s), {rate:.3e} particle-steps/s.\n\n\
          ![temperature](plate-temperature.png)\n![error](plate-error.png)\n",
@@ -188,6 +195,8 @@ fn plate_forms(report: &mut Report) -> Result<()> {
         a.rms_error().unwrap(),
         vb - exact_value,
         b.rms_error().unwrap(),
+        vc - exact_value,
+        c.rms_error().unwrap(),
         a.step_count,
     )?;
     Ok(())

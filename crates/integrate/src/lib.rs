@@ -44,8 +44,11 @@ impl Limiter {
 /// Every time-step limit of a scene, s.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct TimeStepLimits {
-    /// Diffusion limit C min_i h² ρ_i c_i / κ_i (Cleary & Monaghan 1999 use C = 0.15 with
-    /// the cubic spline; notes/physics.md: 0.1-0.15 common). Infinite with no conduction.
+    /// Diffusion limit C min_i h² ρ_i c_i / κ_i: the viscous-diffusion limit of Morris,
+    /// Fox & Zhu (1997), Δt ≤ 0.125 h²/ν, with ν replaced by the thermal diffusivity
+    /// κ/(ρ c); the default C = 0.1 sits below it (0.1-0.15 are common in the
+    /// literature). Infinite with no conduction. `cargo xtask verify` reports the
+    /// guaranteed-stable C of each kernel, measured from the Gershgorin bound.
     pub diffusion: Real,
     /// Guaranteed-stable forward-Euler step of the assembled operator (Gershgorin).
     pub stability: Real,
@@ -199,7 +202,7 @@ impl<const D: usize> Simulation<D> {
         let stability = operator.gershgorin_time_step(heat_capacity_mass, |j| {
             (j >= first_ghost).then(|| match scene.ghost_thermal[j - first_ghost] {
                 GhostThermal::Fixed { .. } => Some(scene.ghost_image[j - first_ghost]),
-                GhostThermal::Adiabatic => None,
+                GhostThermal::Held { .. } | GhostThermal::Adiabatic => None,
             })?
         });
         let (chosen, limiter) = match scene.fixed_dt {
@@ -285,6 +288,7 @@ impl<const D: usize> Simulation<D> {
                 GhostThermal::Fixed { wall_temperature } => {
                     2.0 * wall_temperature - p.temperature[image]
                 }
+                GhostThermal::Held { wall_temperature } => wall_temperature,
                 GhostThermal::Adiabatic => p.temperature[image],
             };
         }

@@ -136,11 +136,25 @@ pub struct Face {
     pub temperature: Option<Real>,
 }
 
+/// How fixed-temperature ghosts carry the wall temperature.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum GhostTemperature {
+    /// T_g = 2 T_wall − T_image: the wall value sits on the edge to second order.
+    #[default]
+    Mirrored,
+    /// T_g = T_wall: a first-order boundary, kept to show the difference.
+    Held,
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Walls {
     /// Ghost layers; default: enough to cover one kernel support.
     pub layers: Option<usize>,
+    /// Mirrored (default) or held ghost temperatures on fixed-temperature faces.
+    #[serde(default)]
+    pub ghost_temperature: GhostTemperature,
     pub x_min: Option<Face>,
     pub x_max: Option<Face>,
     pub y_min: Option<Face>,

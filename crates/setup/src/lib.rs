@@ -14,7 +14,7 @@
 
 pub mod case;
 
-pub use case::{Case, ReferenceSolution, Thermal};
+pub use case::{Case, GhostTemperature, ReferenceSolution, Thermal};
 use sph_core::{
     ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Vector,
 };
@@ -61,6 +61,8 @@ impl CaseError {
 pub enum GhostThermal {
     /// T_g = 2 T_wall − T_image each step (second order; mirrored ghosts).
     Fixed { wall_temperature: Real },
+    /// T_g = T_wall throughout (`walls.ghost_temperature = "held"`): first order, for comparison.
+    Held { wall_temperature: Real },
     /// κ_g = 0, so the harmonic mean (eq. 5) cuts the flux.
     Adiabatic,
 }
@@ -277,8 +279,10 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         let thermal = if fixed.is_empty() {
             GhostThermal::Adiabatic
         } else {
-            GhostThermal::Fixed {
-                wall_temperature: fixed.iter().sum::<Real>() / fixed.len() as Real,
+            let wall_temperature = fixed.iter().sum::<Real>() / fixed.len() as Real;
+            match case.walls.ghost_temperature {
+                GhostTemperature::Mirrored => GhostThermal::Fixed { wall_temperature },
+                GhostTemperature::Held => GhostThermal::Held { wall_temperature },
             }
         };
         let (temperature, conductivity) = match thermal {
@@ -286,6 +290,9 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
                 2.0 * wall_temperature - particles.temperature[image],
                 particles.thermal_conductivity[image],
             ),
+            GhostThermal::Held { wall_temperature } => {
+                (wall_temperature, particles.thermal_conductivity[image])
+            }
             GhostThermal::Adiabatic => (particles.temperature[image], 0.0),
         };
         particles.push(
