@@ -48,3 +48,33 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).expect("temp dir is writable");
     dir
 }
+
+/// Runs `sph-cli run CASE --set ...` with a summary file; returns the outcome and the
+/// parsed summary (`Null` if none was written).
+pub fn run_case_with_summary(
+    case: &str,
+    overrides: &[&str],
+    extra: &[&str],
+) -> (Outcome, serde_json::Value) {
+    let dir = scratch_dir(&format!(
+        "summary-{}",
+        SUMMARY_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ));
+    let summary = dir.join("summary.json");
+    let case = repo_root().join("cases").join(case);
+    let mut args = vec!["run".to_string(), case.display().to_string()];
+    for o in overrides {
+        args.extend(["--set".to_string(), o.to_string()]);
+    }
+    args.extend(["--summary".to_string(), summary.display().to_string()]);
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let outcome = sph_cli(&argv);
+    let json = std::fs::read_to_string(&summary)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    (outcome, json)
+}
+
+static SUMMARY_COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);

@@ -1,6 +1,6 @@
 //! The paper's plate end to end: summary JSON, accuracy, determinism, energy.
 
-use sph_end_to_end::{repo_root, scratch_dir, sph_cli};
+use sph_end_to_end::{repo_root, run_case_with_summary};
 use sph_integrate::Simulation;
 use sph_setup::{Case, build_scene};
 
@@ -13,25 +13,13 @@ fn plate(overrides: &[&str]) -> Simulation<2> {
 
 #[test]
 fn run_writes_the_summary_with_probe_against_exact() {
-    let dir = scratch_dir("plate");
-    let summary = dir.join("summary.json");
-    let case = repo_root().join("cases/plate-conduction.toml");
-    let o = sph_cli(&[
-        "run",
-        case.to_str().unwrap(),
-        "--summary",
-        summary.to_str().unwrap(),
-        "--threads",
-        "2",
-    ]);
+    let (o, json) = run_case_with_summary("plate-conduction.toml", &[], &["--threads", "2"]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(
         o.stdout.contains("particle-steps/s") && o.stdout.contains("exact 182.1"),
         "{}",
         o.stdout
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     for key in [
         "case",
         "dimension",
@@ -64,22 +52,12 @@ fn run_writes_the_summary_with_probe_against_exact() {
 
 #[test]
 fn a_case_without_reference_reports_null() {
-    let dir = scratch_dir("noref");
-    let summary = dir.join("s.json");
-    let case = repo_root().join("cases/plate-conduction.toml");
-    let o = sph_cli(&[
-        "run",
-        case.to_str().unwrap(),
-        "--set",
-        "reference.solution=none",
-        "--set",
-        "resolution.spacing=0.02",
-        "--summary",
-        summary.to_str().unwrap(),
-    ]);
+    let (o, json) = run_case_with_summary(
+        "plate-conduction.toml",
+        &["reference.solution=none", "resolution.spacing=0.02"],
+        &[],
+    );
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert!(json["probes"][0]["reference"].is_null() && json["probes"][0]["error"].is_null());
     assert!(json["probes"][0]["value"].is_f64());
 }
@@ -135,29 +113,21 @@ fn heat_gained_equals_heat_through_the_walls() {
 
 #[test]
 fn a_too_large_fixed_step_stops_with_a_clear_status() {
-    let dir = scratch_dir("unstable");
-    let summary = dir.join("s.json");
-    let case = repo_root().join("cases/plate-conduction.toml");
-    let o = sph_cli(&[
-        "run",
-        case.to_str().unwrap(),
-        "--set",
-        "resolution.spacing=0.02",
-        "--set",
-        "time.dt=40.0",
-        "--set",
-        "time.end=100000.0",
-        "--summary",
-        summary.to_str().unwrap(),
-    ]);
+    let (o, json) = run_case_with_summary(
+        "plate-conduction.toml",
+        &[
+            "resolution.spacing=0.02",
+            "time.dt=40.0",
+            "time.end=100000.0",
+        ],
+        &[],
+    );
     assert_eq!(o.code, 1, "{}", o.stdout);
     assert!(
         o.stdout.contains("non-finite") && o.stdout.contains("fixed"),
         "{}",
         o.stdout
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert_eq!(json["failure"]["status"], "non_finite");
     assert!(json["failure"]["step"].as_u64().unwrap() > 0);
 }
