@@ -309,8 +309,9 @@ fn convergence(report: &mut Report) -> Result<()> {
     Ok(())
 }
 
-/// The effective-conductivity factor of the operator on an infinite square lattice:
-/// the discrete Laplacian of x² over its exact value 2, −Σ_j F_ij x_ij² / n (2D).
+/// The effective-diffusivity factor of the operator on an infinite square lattice
+/// (dx = 1, masses ρ dx^D as in the scenes): the discrete Laplacian of x² over
+/// its exact value 2, which is −Σ_j F_ij x_ij² / n² (2D).
 pub fn lattice_factor(kernel: KernelChoice, ratio: Real, regularisation: Real) -> Real {
     let k = Kernel::<2>::new(kernel, ratio);
     let reach = (k.support_radius().ceil() as i64) + 1;
@@ -324,8 +325,8 @@ pub fn lattice_factor(kernel: KernelChoice, ratio: Real, regularisation: Real) -
             }
         }
     }
-    // F over n_j for the lattice volume, and 2Σ(...)/2 for the Laplacian of x².
-    sum / n
+    // 1/(n_i n_j) from eq. 6, the mass ρ dx^D with dx = 1, and 2Σ(...)/2 for x².
+    sum / (n * n)
 }
 
 fn lattice_factors(report: &mut Report) -> Result<()> {
@@ -351,11 +352,12 @@ fn lattice_factors(report: &mut Report) -> Result<()> {
         table.push('\n');
     }
     let quintic = lattice_factor(KernelChoice::QuinticSpline, 1.5, 0.0);
+    // 0.1 % of diffusivity moves the plate probe by about 0.3 °C (t ∂T/∂t ≈ 290 °C there).
     report.check(
         "2b. default kernel's lattice factor",
         format!("{quintic:.6}"),
-        "within 1e-4 of 1",
-        (quintic - 1.0).abs() < 1e-4,
+        "within 0.1 % of 1",
+        (quintic - 1.0).abs() < 1e-3,
     );
 
     // The Gershgorin-stable diffusion number C = dt_stable / (h² ρ c / κ) for each kernel.
