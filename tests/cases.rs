@@ -10,11 +10,7 @@ fn every_shipped_case_passes_check() {
         let path = case.to_str().unwrap();
         let o = sph_cli(&["check", path]);
         assert_eq!(o.code, 0, "{path}: {}", o.stderr);
-        assert!(
-            o.stdout.contains("is valid") && o.stdout.contains("chosen dt"),
-            "{}",
-            o.stdout
-        );
+        assert!(o.stdout.contains("is valid") && o.stdout.contains("chosen dt"), "{}", o.stdout);
     }
 }
 
@@ -22,24 +18,11 @@ fn every_shipped_case_passes_check() {
 fn bad_input_exits_2_naming_file_and_key() {
     let o = sph_cli(&["check", "cases/does-not-exist.toml"]);
     assert_eq!(o.code, 2);
-    assert!(
-        o.stderr.contains("does-not-exist.toml") && o.stderr.contains("cannot read"),
-        "{}",
-        o.stderr
-    );
+    assert!(o.stderr.contains("does-not-exist.toml") && o.stderr.contains("cannot read"), "{}", o.stderr);
     let plate = sph_end_to_end::repo_root().join("cases/plate-conduction.toml");
-    let o = sph_cli(&[
-        "run",
-        plate.to_str().unwrap(),
-        "--set",
-        "resolution.spacing=-1",
-    ]);
+    let o = sph_cli(&["run", plate.to_str().unwrap(), "--set", "resolution.spacing=-1"]);
     assert_eq!(o.code, 2);
-    assert!(
-        o.stderr.contains("plate-conduction.toml") && o.stderr.contains("resolution.spacing"),
-        "{}",
-        o.stderr
-    );
+    assert!(o.stderr.contains("plate-conduction.toml") && o.stderr.contains("resolution.spacing"), "{}", o.stderr);
     let o = sph_cli(&["run"]);
     assert_eq!(o.code, 2, "usage errors exit 2");
 }
@@ -61,8 +44,8 @@ fn mutate(text: &str, rng: &mut fastrand_lite::Rng) -> String {
         2 | 3 => {
             // Replace a number with a hostile value.
             const VALUES: [&str; 14] = [
-                "0", "-1", "0.0", "-0.005", "1e300", "-1e-300", "nan", "inf", "-inf", "1e-9",
-                "\"x\"", "true", "[]", "[1.0]",
+                "0", "-1", "0.0", "-0.005", "1e300", "-1e-300", "nan", "inf", "-inf", "1e-9", "\"x\"", "true", "[]",
+                "[1.0]",
             ];
             let numeric: Vec<usize> = (0..lines.len())
                 .filter(|&i| lines[i].contains('=') && lines[i].chars().any(|c| c.is_ascii_digit()))
@@ -81,17 +64,8 @@ fn mutate(text: &str, rng: &mut fastrand_lite::Rng) -> String {
             let i = pick(rng, lines.len());
             lines.insert(
                 i,
-                [
-                    "[[material]]",
-                    "bogus = 1",
-                    "[walls]",
-                    "x_min = 3",
-                    "[[probe]]",
-                    "=",
-                    "[",
-                    "\"\"\"",
-                ][pick(rng, 8)]
-                .into(),
+                ["[[material]]", "bogus = 1", "[walls]", "x_min = 3", "[[probe]]", "=", "[", "\"\"\""][pick(rng, 8)]
+                    .into(),
             );
         }
         6 => {
@@ -137,10 +111,7 @@ mod fastrand_lite {
 fn mutated_cases_never_panic() {
     let dir = scratch_dir("fuzz");
     let mut rng = fastrand_lite::Rng::new(2026);
-    let originals: Vec<String> = shipped_cases()
-        .iter()
-        .map(|p| std::fs::read_to_string(p).unwrap())
-        .collect();
+    let originals: Vec<String> = shipped_cases().iter().map(|p| std::fs::read_to_string(p).unwrap()).collect();
     let (mut accepted, mut refused) = (0, 0);
     for round in 0..400 {
         let mut text = originals[round % originals.len()].clone();
@@ -151,19 +122,13 @@ fn mutated_cases_never_panic() {
         std::fs::write(&file, &text).unwrap();
         let path = file.to_str().unwrap();
         // Keep accepted mutants small so the test stays quick.
-        let result = std::panic::catch_unwind(|| {
-            sph_cli(&["check", path, "--set", "resolution.max_particles=200000"])
-        });
+        let result = std::panic::catch_unwind(|| sph_cli(&["check", path, "--set", "resolution.max_particles=200000"]));
         let o = result.unwrap_or_else(|_| panic!("sph-cli check panicked on this case:\n{text}"));
         match o.code {
             0 => accepted += 1,
             2 => {
                 refused += 1;
-                assert!(
-                    o.stderr.contains(path),
-                    "an error must name the file: {}",
-                    o.stderr
-                );
+                assert!(o.stderr.contains(path), "an error must name the file: {}", o.stderr);
             }
             code => panic!("unexpected exit code {code} for\n{text}\n{}", o.stderr),
         }

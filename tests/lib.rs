@@ -4,10 +4,7 @@ use std::path::PathBuf;
 
 /// The repository root (this crate lives in `tests/`).
 pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ has a parent")
-        .to_path_buf()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
 }
 
 /// Every shipped case file.
@@ -34,11 +31,7 @@ pub fn sph_cli(args: &[&str]) -> Outcome {
     let mut err = Vec::new();
     let argv = std::iter::once("sph-cli").chain(args.iter().copied());
     let code = sph_cli::execute(argv, &mut out, &mut err);
-    Outcome {
-        code,
-        stdout: String::from_utf8_lossy(&out).into(),
-        stderr: String::from_utf8_lossy(&err).into(),
-    }
+    Outcome { code, stdout: String::from_utf8_lossy(&out).into(), stderr: String::from_utf8_lossy(&err).into() }
 }
 
 /// A fresh scratch directory under the system temp dir.
@@ -51,15 +44,8 @@ pub fn scratch_dir(name: &str) -> PathBuf {
 
 /// Runs `sph-cli run CASE --set ...` with a summary file; returns the outcome and the
 /// parsed summary (`Null` if none was written).
-pub fn run_case_with_summary(
-    case: &str,
-    overrides: &[&str],
-    extra: &[&str],
-) -> (Outcome, serde_json::Value) {
-    let dir = scratch_dir(&format!(
-        "summary-{}",
-        SUMMARY_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-    ));
+pub fn run_case_with_summary(case: &str, overrides: &[&str], extra: &[&str]) -> (Outcome, serde_json::Value) {
+    let dir = scratch_dir(&format!("summary-{}", SUMMARY_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed)));
     let summary = dir.join("summary.json");
     let case = repo_root().join("cases").join(case);
     let mut args = vec!["run".to_string(), case.display().to_string()];

@@ -15,22 +15,8 @@ fn plate(overrides: &[&str]) -> Simulation<2> {
 fn run_writes_the_summary_with_probe_against_exact() {
     let (o, json) = run_case_with_summary("plate-conduction.toml", &[], &["--threads", "2"]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    assert!(
-        o.stdout.contains("particle-steps/s") && o.stdout.contains("exact 182.1"),
-        "{}",
-        o.stdout
-    );
-    for key in [
-        "case",
-        "dimension",
-        "particles",
-        "steps",
-        "end_time",
-        "wall_seconds",
-        "threads",
-        "status",
-        "probes",
-    ] {
+    assert!(o.stdout.contains("particle-steps/s") && o.stdout.contains("exact 182.1"), "{}", o.stdout);
+    for key in ["case", "dimension", "particles", "steps", "end_time", "wall_seconds", "threads", "status", "probes"] {
         assert!(json.get(key).is_some(), "summary lacks {key}");
     }
     assert_eq!(json["status"], "completed");
@@ -42,21 +28,15 @@ fn run_writes_the_summary_with_probe_against_exact() {
         assert!(probe.get(key).is_some(), "probe lacks {key}");
     }
     let reference = probe["reference"].as_f64().unwrap();
-    assert!(
-        (reference - 182.13).abs() < 0.005,
-        "exact value {reference}"
-    );
+    assert!((reference - 182.13).abs() < 0.005, "exact value {reference}");
     // The verification target: within 0.5 °C of the exact value at 5 mm.
     assert!(probe["error"].as_f64().unwrap().abs() < 0.5, "{probe}");
 }
 
 #[test]
 fn a_case_without_reference_reports_null() {
-    let (o, json) = run_case_with_summary(
-        "plate-conduction.toml",
-        &["reference.solution=none", "resolution.spacing=0.02"],
-        &[],
-    );
+    let (o, json) =
+        run_case_with_summary("plate-conduction.toml", &["reference.solution=none", "resolution.spacing=0.02"], &[]);
     assert_eq!(o.code, 0, "{}", o.stderr);
     assert!(json["probes"][0]["reference"].is_null() && json["probes"][0]["error"].is_null());
     assert!(json["probes"][0]["value"].is_f64());
@@ -65,10 +45,7 @@ fn a_case_without_reference_reports_null() {
 #[test]
 fn bitwise_identical_on_one_and_two_threads() {
     let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut sim = plate(&["resolution.spacing=0.01"]);
             sim.run(1000, |_| {});
@@ -90,10 +67,7 @@ fn nform_and_standard_agree_with_equal_masses() {
     let n = a.scene.material_count;
     for i in 0..n {
         let (x, y) = (a.temperature()[i], b.temperature()[i]);
-        assert!(
-            (x - y).abs() <= 1e-9 * x.abs().max(1.0),
-            "particle {i}: {x} vs {y}"
-        );
+        assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "particle {i}: {x} vs {y}");
     }
 }
 
@@ -104,30 +78,18 @@ fn heat_gained_equals_heat_through_the_walls() {
     sim.run(1000, |_| {});
     let gained = sim.thermal_energy() - e0;
     assert!(gained > 0.0);
-    assert!(
-        (gained - sim.wall_heat).abs() < 1e-10 * gained,
-        "{gained} vs {}",
-        sim.wall_heat
-    );
+    assert!((gained - sim.wall_heat).abs() < 1e-10 * gained, "{gained} vs {}", sim.wall_heat);
 }
 
 #[test]
 fn a_too_large_fixed_step_stops_with_a_clear_status() {
     let (o, json) = run_case_with_summary(
         "plate-conduction.toml",
-        &[
-            "resolution.spacing=0.02",
-            "time.dt=40.0",
-            "time.end=100000.0",
-        ],
+        &["resolution.spacing=0.02", "time.dt=40.0", "time.end=100000.0"],
         &[],
     );
     assert_eq!(o.code, 1, "{}", o.stdout);
-    assert!(
-        o.stdout.contains("non-finite") && o.stdout.contains("fixed"),
-        "{}",
-        o.stdout
-    );
+    assert!(o.stdout.contains("non-finite") && o.stdout.contains("fixed"), "{}", o.stdout);
     assert_eq!(json["failure"]["status"], "non_finite");
     assert!(json["failure"]["step"].as_u64().unwrap() > 0);
 }

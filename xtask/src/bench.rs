@@ -14,11 +14,7 @@ use sph_setup::{Case, build_scene};
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
 pub fn bench(dir: &Path) -> Result<()> {
@@ -32,9 +28,7 @@ pub fn bench(dir: &Path) -> Result<()> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     for spacing in [0.005, 0.0025] {
         for threads in [1, cores.min(2)] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()?;
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
             let case = Case::load(&path, &[format!("resolution.spacing={spacing}")])?;
             let repeats = if spacing < 0.004 { 3 } else { 9 };
             let (mut setups, mut runs) = (Vec::new(), Vec::new());
@@ -47,8 +41,7 @@ pub fn bench(dir: &Path) -> Result<()> {
                     let t1 = Instant::now();
                     sim.run(u64::MAX, |_| {});
                     runs.push(t1.elapsed().as_secs_f64());
-                    (particles, steps, pairs) =
-                        (sim.scene.material_count, sim.step_count, sim.pair_count());
+                    (particles, steps, pairs) = (sim.scene.material_count, sim.step_count, sim.pair_count());
                     Ok(())
                 })?;
             }

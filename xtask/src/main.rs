@@ -24,10 +24,7 @@ fn main() {
 }
 
 fn workspace_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask/ has a parent")
-        .to_path_buf()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask/ has a parent").to_path_buf()
 }
 
 fn real_main() -> Result<i32> {
@@ -47,9 +44,7 @@ fn real_main() -> Result<i32> {
         }
     }
     if let Some(n) = threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()?;
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
     }
     match task {
         "verify" => {
@@ -77,11 +72,7 @@ fn real_main() -> Result<i32> {
             text.push_str(&report.body);
             let path = dir.join("report.md");
             std::fs::write(&path, text)?;
-            println!(
-                "report: {} ({} checks, {failed} failed)",
-                path.display(),
-                report.checks.len()
-            );
+            println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
             Ok(if failed == 0 { 0 } else { 1 })
         }
         "bench" => {

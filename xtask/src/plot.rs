@@ -41,10 +41,7 @@ pub fn line_chart(
     log_x: bool,
     log_y: bool,
 ) -> Result<()> {
-    let all: Vec<(f64, f64)> = series
-        .iter()
-        .flat_map(|s| s.points.iter().copied())
-        .collect();
+    let all: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.iter().copied()).collect();
     let (mut x0, mut x1) = bounds(all.iter().map(|p| p.0));
     let (mut y0, mut y1) = bounds(all.iter().map(|p| p.1));
     if log_x {
@@ -69,12 +66,7 @@ pub fn line_chart(
                 .x_label_area_size(50)
                 .y_label_area_size(80)
                 .build_cartesian_2d($xr, $yr)?;
-            chart
-                .configure_mesh()
-                .x_desc(x_label)
-                .y_desc(y_label)
-                .label_style(("sans-serif", 15))
-                .draw()?;
+            chart.configure_mesh().x_desc(x_label).y_desc(y_label).label_style(("sans-serif", 15)).draw()?;
             for (i, s) in series.iter().enumerate() {
                 let color = palette(i);
                 let style = color.stroke_width(2);
@@ -88,8 +80,7 @@ pub fn line_chart(
                         .draw_series(LineSeries::new(s.points.iter().copied(), style))?
                         .label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
-                    chart
-                        .draw_series(s.points.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+                    chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
                 }
             }
             chart
@@ -107,29 +98,18 @@ pub fn line_chart(
         (true, false) => draw!((x0..x1).log_scale(), y0..y1),
         (false, true) => draw!(x0..x1, (y0..y1).log_scale()),
     }
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 
 fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        })
+    values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
 }
 
 /// A perceptually ordered colour map (anchors of matplotlib's "inferno").
 pub fn colour_map(t: f64) -> RGBColor {
-    const ANCHORS: [(u8, u8, u8); 6] = [
-        (0, 0, 4),
-        (66, 10, 104),
-        (147, 38, 103),
-        (221, 81, 58),
-        (252, 165, 10),
-        (252, 255, 164),
-    ];
+    const ANCHORS: [(u8, u8, u8); 6] =
+        [(0, 0, 4), (66, 10, 104), (147, 38, 103), (221, 81, 58), (252, 165, 10), (252, 255, 164)];
     let t = t.clamp(0.0, 1.0) * (ANCHORS.len() - 1) as f64;
     let i = (t.floor() as usize).min(ANCHORS.len() - 2);
     let f = t - i as f64;
@@ -161,18 +141,9 @@ pub fn field_picture(
         .x_label_area_size(45)
         .y_label_area_size(60)
         .build_cartesian_2d(x0 - half..x1 + half, y0 - half..y1 + half)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style(("sans-serif", 14))
-        .draw()?;
+    chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").label_style(("sans-serif", 14)).draw()?;
     chart.draw_series(positions.iter().zip(values).map(|(&(x, y), &v)| {
-        Rectangle::new(
-            [(x - half, y - half), (x + half, y + half)],
-            colour_map((v - v0) / span).filled(),
-        )
+        Rectangle::new([(x - half, y - half), (x + half, y + half)], colour_map((v - v0) / span).filled())
     }))?;
     let mut scale = ChartBuilder::on(&bar)
         .margin_top(50)
@@ -180,23 +151,13 @@ pub fn field_picture(
         .margin_right(10)
         .y_label_area_size(90)
         .build_cartesian_2d(0.0..1.0, v0..v1.max(v0 + 1e-300))?;
-    scale
-        .configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc(unit)
-        .label_style(("sans-serif", 14))
-        .draw()?;
+    scale.configure_mesh().disable_mesh().disable_x_axis().y_desc(unit).label_style(("sans-serif", 14)).draw()?;
     let steps = 200;
     scale.draw_series((0..steps).map(|k| {
         let a = v0 + span * k as f64 / steps as f64;
         let b = v0 + span * (k + 1) as f64 / steps as f64;
-        Rectangle::new(
-            [(0.0, a), (1.0, b)],
-            colour_map((k as f64 + 0.5) / steps as f64).filled(),
-        )
+        Rectangle::new([(0.0, a), (1.0, b)], colour_map((k as f64 + 0.5) / steps as f64).filled())
     }))?;
-    root.present()
-        .with_context(|| format!("writing {}", path.display()))?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

@@ -29,32 +29,19 @@ pub struct Report {
 
 impl Report {
     fn check(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
-        println!(
-            "  [{}] {item}: {measured} (tolerance {tolerance})",
-            if pass { "pass" } else { "FAIL" }
-        );
-        self.checks.push(Check {
-            item: item.into(),
-            measured,
-            tolerance: tolerance.into(),
-            pass,
-        });
+        println!("  [{}] {item}: {measured} (tolerance {tolerance})", if pass { "pass" } else { "FAIL" });
+        self.checks.push(Check { item: item.into(), measured, tolerance: tolerance.into(), pass });
     }
 }
 
 /// The kernel and h/dx each kernel is studied at: the default quintic at 1.5,
 /// the cubic at 1.5 and Wendland C2 at 2.0 (shorter Wendland supports are
 /// several percent off on a lattice, see the lattice-factor table).
-pub const STUDY: [(KernelChoice, Real); 3] = [
-    (KernelChoice::CubicSpline, 1.5),
-    (KernelChoice::QuinticSpline, 1.5),
-    (KernelChoice::WendlandC2, 2.0),
-];
+pub const STUDY: [(KernelChoice, Real); 3] =
+    [(KernelChoice::CubicSpline, 1.5), (KernelChoice::QuinticSpline, 1.5), (KernelChoice::WendlandC2, 2.0)];
 
 fn case_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../cases")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases").join(name)
 }
 
 fn load(name: &str, overrides: &[String]) -> Result<Case> {
@@ -67,21 +54,13 @@ fn run<const D: usize>(case: &Case) -> Result<(Simulation<D>, f64)> {
     let start = Instant::now();
     sim.run(u64::MAX, |_| {});
     let seconds = start.elapsed().as_secs_f64();
-    anyhow::ensure!(
-        sim.status.is_completed(),
-        "{}: {}",
-        case.case.name,
-        sim.status.describe()
-    );
+    anyhow::ensure!(sim.status.is_completed(), "{}: {}", case.case.name, sim.status.describe());
     Ok((sim, seconds))
 }
 
 fn probe(sim: &Simulation<2>, k: usize) -> (f64, f64) {
     let r = &sim.probe_readings()[k];
-    (
-        r.value.expect("probe inside"),
-        r.reference.expect("case has a reference"),
-    )
+    (r.value.expect("probe inside"), r.reference.expect("case has a reference"))
 }
 
 fn set(pairs: &[(&str, String)]) -> Vec<String> {
@@ -91,11 +70,7 @@ fn set(pairs: &[(&str, String)]) -> Vec<String> {
 pub fn verify(dir: &Path) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     plot::register_font()?;
-    let mut report = Report {
-        dir: dir.to_path_buf(),
-        checks: Vec::new(),
-        body: String::new(),
-    };
+    let mut report = Report { dir: dir.to_path_buf(), checks: Vec::new(), body: String::new() };
     plate_forms(&mut report)?;
     convergence(&mut report)?;
     lattice_factors(&mut report)?;
@@ -109,33 +84,22 @@ pub fn verify(dir: &Path) -> Result<Report> {
 fn plate_forms(report: &mut Report) -> Result<()> {
     println!("1. plate probe, NForm and standard form, 5 mm");
     let nform = load("plate-conduction.toml", &[])?;
-    let standard = load(
-        "plate-conduction.toml",
-        &set(&[("conduction.form", "standard".into())]),
-    )?;
+    let standard = load("plate-conduction.toml", &set(&[("conduction.form", "standard".into())]))?;
     let (a, seconds) = run::<2>(&nform)?;
     let (b, _) = run::<2>(&standard)?;
     let (va, exact_value) = probe(&a, 0);
     let (vb, _) = probe(&b, 0);
-    let held = load(
-        "plate-conduction.toml",
-        &set(&[("walls.ghost_temperature", "held".into())]),
-    )?;
+    let held = load("plate-conduction.toml", &set(&[("walls.ghost_temperature", "held".into())]))?;
     let (c, _) = run::<2>(&held)?;
     let (vc, _) = probe(&c, 0);
     let n = a.scene.material_count;
     let max_rel = (0..n)
-        .map(|i| {
-            ((a.temperature()[i] - b.temperature()[i]) / a.temperature()[i].abs().max(1.0)).abs()
-        })
+        .map(|i| ((a.temperature()[i] - b.temperature()[i]) / a.temperature()[i].abs().max(1.0)).abs())
         .fold(0.0, f64::max);
     let rate = n as f64 * a.step_count as f64 / seconds;
     report.check(
         "1. plate probe, NForm (eq. 6)",
-        format!(
-            "{va:.3} °C vs exact {exact_value:.3} °C (error {:+.3})",
-            va - exact_value
-        ),
+        format!("{va:.3} °C vs exact {exact_value:.3} °C (error {:+.3})", va - exact_value),
         "0.5 °C",
         (va - exact_value).abs() < 0.5,
     );
@@ -152,17 +116,9 @@ fn plate_forms(report: &mut Report) -> Result<()> {
         max_rel < 1e-9,
     );
 
-    let positions: Vec<(f64, f64)> = a.scene.particles.position[..n]
-        .iter()
-        .map(|p| (p.x, p.y))
-        .collect();
-    let error: Vec<f64> = (0..n)
-        .map(|i| {
-            a.temperature()[i]
-                - a.reference_temperature(&a.scene.particles.position[i])
-                    .unwrap()
-        })
-        .collect();
+    let positions: Vec<(f64, f64)> = a.scene.particles.position[..n].iter().map(|p| (p.x, p.y)).collect();
+    let error: Vec<f64> =
+        (0..n).map(|i| a.temperature()[i] - a.reference_temperature(&a.scene.particles.position[i]).unwrap()).collect();
     plot::field_picture(
         &report.dir.join("plate-temperature.png"),
         "Plate at 190 s, NForm, 5 mm: temperature",
@@ -224,12 +180,9 @@ fn convergence(report: &mut Report) -> Result<()> {
             let (sim, seconds) = run::<2>(&case)?;
             let (v, r) = probe(&sim, 0);
             let rms = sim.rms_error().unwrap();
-            let order =
-                |prev: Option<&(f64, f64, f64)>, now: f64, pick: fn(&(f64, f64, f64)) -> f64| {
-                    prev.map_or("".to_string(), |p| {
-                        format!("{:.2}", (pick(p) / now).ln() / 2f64.ln())
-                    })
-                };
+            let order = |prev: Option<&(f64, f64, f64)>, now: f64, pick: fn(&(f64, f64, f64)) -> f64| {
+                prev.map_or("".to_string(), |p| format!("{:.2}", (pick(p) / now).ln() / 2f64.ln()))
+            };
             let probe_order = order(rows.last(), (v - r).abs(), |p| p.1);
             let rms_order = order(rows.last(), rms, |p| p.2);
             writeln!(
@@ -260,19 +213,12 @@ fn convergence(report: &mut Report) -> Result<()> {
             points: rows.iter().map(|r| (r.0 * 1000.0, r.1)).collect(),
             dashed: false,
         });
-        rms_series.push(Series {
-            label,
-            points: rows.iter().map(|r| (r.0 * 1000.0, r.2)).collect(),
-            dashed: false,
-        });
+        rms_series.push(Series { label, points: rows.iter().map(|r| (r.0 * 1000.0, r.2)).collect(), dashed: false });
     }
     let slope = |series: &mut Vec<Series>, anchor: f64| {
         series.push(Series {
             label: "second order".into(),
-            points: spacings
-                .iter()
-                .map(|&dx| (dx * 1000.0, anchor * (dx / 0.02).powi(2)))
-                .collect(),
+            points: spacings.iter().map(|&dx| (dx * 1000.0, anchor * (dx / 0.02).powi(2))).collect(),
             dashed: true,
         })
     };
@@ -342,12 +288,7 @@ fn lattice_factors(report: &mut Report) -> Result<()> {
     for kernel in KernelChoice::ALL {
         write!(table, "| {} |", kernel.name())?;
         for r in ratios {
-            write!(
-                table,
-                " {:.5} ({:.5}) |",
-                lattice_factor(kernel, r, 0.0),
-                lattice_factor(kernel, r, 0.01)
-            )?;
+            write!(table, " {:.5} ({:.5}) |", lattice_factor(kernel, r, 0.0), lattice_factor(kernel, r, 0.01))?;
         }
         table.push('\n');
     }
@@ -361,8 +302,7 @@ fn lattice_factors(report: &mut Report) -> Result<()> {
     );
 
     // The Gershgorin-stable diffusion number C = dt_stable / (h² ρ c / κ) for each kernel.
-    let mut stable =
-        String::from("| kernel | h/dx | guaranteed-stable C (Gershgorin) |\n|---|---|---|\n");
+    let mut stable = String::from("| kernel | h/dx | guaranteed-stable C (Gershgorin) |\n|---|---|---|\n");
     for (kernel, ratio) in STUDY {
         let case = load(
             "plate-conduction.toml",
@@ -406,8 +346,7 @@ fn energy(report: &mut Report) -> Result<()> {
     let steps = sim.step_count;
     let spread = {
         let t = &sim.temperature()[..sim.scene.material_count];
-        t.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            - t.iter().copied().fold(f64::INFINITY, f64::min)
+        t.iter().copied().fold(f64::NEG_INFINITY, f64::max) - t.iter().copied().fold(f64::INFINITY, f64::min)
     };
     report.check(
         "3. adiabatic walls: thermal energy over 10,000 steps",
@@ -420,11 +359,7 @@ fn energy(report: &mut Report) -> Result<()> {
         "Adiabatic plate: |E(t) − E(0)| / E(0)",
         "step",
         "relative drift",
-        &[Series {
-            label: "thermal energy".into(),
-            points: drift,
-            dashed: false,
-        }],
+        &[Series { label: "thermal energy".into(), points: drift, dashed: false }],
         false,
         true,
     )?;
@@ -448,8 +383,7 @@ fn energy(report: &mut Report) -> Result<()> {
             })
             .sum()
     };
-    let exact_gain =
-        m.density * m.heat_capacity * lx * ly * 1000.0 * (1.0 - mean_factor(lx) * mean_factor(ly));
+    let exact_gain = m.density * m.heat_capacity * lx * ly * 1000.0 * (1.0 - mean_factor(lx) * mean_factor(ly));
     let vs_exact = (gained - exact_gain) / exact_gain;
     report.check(
         "3. isothermal walls: energy gained vs heat through walls",
@@ -459,10 +393,7 @@ fn energy(report: &mut Report) -> Result<()> {
     );
     report.check(
         "3. isothermal walls: energy gained vs exact",
-        format!(
-            "{gained:.5e} J/m vs {exact_gain:.5e} J/m ({:+.3} %)",
-            100.0 * vs_exact
-        ),
+        format!("{gained:.5e} J/m vs {exact_gain:.5e} J/m ({:+.3} %)", 100.0 * vs_exact),
         "1 %",
         vs_exact.abs() < 0.01,
     );
@@ -489,22 +420,15 @@ fn column_profile(sim: &Simulation<2>) -> Vec<(f64, f64)> {
         e.1 += sim.temperature()[i];
         e.2 += 1;
     }
-    columns
-        .values()
-        .map(|&(x, t, n)| (x, t / n as f64))
-        .collect()
+    columns.values().map(|&(x, t, n)| (x, t / n as f64)).collect()
 }
 
 /// Least-squares line through points, evaluated at `at`.
 fn line_fit_at(points: &[(f64, f64)], at: f64) -> f64 {
     let n = points.len() as f64;
-    let (sx, sy) = points
-        .iter()
-        .fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0, b + p.1));
     let (mx, my) = (sx / n, sy / n);
-    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| {
-        (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
-    });
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2)));
     my + sxy / sxx * (at - mx)
 }
 
@@ -526,17 +450,10 @@ fn two_materials(report: &mut Report) -> Result<()> {
         t_right,
     };
     let exact_interface = bar.interface_temperature();
-    for (mean, form) in [
-        ("harmonic", "nform"),
-        ("harmonic", "standard"),
-        ("arithmetic", "nform"),
-    ] {
+    for (mean, form) in [("harmonic", "nform"), ("harmonic", "standard"), ("arithmetic", "nform")] {
         let case = load(
             "two-material-bar.toml",
-            &set(&[
-                ("conduction.conductivity_mean", mean.into()),
-                ("conduction.form", form.into()),
-            ]),
+            &set(&[("conduction.conductivity_mean", mean.into()), ("conduction.form", form.into())]),
         )?;
         let scene = build_scene::<2>(&case, "bar")?;
         let mut sim = Simulation::new(scene);
@@ -547,24 +464,17 @@ fn two_materials(report: &mut Report) -> Result<()> {
         sim.scene.end_time = end;
         sim.run(u64::MAX, |_| {});
         anyhow::ensure!(sim.status.is_completed());
-        let change = (0..sim.scene.material_count)
-            .map(|i| (sim.temperature()[i] - before[i]).abs())
-            .fold(0.0, f64::max);
+        let change =
+            (0..sim.scene.material_count).map(|i| (sim.temperature()[i] - before[i]).abs()).fold(0.0, f64::max);
         let profile = column_profile(&sim);
         // The interface temperature from the insulator's straight profile, away from the
         // interface and the wall by one kernel support.
         let support = sim.kernel.support_radius();
-        let far: Vec<(f64, f64)> = profile
-            .iter()
-            .copied()
-            .filter(|p| p.0 > x_i + support && p.0 < 0.1 - support)
-            .collect();
+        let far: Vec<(f64, f64)> =
+            profile.iter().copied().filter(|p| p.0 > x_i + support && p.0 < 0.1 - support).collect();
         let interface = line_fit_at(&far, x_i);
         let error_pct = 100.0 * (interface - exact_interface) / (t_left - t_right);
-        let worst = profile
-            .iter()
-            .map(|&(x, t)| (t - bar.temperature(x)).abs())
-            .fold(0.0, f64::max);
+        let worst = profile.iter().map(|&(x, t)| (t - bar.temperature(x)).abs()).fold(0.0, f64::max);
         writeln!(
             table,
             "| {mean} | {form} | {interface:.4} | {error_pct:+.3} | {:.3} | {change:.2e} |",
@@ -573,28 +483,16 @@ fn two_materials(report: &mut Report) -> Result<()> {
         if mean == "harmonic" && form == "nform" {
             report.check(
                 &format!("4. two-material interface temperature, harmonic mean, {form}"),
-                format!(
-                    "{interface:.3} °C vs exact {exact_interface:.3} °C ({error_pct:+.3} % of ΔT)"
-                ),
+                format!("{interface:.3} °C vs exact {exact_interface:.3} °C ({error_pct:+.3} % of ΔT)"),
                 "1 % of ΔT",
                 error_pct.abs() < 1.0,
             );
         }
-        series.push(Series {
-            label: format!("SPH, {mean} mean, {form}"),
-            points: profile,
-            dashed: false,
-        });
+        series.push(Series { label: format!("SPH, {mean} mean, {form}"), points: profile, dashed: false });
     }
-    let exact_points: Vec<(f64, f64)> = (0..=200)
-        .map(|k| k as f64 * 0.1 / 200.0)
-        .map(|x| (x, bar.temperature(x)))
-        .collect();
-    series.push(Series {
-        label: "exact".into(),
-        points: exact_points,
-        dashed: true,
-    });
+    let exact_points: Vec<(f64, f64)> =
+        (0..=200).map(|k| k as f64 * 0.1 / 200.0).map(|x| (x, bar.temperature(x))).collect();
+    series.push(Series { label: "exact".into(), points: exact_points, dashed: true });
     plot::line_chart(
         &report.dir.join("two-material-bar.png"),
         "Steady bar: κ = 100 | κ = 1 W/(m °C)",
@@ -620,17 +518,12 @@ fn cube(report: &mut Report) -> Result<()> {
     println!("5. cube in 3D");
     let case = load("cube-conduction.toml", &[])?;
     let (sim, seconds) = run::<3>(&case)?;
-    let mut rows = String::from(
-        "| probe | position (m) | SPH (°C) | exact (°C) | error (% of range) |\n|---|---|---|---|---|\n",
-    );
+    let mut rows =
+        String::from("| probe | position (m) | SPH (°C) | exact (°C) | error (% of range) |\n|---|---|---|---|---|\n");
     for r in sim.probe_readings() {
         let (v, e) = (r.value.unwrap(), r.reference.unwrap());
         let pct = 100.0 * (v - e) / 1000.0;
-        writeln!(
-            rows,
-            "| {} | {:?} | {v:.3} | {e:.3} | {pct:+.3} |",
-            r.name, r.position
-        )?;
+        writeln!(rows, "| {} | {:?} | {v:.3} | {e:.3} | {pct:+.3} |", r.name, r.position)?;
         report.check(
             &format!("5. cube probe `{}`", r.name),
             format!("{v:.2} °C vs exact {e:.2} °C ({pct:+.3} % of range)"),

@@ -15,11 +15,7 @@ use sph_io::{RunSummary, write_summary};
 use sph_setup::{Case, build_scene};
 
 #[derive(Parser, Debug)]
-#[command(
-    name = "sph-cli",
-    version,
-    about = "SPH heat transfer: conduction in the particle-number-density form"
-)]
+#[command(name = "sph-cli", version, about = "SPH heat transfer: conduction in the particle-number-density form")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -65,20 +61,12 @@ where
         Err(e) => {
             let code = if e.use_stderr() { 2 } else { 0 };
             let text = e.render().to_string();
-            let _ = if code == 0 {
-                write!(out, "{text}")
-            } else {
-                write!(err, "{text}")
-            };
+            let _ = if code == 0 { write!(out, "{text}") } else { write!(err, "{text}") };
             return code;
         }
     };
     let result = match cli.command {
-        Command::Run {
-            case,
-            summary,
-            threads,
-        } => run(&case, summary.as_deref(), threads, out),
+        Command::Run { case, summary, threads } => run(&case, summary.as_deref(), threads, out),
         Command::Check { case } => check(&case, out),
     };
     match result {
@@ -120,20 +108,12 @@ fn check(args: &CaseArgs, out: &mut dyn Write) -> anyhow::Result<i32> {
     Ok(0)
 }
 
-fn report_check<const D: usize>(
-    sim: &Simulation<D>,
-    file: &str,
-    out: &mut dyn Write,
-) -> std::io::Result<()> {
+fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn Write) -> std::io::Result<()> {
     let s = &sim.scene;
     let (material, walls) = sim.counts();
     let limits = sim.time_step_limits();
     writeln!(out, "{file}: case `{}` is valid ({D}D)", s.name)?;
-    writeln!(
-        out,
-        "  particles: {material} material + {walls} wall ghosts ({} layers)",
-        s.wall_layers
-    )?;
+    writeln!(out, "  particles: {material} material + {walls} wall ghosts ({} layers)", s.wall_layers)?;
     writeln!(
         out,
         "  kernel: {} with h = {:.4e} m ({} x spacing {:.4e} m), {} neighbour pairs",
@@ -143,52 +123,22 @@ fn report_check<const D: usize>(
         s.spacing,
         sim.pair_count()
     )?;
-    writeln!(
-        out,
-        "  conduction: {:?} form, {:?} conductivity mean",
-        s.conduction_form, s.conductivity_mean
-    )?;
+    writeln!(out, "  conduction: {:?} form, {:?} conductivity mean", s.conduction_form, s.conductivity_mean)?;
     writeln!(out, "  time-step limits:")?;
-    writeln!(
-        out,
-        "    diffusion  C h² ρ c / κ (C = {}): {:.6e} s",
-        s.diffusion_number, limits.diffusion
-    )?;
-    writeln!(
-        out,
-        "    stability  Gershgorin bound of the operator: {:.6e} s",
-        limits.stability
-    )?;
+    writeln!(out, "    diffusion  C h² ρ c / κ (C = {}): {:.6e} s", s.diffusion_number, limits.diffusion)?;
+    writeln!(out, "    stability  Gershgorin bound of the operator: {:.6e} s", limits.stability)?;
     if let Some(dt) = limits.fixed {
         writeln!(out, "    fixed      time.dt: {dt:.6e} s")?;
         if dt > limits.stability {
-            writeln!(
-                out,
-                "    warning: time.dt exceeds the guaranteed-stable step; the run may blow up"
-            )?;
+            writeln!(out, "    warning: time.dt exceeds the guaranteed-stable step; the run may blow up")?;
         }
     }
-    writeln!(
-        out,
-        "  chosen dt = {:.6e} s ({})",
-        limits.chosen,
-        limits.limiter.name()
-    )?;
-    writeln!(
-        out,
-        "  end time {} s: about {} steps",
-        s.end_time,
-        sim.estimated_steps()
-    )?;
+    writeln!(out, "  chosen dt = {:.6e} s ({})", limits.chosen, limits.limiter.name())?;
+    writeln!(out, "  end time {} s: about {} steps", s.end_time, sim.estimated_steps())?;
     Ok(())
 }
 
-fn run(
-    args: &CaseArgs,
-    summary: Option<&Path>,
-    threads: Option<usize>,
-    out: &mut dyn Write,
-) -> anyhow::Result<i32> {
+fn run(args: &CaseArgs, summary: Option<&Path>, threads: Option<usize>, out: &mut dyn Write) -> anyhow::Result<i32> {
     let case = load(args)?;
     let file = args.case.display().to_string();
     let mut builder = rayon::ThreadPoolBuilder::new();
@@ -197,9 +147,7 @@ fn run(
         builder = builder.num_threads(n);
     }
     let pool = builder.build()?;
-    with_dimension!(case, &file, |scene| run_scene(
-        scene, &file, summary, &pool, out
-    ))
+    with_dimension!(case, &file, |scene| run_scene(scene, &file, summary, &pool, out))
 }
 
 fn run_scene<const D: usize>(
@@ -223,8 +171,7 @@ fn run_scene<const D: usize>(
         sim.estimated_steps()
     )?;
     let energy_initial = sim.thermal_energy();
-    let bar =
-        ProgressBar::with_draw_target(Some(sim.estimated_steps()), ProgressDrawTarget::stderr());
+    let bar = ProgressBar::with_draw_target(Some(sim.estimated_steps()), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps  t = {msg}  eta {eta}")
             .expect("static template")
@@ -266,10 +213,7 @@ fn run_scene<const D: usize>(
     }
     let rms_error = sim.rms_error();
     if let Some(rms) = rms_error {
-        writeln!(
-            out,
-            "RMS error over the material against the exact field: {rms:.4} °C"
-        )?;
+        writeln!(out, "RMS error over the material against the exact field: {rms:.4} °C")?;
     }
     if let Some(path) = summary_path {
         let summary = RunSummary {
@@ -283,11 +227,7 @@ fn run_scene<const D: usize>(
             wall_seconds,
             particle_steps_per_second: steps_per_second,
             threads,
-            status: if sim.status.is_completed() {
-                "completed".into()
-            } else {
-                sim.status.describe()
-            },
+            status: if sim.status.is_completed() { "completed".into() } else { sim.status.describe() },
             failure: (!sim.status.is_completed()).then(|| sim.status.clone()),
             time_step: limits,
             thermal_energy_initial: energy_initial,

@@ -1,10 +1,6 @@
 //! `sph-cli`: see the crate docs of `sph_cli`.
 
 fn main() {
-    let code = sph_cli::execute(
-        std::env::args_os(),
-        &mut std::io::stdout(),
-        &mut std::io::stderr(),
-    );
+    let code = sph_cli::execute(std::env::args_os(), &mut std::io::stdout(), &mut std::io::stderr());
     std::process::exit(code);
 }

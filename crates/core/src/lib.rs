@@ -36,11 +36,8 @@ pub enum KernelChoice {
 }
 
 impl KernelChoice {
-    pub const ALL: [KernelChoice; 3] = [
-        KernelChoice::CubicSpline,
-        KernelChoice::QuinticSpline,
-        KernelChoice::WendlandC2,
-    ];
+    pub const ALL: [KernelChoice; 3] =
+        [KernelChoice::CubicSpline, KernelChoice::QuinticSpline, KernelChoice::WendlandC2];
 
     /// Name as written in case files.
     pub fn name(self) -> &'static str {
@@ -134,9 +131,58 @@ impl<const D: usize> Particles<D> {
     /// Total thermal energy Σ m_i c_i T_i over material particles, in J (2D: J/m),
     /// relative to 0 °C.
     pub fn thermal_energy(&self, material_count: usize) -> Real {
-        (0..material_count)
-            .map(|i| self.mass[i] * self.heat_capacity[i] * self.temperature[i])
-            .sum()
+        (0..material_count).map(|i| self.mass[i] * self.heat_capacity[i] * self.temperature[i]).sum()
+    }
+}
+
+/// The space particles live in: which axes are periodic, over which interval.
+/// Displacements use the minimum image along periodic axes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Space<const D: usize> {
+    /// Lower end of each periodic interval, m.
+    pub min: Vector<D>,
+    /// Period along each axis, m (ignored where `periodic` is false).
+    pub length: Vector<D>,
+    pub periodic: [bool; D],
+}
+
+impl<const D: usize> Space<D> {
+    /// Open space: no periodic axis.
+    pub fn open() -> Self {
+        Space { min: Vector::<D>::zeros(), length: Vector::<D>::zeros(), periodic: [false; D] }
+    }
+
+    pub fn any_periodic(&self) -> bool {
+        self.periodic.iter().any(|&p| p)
+    }
+
+    /// x_i − x_j, by the minimum image along periodic axes.
+    #[inline]
+    pub fn delta(&self, xi: &Vector<D>, xj: &Vector<D>) -> Vector<D> {
+        let mut d = xi - xj;
+        for a in 0..D {
+            if self.periodic[a] {
+                let l = self.length[a];
+                d[a] -= l * (d[a] / l).round();
+            }
+        }
+        d
+    }
+
+    /// Maps a position back into the periodic intervals.
+    #[inline]
+    pub fn wrap(&self, x: &mut Vector<D>) {
+        for a in 0..D {
+            if self.periodic[a] {
+                let l = self.length[a];
+                let rel = x[a] - self.min[a];
+                x[a] = self.min[a] + rel - l * (rel / l).floor();
+                // Rounding can land exactly on the upper end.
+                if x[a] >= self.min[a] + l {
+                    x[a] = self.min[a];
+                }
+            }
+        }
     }
 }
 

@@ -1,18 +1,24 @@
 //! Integrate: the time loop and time-step control.
 //!
-//! For now the scenes are static conductors: particles never move, so the
-//! neighbour lists, number densities and pair coefficients are built once in
-//! [`Simulation::new`] and each step is one sparse product (no pressure,
-//! viscosity or gravity is ever computed). The step itself is explicit
-//! (forward Euler on T = U/c), followed by the mirrored-ghost wall update.
+//! Two models share one [`Simulation`]:
+//! - **static conduction** (no `[fluid]`): particles never move, so neighbour
+//!   lists, number densities and pair coefficients are built once in
+//!   [`Simulation::new`] and each step is one sparse product (forward Euler
+//!   on T = U/c) plus the mirrored-ghost wall update; no pressure, viscosity
+//!   or gravity is ever computed;
+//! - **fluid** ([`fluid`]): kick-drift-kick leapfrog with summation density,
+//!   Adami walls and conduction on the moving particles.
 //!
-//! The whole pipeline of a step is visible in [`Simulation::step`].
+//! The whole pipeline of a step is visible in [`Simulation::step`] and
+//! [`fluid::FluidModel::step`].
+
+pub mod fluid;
 
 use serde::Serialize;
 use sph_core::{ParticleKind, Real, Vector};
-use sph_neighbours::{CellList, neighbour_lists};
+use sph_neighbours::{CellList, neighbour_lists_in};
 use sph_physics::conduction::{ConductionInputs, ConductionOperator};
-use sph_physics::density::{mass_density, number_density};
+use sph_physics::density::{mass_density_in, number_density_in};
 use sph_physics::{Kernel, exact, interpolate};
 use sph_setup::{GhostThermal, Reference, Scene};
 
@@ -22,8 +28,14 @@ use sph_setup::{GhostThermal, Reference, Scene};
 pub enum Limiter {
     /// dt = C h² ρ c / κ (diffusion number C).
     Diffusion,
-    /// The Gershgorin bound of the assembled operator, which guarantees stability.
+    /// The Gershgorin bound of the assembled conduction operator (static scenes).
     Stability,
+    /// CFL: 0.25 h / (c + |v|)_max.
+    Cfl,
+    /// Viscous: 0.125 h² / ν_max.
+    Viscous,
+    /// Body force: 0.25 √(h / |a|_max).
+    Force,
     /// `time.dt` from the case.
     Fixed,
     /// The last step, shortened to land on the end time.
@@ -35,28 +47,61 @@ impl Limiter {
         match self {
             Limiter::Diffusion => "diffusion",
             Limiter::Stability => "stability",
+            Limiter::Cfl => "cfl",
+            Limiter::Viscous => "viscous",
+            Limiter::Force => "force",
             Limiter::Fixed => "fixed",
             Limiter::EndTime => "end_time",
         }
     }
 }
 
-/// Every time-step limit of a scene, s.
+/// Every time-step limit of a scene, s (infinite where a term is absent).
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct TimeStepLimits {
     /// Diffusion limit C min_i h² ρ_i c_i / κ_i: the viscous-diffusion limit of Morris,
     /// Fox & Zhu (1997), Δt ≤ 0.125 h²/ν, with ν replaced by the thermal diffusivity
     /// κ/(ρ c); the default C = 0.1 sits below it (0.1-0.15 are common in the
-    /// literature). Infinite with no conduction. `cargo xtask verify` reports the
-    /// guaranteed-stable C of each kernel, measured from the Gershgorin bound.
+    /// literature). `cargo xtask verify` reports the guaranteed-stable C of each
+    /// kernel, measured from the Gershgorin bound.
     pub diffusion: Real,
-    /// Guaranteed-stable forward-Euler step of the assembled operator (Gershgorin).
+    /// Guaranteed-stable forward-Euler step of the assembled operator (Gershgorin; static scenes).
     pub stability: Real,
+    /// 0.25 h / (c + |v|)_max (Monaghan 1992), c² = ∂p/∂ρ from the equation of state.
+    pub cfl: Real,
+    /// 0.125 h² / ν_max (Morris, Fox & Zhu 1997).
+    pub viscous: Real,
+    /// 0.25 √(h / |a|_max) (Monaghan 1992).
+    pub force: Real,
     /// `time.dt`, if the case fixes it.
     pub fixed: Option<Real>,
+    /// Safety factor applied to the smallest limit (1 for static scenes).
+    pub safety: Real,
     /// The step used.
     pub chosen: Real,
     pub limiter: Limiter,
+}
+
+impl TimeStepLimits {
+    /// Picks safety × the smallest limit (or the fixed step).
+    fn choose(mut self, end_time: Real) -> Self {
+        let candidates = [
+            (self.diffusion, Limiter::Diffusion),
+            (self.stability, Limiter::Stability),
+            (self.cfl, Limiter::Cfl),
+            (self.viscous, Limiter::Viscous),
+            (self.force, Limiter::Force),
+        ];
+        let (smallest, limiter) =
+            candidates.into_iter().fold((Real::INFINITY, Limiter::EndTime), |a, b| if b.0 < a.0 { b } else { a });
+        (self.chosen, self.limiter) = match self.fixed {
+            Some(dt) => (dt, Limiter::Fixed),
+            None if smallest.is_finite() => (self.safety * smallest, limiter),
+            // Nothing limits the step: one step covers the run.
+            None => (end_time, Limiter::EndTime),
+        };
+        self
+    }
 }
 
 /// Why a run stopped.
@@ -64,14 +109,14 @@ pub struct TimeStepLimits {
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum Status {
     Completed,
-    /// A temperature became NaN or infinite.
-    NonFinite {
-        particle: usize,
-        position: Vec<Real>,
-        time: Real,
-        step: u64,
-        limiter: Limiter,
-    },
+    /// A temperature, position or velocity became NaN or infinite.
+    NonFinite { quantity: String, particle: usize, position: Vec<Real>, time: Real, step: u64, limiter: Limiter },
+    /// A fluid particle left the domain, i.e. crossed a wall.
+    LeftDomain { particle: usize, position: Vec<Real>, face: String, time: Real, step: u64, limiter: Limiter },
+    /// Two particles came closer than [`fluid::COLLAPSE_FRACTION`] of the spacing.
+    Collapsed { particle: usize, other: usize, distance: Real, position: Vec<Real>, time: Real, step: u64, limiter: Limiter },
+    /// Stopped from outside (Ctrl-C).
+    Interrupted { time: Real, step: u64 },
 }
 
 impl Status {
@@ -83,17 +128,33 @@ impl Status {
     pub fn describe(&self) -> String {
         match self {
             Status::Completed => "completed".into(),
-            Status::NonFinite {
-                particle,
-                position,
-                time,
-                step,
-                limiter,
-            } => format!(
-                "temperature of particle {particle} at {position:?} m became non-finite at t = {time} s (step {step}, \
-                 time step limited by {}); reduce time.dt or time.diffusion_number",
+            Status::NonFinite { quantity, particle, position, time, step, limiter } => format!(
+                "{quantity} of particle {particle} at {position:?} m became non-finite at t = {time} s (step {step}, \
+                 time step limited by {}); reduce time.dt, time.safety or time.diffusion_number",
                 limiter.name()
             ),
+            Status::LeftDomain { particle, position, face, time, step, limiter } => format!(
+                "particle {particle} crossed the {face} wall to {position:?} m at t = {time} s (step {step}, \
+                 time step limited by {})",
+                limiter.name()
+            ),
+            Status::Collapsed { particle, other, distance, position, time, step, limiter } => format!(
+                "particles {particle} and {other} collapsed to {distance:.3e} m apart at {position:?} m, t = {time} s \
+                 (step {step}, time step limited by {})",
+                limiter.name()
+            ),
+            Status::Interrupted { time, step } => format!("interrupted at t = {time} s (step {step})"),
+        }
+    }
+
+    /// The word the summary's `status` field carries.
+    pub fn word(&self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::NonFinite { .. } => "non_finite",
+            Status::LeftDomain { .. } => "left_domain",
+            Status::Collapsed { .. } => "collapsed",
+            Status::Interrupted { .. } => "interrupted",
         }
     }
 }
@@ -114,19 +175,27 @@ pub struct ProbeReading {
     pub error: Option<Real>,
 }
 
-/// A conduction simulation of a static scene.
+/// The assembled operator of a scene whose particles never move.
+struct StaticConduction<const D: usize> {
+    operator: ConductionOperator,
+    cells: CellList<D>,
+    heat_rate: Vec<Real>,
+    wall_rate: Vec<Real>,
+}
+
+enum Model<const D: usize> {
+    Static(StaticConduction<D>),
+    Fluid(Box<fluid::FluidModel<D>>),
+}
+
+/// A simulation of one scene.
 pub struct Simulation<const D: usize> {
     pub scene: Scene<D>,
     pub kernel: Kernel<D>,
-    operator: ConductionOperator,
+    model: Model<D>,
     /// m_i c_i of material particles, J/°C (2D: J/(m °C)).
     heat_capacity_mass: Vec<Real>,
-    /// n_i of every particle, 1/m^D (ghosts take their image's value).
-    pub number_density: Vec<Real>,
-    cells: CellList<D>,
     limits: TimeStepLimits,
-    heat_rate: Vec<Real>,
-    wall_rate: Vec<Real>,
     /// Simulated time, s.
     pub time: Real,
     pub step_count: u64,
@@ -136,21 +205,57 @@ pub struct Simulation<const D: usize> {
 }
 
 impl<const D: usize> Simulation<D> {
-    /// Builds neighbours, densities and the conduction operator once.
-    pub fn new(scene: Scene<D>) -> Self {
+    /// Builds what the scene needs: the static conduction operator, or the fluid model.
+    pub fn new(mut scene: Scene<D>) -> Self {
         let kernel = Kernel::<D>::new(scene.kernel, scene.smoothing_length);
+        let rows = scene.material_count;
+        let model = if scene.moving() {
+            Model::Fluid(Box::new(fluid::FluidModel::new(&mut scene, &kernel)))
+        } else {
+            Model::Static(Self::assemble_static(&scene, &kernel))
+        };
+        let p = &scene.particles;
+        let heat_capacity_mass: Vec<Real> = (0..rows).map(|i| p.mass[i] * p.heat_capacity[i]).collect();
+        let mut sim = Simulation {
+            kernel,
+            model,
+            heat_capacity_mass,
+            limits: TimeStepLimits {
+                diffusion: Real::INFINITY,
+                stability: Real::INFINITY,
+                cfl: Real::INFINITY,
+                viscous: Real::INFINITY,
+                force: Real::INFINITY,
+                fixed: scene.fixed_dt,
+                safety: 1.0,
+                chosen: 0.0,
+                limiter: Limiter::EndTime,
+            },
+            time: 0.0,
+            step_count: 0,
+            wall_heat: 0.0,
+            status: Status::Completed,
+            scene,
+        };
+        sim.update_limits();
+        sim
+    }
+
+    fn assemble_static(scene: &Scene<D>, kernel: &Kernel<D>) -> StaticConduction<D> {
         let p = &scene.particles;
         let rows = scene.material_count;
-        let lists = neighbour_lists(&p.position, rows, kernel.support_radius());
+        let space = scene.space;
+        let lists = neighbour_lists_in(&p.position, rows, kernel.support_radius(), space);
         // Ghosts mirror the material, so they take the densities of their images;
         // their own sums would be truncated at the outer edge of the wall.
         let mirror = |mut own: Vec<Real>| {
-            let ghosts: Vec<Real> = scene.ghost_image.iter().map(|&k| own[k]).collect();
+            let bulk = own.iter().copied().fold(0.0, Real::max);
+            let ghosts: Vec<Real> = scene.ghost_image.iter().map(|k| k.map_or(bulk, |k| own[k])).collect();
             own.extend(ghosts);
             own
         };
-        let n = mirror(number_density(&p.position, &lists, &kernel));
-        let rho = mirror(mass_density(&p.position, &p.mass, &lists, &kernel));
+        let n = mirror(number_density_in(&p.position, &lists, kernel, &space));
+        let rho = mirror(mass_density_in(&p.position, &p.mass, &lists, kernel, &space));
         let inputs = ConductionInputs {
             positions: &p.position,
             mass: &p.mass,
@@ -160,101 +265,91 @@ impl<const D: usize> Simulation<D> {
             form: scene.conduction_form,
             mean: scene.conductivity_mean,
             regularisation: scene.regularisation,
+            space,
         };
-        let operator = ConductionOperator::assemble(&inputs, &lists, &kernel);
-        let heat_capacity_mass: Vec<Real> =
-            (0..rows).map(|i| p.mass[i] * p.heat_capacity[i]).collect();
-        let limits = Self::limits(&scene, &operator, &heat_capacity_mass);
-        let cells = CellList::build(&p.position, kernel.support_radius());
-        Simulation {
-            kernel,
-            operator,
-            heat_capacity_mass,
-            number_density: n,
-            cells,
-            limits,
+        StaticConduction {
+            operator: ConductionOperator::assemble(&inputs, &lists, kernel),
+            cells: CellList::build_in(&p.position, kernel.support_radius(), space),
             heat_rate: vec![0.0; rows],
             wall_rate: vec![0.0; rows],
-            time: 0.0,
-            step_count: 0,
-            wall_heat: 0.0,
-            status: Status::Completed,
-            scene,
         }
     }
 
-    fn limits(
-        scene: &Scene<D>,
-        operator: &ConductionOperator,
-        heat_capacity_mass: &[Real],
-    ) -> TimeStepLimits {
-        let h = scene.smoothing_length;
-        let p = &scene.particles;
-        let diffusion = (0..scene.material_count)
+    /// The diffusion limit C min_i h² ρ_i c_i / κ_i over material particles, s.
+    fn diffusion_limit(&self) -> Real {
+        let s = &self.scene;
+        let h = s.smoothing_length;
+        let p = &s.particles;
+        (0..s.material_count)
             .filter(|&i| p.thermal_conductivity[i] > 0.0)
             .map(|i| {
-                let rho = p.mass[i] / scene.spacing.powi(D as i32);
-                scene.diffusion_number * h * h * rho * p.heat_capacity[i]
-                    / p.thermal_conductivity[i]
+                let rho = s.materials[p.material[i] as usize].density;
+                s.diffusion_number * h * h * rho * p.heat_capacity[i] / p.thermal_conductivity[i]
             })
-            .fold(Real::INFINITY, Real::min);
-        let first_ghost = scene.material_count;
-        let stability = operator.gershgorin_time_step(heat_capacity_mass, |j| {
-            (j >= first_ghost).then(|| match scene.ghost_thermal[j - first_ghost] {
-                GhostThermal::Fixed { .. } => Some(scene.ghost_image[j - first_ghost]),
-                GhostThermal::Held { .. } | GhostThermal::Adiabatic => None,
-            })?
-        });
-        let (chosen, limiter) = match scene.fixed_dt {
-            Some(dt) => (dt, Limiter::Fixed),
-            None if stability < diffusion => (stability, Limiter::Stability),
-            None => (diffusion, Limiter::Diffusion),
-        };
-        // Nothing conducts: one step covers the run.
-        let (chosen, limiter) = if chosen.is_finite() {
-            (chosen, limiter)
-        } else {
-            (scene.end_time, Limiter::EndTime)
-        };
-        TimeStepLimits {
-            diffusion,
-            stability,
-            fixed: scene.fixed_dt,
-            chosen,
-            limiter,
+            .fold(Real::INFINITY, Real::min)
+    }
+
+    fn update_limits(&mut self) {
+        let mut limits = self.limits;
+        limits.diffusion = self.diffusion_limit();
+        match &self.model {
+            Model::Static(st) => {
+                let scene = &self.scene;
+                let first_ghost = scene.material_count;
+                limits.stability = st.operator.gershgorin_time_step(&self.heat_capacity_mass, |j| {
+                    (j >= first_ghost).then(|| match scene.ghost_thermal[j - first_ghost] {
+                        GhostThermal::Fixed { .. } => scene.ghost_image[j - first_ghost],
+                        GhostThermal::Held { .. } | GhostThermal::Adiabatic => None,
+                    })?
+                });
+            }
+            Model::Fluid(f) => {
+                (limits.cfl, limits.viscous, limits.force) = f.limits(&self.scene, &self.kernel);
+                limits.safety = f.safety;
+            }
         }
+        self.limits = limits.choose(self.scene.end_time);
     }
 
     pub fn time_step_limits(&self) -> TimeStepLimits {
         self.limits
     }
 
-    /// Steps needed to reach the end time.
+    /// Steps needed to reach the end time at the current step size.
     pub fn estimated_steps(&self) -> u64 {
         (self.scene.end_time / self.limits.chosen).ceil() as u64
     }
 
-    /// Neighbour pairs in the operator (self pairs excluded).
+    /// Neighbour pairs (self pairs excluded) in the current interaction lists.
     pub fn pair_count(&self) -> usize {
-        self.operator.neighbours.len()
+        match &self.model {
+            Model::Static(st) => st.operator.neighbours.len(),
+            Model::Fluid(f) => f.pair_count(),
+        }
     }
 
     pub fn temperature(&self) -> &[Real] {
         &self.scene.particles.temperature
     }
 
+    /// The fluid model's state (pressure, densities, energies), if the scene moves.
+    pub fn fluid(&self) -> Option<&fluid::FluidModel<D>> {
+        match &self.model {
+            Model::Fluid(f) => Some(f),
+            Model::Static(_) => None,
+        }
+    }
+
     /// Σ m_i c_i T_i over material particles, J (2D: J/m).
     pub fn thermal_energy(&self) -> Real {
-        self.scene
-            .particles
-            .thermal_energy(self.scene.material_count)
+        self.scene.particles.thermal_energy(self.scene.material_count)
     }
 
     pub fn finished(&self) -> bool {
         !self.status.is_completed() || self.time >= self.scene.end_time * (1.0 - 1e-12)
     }
 
-    /// One explicit step: conduction rates, temperature update, wall ghosts.
+    /// One step of the scene's model.
     pub fn step(&mut self) {
         let remaining = self.scene.end_time - self.time;
         let (dt, limiter) = if remaining < self.limits.chosen {
@@ -262,45 +357,64 @@ impl<const D: usize> Simulation<D> {
         } else {
             (self.limits.chosen, self.limits.limiter)
         };
-        let first_ghost = self.scene.material_count;
-        let temperature = &self.scene.particles.temperature;
-        // Heat rates, and the part of each that crosses a wall (for the energy balance).
-        self.operator.heat_rates(
-            temperature,
-            first_ghost,
-            &mut self.heat_rate,
-            &mut self.wall_rate,
-        );
-        let p = &mut self.scene.particles;
-        for i in 0..first_ghost {
-            p.temperature[i] += dt * self.heat_rate[i] / self.heat_capacity_mass[i];
-        }
-        // Sequential sum: the same order on any thread count.
-        self.wall_heat += dt * self.wall_rate.iter().sum::<Real>();
-        for (g, (&image, thermal)) in self
-            .scene
-            .ghost_image
-            .iter()
-            .zip(&self.scene.ghost_thermal)
-            .enumerate()
-        {
-            p.temperature[first_ghost + g] = match *thermal {
-                GhostThermal::Fixed { wall_temperature } => {
-                    2.0 * wall_temperature - p.temperature[image]
-                }
-                GhostThermal::Held { wall_temperature } => wall_temperature,
-                GhostThermal::Adiabatic => p.temperature[image],
-            };
-        }
+        let next_step = self.step_count + 1;
+        let status = match &mut self.model {
+            Model::Static(st) => {
+                Self::static_step(&mut self.scene, st, &self.heat_capacity_mass, dt, &mut self.wall_heat);
+                None
+            }
+            Model::Fluid(f) => {
+                f.step(&mut self.scene, &self.kernel, &self.heat_capacity_mass, dt, &mut self.wall_heat);
+                f.check(&self.scene, self.time + dt, next_step, limiter)
+            }
+        };
         self.time += dt;
-        self.step_count += 1;
-        if let Some(i) = (0..first_ghost).find(|&i| !p.temperature[i].is_finite()) {
+        self.step_count = next_step;
+        let p = &self.scene.particles;
+        if let Some(status) = status {
+            self.status = status;
+        } else if let Some(i) = (0..self.scene.material_count).find(|&i| !p.temperature[i].is_finite()) {
             self.status = Status::NonFinite {
+                quantity: "temperature".into(),
                 particle: i,
                 position: p.position[i].iter().copied().collect(),
                 time: self.time,
                 step: self.step_count,
                 limiter,
+            };
+        }
+        if self.scene.moving() {
+            self.update_limits();
+        }
+    }
+
+    /// Static conduction: rates, temperature update, wall ghosts.
+    fn static_step(
+        scene: &mut Scene<D>,
+        st: &mut StaticConduction<D>,
+        heat_capacity_mass: &[Real],
+        dt: Real,
+        wall_heat: &mut Real,
+    ) {
+        let first_ghost = scene.material_count;
+        // Heat rates, and the part of each that crosses a wall (for the energy balance).
+        st.operator.heat_rates(&scene.particles.temperature, first_ghost, &mut st.heat_rate, &mut st.wall_rate);
+        let p = &mut scene.particles;
+        for i in 0..first_ghost {
+            p.temperature[i] += dt * st.heat_rate[i] / heat_capacity_mass[i];
+        }
+        // Sequential sum: the same order on any thread count.
+        *wall_heat += dt * st.wall_rate.iter().sum::<Real>();
+        for (g, (&image, thermal)) in scene.ghost_image.iter().zip(&scene.ghost_thermal).enumerate() {
+            let own = p.temperature[first_ghost + g];
+            let image_temperature = image.map_or(own, |k| p.temperature[k]);
+            p.temperature[first_ghost + g] = match (*thermal, image) {
+                (GhostThermal::Fixed { wall_temperature }, Some(_)) => 2.0 * wall_temperature - image_temperature,
+                // No particle to mirror: hold the wall value.
+                (GhostThermal::Fixed { wall_temperature }, None) | (GhostThermal::Held { wall_temperature }, _) => {
+                    wall_temperature
+                }
+                (GhostThermal::Adiabatic, _) => image_temperature,
             };
         }
     }
@@ -320,13 +434,13 @@ impl<const D: usize> Simulation<D> {
     /// Temperature at a point by quadratic moving least squares, °C.
     pub fn sample_temperature(&self, point: &Vector<D>) -> Option<Real> {
         let p = &self.scene.particles;
-        interpolate::sample(
-            &p.position,
-            &p.temperature,
-            &self.cells,
-            &self.kernel,
-            point,
-        )
+        match &self.model {
+            Model::Static(st) => interpolate::sample(&p.position, &p.temperature, &st.cells, &self.kernel, point),
+            Model::Fluid(_) => {
+                let cells = CellList::build_in(&p.position, self.kernel.support_radius(), self.scene.space);
+                interpolate::sample(&p.position, &p.temperature, &cells, &self.kernel, point)
+            }
+        }
     }
 
     /// The exact temperature at a point and the current time, if the scene has one.
@@ -369,50 +483,21 @@ impl<const D: usize> Simulation<D> {
 
     /// Count of material and wall particles.
     pub fn counts(&self) -> (usize, usize) {
-        let walls = self
-            .scene
-            .particles
-            .kind
-            .iter()
-            .filter(|k| **k == ParticleKind::Wall)
-            .count();
+        let walls = self.scene.particles.kind.iter().filter(|k| **k == ParticleKind::Wall).count();
         (self.scene.material_count, walls)
     }
 }
 
 /// The exact temperature of `scene`'s reference problem at `point` and time `t`.
-pub fn reference_temperature<const D: usize>(
-    scene: &Scene<D>,
-    point: &Vector<D>,
-    t: Real,
-) -> Option<Real> {
+pub fn reference_temperature<const D: usize>(scene: &Scene<D>, point: &Vector<D>, t: Real) -> Option<Real> {
     match scene.reference {
         Reference::None => None,
-        Reference::FixedEdgeBox {
-            initial,
-            wall,
-            diffusivity,
-        } => {
+        Reference::FixedEdgeBox { initial, wall, diffusivity } => {
             let x: Vec<Real> = (0..D).map(|a| point[a] - scene.domain_min[a]).collect();
-            let lengths: Vec<Real> = (0..D)
-                .map(|a| scene.domain_max[a] - scene.domain_min[a])
-                .collect();
-            Some(exact::fixed_edge_box(
-                &x,
-                &lengths,
-                diffusivity,
-                t,
-                initial,
-                wall,
-            ))
+            let lengths: Vec<Real> = (0..D).map(|a| scene.domain_max[a] - scene.domain_min[a]).collect();
+            Some(exact::fixed_edge_box(&x, &lengths, diffusivity, t, initial, wall))
         }
-        Reference::SteadyTwoMaterialBar {
-            x_interface,
-            kappa_left,
-            kappa_right,
-            t_left,
-            t_right,
-        } => {
+        Reference::SteadyTwoMaterialBar { x_interface, kappa_left, kappa_right, t_left, t_right } => {
             let bar = exact::TwoMaterialBar {
                 x_left: scene.domain_min[0],
                 x_interface,

@@ -48,10 +48,7 @@ pub struct RunSummary {
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
     #[error("cannot write {path}: {source}")]
-    Write {
-        path: String,
-        source: std::io::Error,
-    },
+    Write { path: String, source: std::io::Error },
 }
 
 /// Writes the summary as pretty JSON. Written to a temporary file and renamed,
@@ -59,10 +56,7 @@ pub enum OutputError {
 pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<(), OutputError> {
     let text = serde_json::to_string_pretty(summary).expect("summaries always serialise");
     let tmp = path.with_extension("json.partial");
-    let wrap = |source| OutputError::Write {
-        path: path.display().to_string(),
-        source,
-    };
+    let wrap = |source| OutputError::Write { path: path.display().to_string(), source };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(wrap)?;
     }

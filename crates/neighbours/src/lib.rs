@@ -8,14 +8,17 @@
 //! under rayon without any reduction tricks.
 
 use rayon::prelude::*;
+pub use sph_core::Space;
 use sph_core::{Real, Vector};
 
 /// Particles binned by cell.
 #[derive(Clone, Debug)]
 pub struct CellList<const D: usize> {
     origin: Vector<D>,
-    cell_size: Real,
+    /// Cell edge per axis, at least the search radius.
+    cell_size: Vector<D>,
     dims: [usize; D],
+    space: Space<D>,
     /// `cell_start[c]..cell_start[c + 1]` indexes `sorted` for cell `c`.
     cell_start: Vec<usize>,
     /// Particle indices ordered by cell, then by index.
@@ -23,21 +26,21 @@ pub struct CellList<const D: usize> {
 }
 
 impl<const D: usize> CellList<D> {
-    /// Bins `positions` into cells of at least `search_radius`.
-    ///
-    /// The grid covers the particles' bounding box. Should that box be huge
-    /// compared with the radius (scattered particles), cells grow until the
-    /// grid holds at most a few cells per particle: bigger cells still find
-    /// every neighbour, they only cost more distance checks.
+    /// Bins `positions` into cells of at least `search_radius` in open space.
     pub fn build(positions: &[Vector<D>], search_radius: Real) -> Self {
-        assert!(
-            search_radius > 0.0 && search_radius.is_finite(),
-            "search radius must be positive"
-        );
-        assert!(
-            positions.len() < u32::MAX as usize,
-            "too many particles for u32 indices"
-        );
+        Self::build_in(positions, search_radius, Space::open())
+    }
+
+    /// Bins `positions` in `space`. Along a periodic axis the grid spans the
+    /// period exactly (which must hold at least 3 search radii, so the 3-cell
+    /// stencil never visits a cell twice); elsewhere it covers the particles'
+    /// bounding box. Should that box be huge compared with the radius
+    /// (scattered particles), cells grow until the grid holds at most a few
+    /// cells per particle: bigger cells still find every neighbour, they only
+    /// cost more distance checks.
+    pub fn build_in(positions: &[Vector<D>], search_radius: Real, space: Space<D>) -> Self {
+        assert!(search_radius > 0.0 && search_radius.is_finite(), "search radius must be positive");
+        assert!(positions.len() < u32::MAX as usize, "too many particles for u32 indices");
         let mut lo = Vector::<D>::repeat(Real::INFINITY);
         let mut hi = Vector::<D>::repeat(Real::NEG_INFINITY);
         for p in positions {
@@ -48,28 +51,37 @@ impl<const D: usize> CellList<D> {
             lo = Vector::<D>::zeros();
             hi = Vector::<D>::zeros();
         }
+        for a in 0..D {
+            if space.periodic[a] {
+                assert!(space.length[a] >= 3.0 * search_radius, "a period must hold three search radii");
+                lo[a] = space.min[a];
+                hi[a] = space.min[a] + space.length[a];
+            }
+        }
         let max_cells = (4 * positions.len()).max(1024) as Real;
-        let mut cell_size = search_radius;
-        let dims_for = |size: Real| -> [usize; D] {
-            std::array::from_fn(|a| (((hi[a] - lo[a]) / size).floor() as usize).saturating_add(1))
+        let layout = |scale: Real| -> ([usize; D], Vector<D>) {
+            let dims: [usize; D] = std::array::from_fn(|a| {
+                if space.periodic[a] {
+                    ((space.length[a] / (search_radius * scale)).floor() as usize).max(3)
+                } else {
+                    (((hi[a] - lo[a]) / (search_radius * scale)).floor() as usize).saturating_add(1)
+                }
+            });
+            let size = Vector::<D>::from_fn(|a, _| {
+                if space.periodic[a] { space.length[a] / dims[a] as Real } else { search_radius * scale }
+            });
+            (dims, size)
         };
-        let mut dims = dims_for(cell_size);
+        let mut scale = 1.0;
+        let (mut dims, mut cell_size) = layout(scale);
         while dims.iter().map(|&n| n as Real).product::<Real>() > max_cells {
-            cell_size *= 2.0;
-            dims = dims_for(cell_size);
+            scale *= 2.0;
+            (dims, cell_size) = layout(scale);
         }
         let cell_count: usize = dims.iter().product();
-        let mut list = CellList {
-            origin: lo,
-            cell_size,
-            dims,
-            cell_start: vec![0; cell_count + 1],
-            sorted: Vec::new(),
-        };
-        let cell_of: Vec<usize> = positions
-            .iter()
-            .map(|p| list.flat(&list.coords(p)))
-            .collect();
+        let mut list =
+            CellList { origin: lo, cell_size, dims, space, cell_start: vec![0; cell_count + 1], sorted: Vec::new() };
+        let cell_of: Vec<usize> = positions.iter().map(|p| list.flat(&list.coords(p))).collect();
         for &c in &cell_of {
             list.cell_start[c + 1] += 1;
         }
@@ -87,7 +99,7 @@ impl<const D: usize> CellList<D> {
 
     fn coords(&self, p: &Vector<D>) -> [usize; D] {
         std::array::from_fn(|a| {
-            let c = ((p[a] - self.origin[a]) / self.cell_size).floor();
+            let c = ((p[a] - self.origin[a]) / self.cell_size[a]).floor();
             (c.max(0.0) as usize).min(self.dims[a] - 1)
         })
     }
@@ -100,14 +112,19 @@ impl<const D: usize> CellList<D> {
         flat
     }
 
-    /// Cell edge length, m (at least the search radius).
+    /// Smallest cell edge, m (at least the search radius).
     pub fn cell_size(&self) -> Real {
-        self.cell_size
+        self.cell_size.min()
+    }
+
+    pub fn space(&self) -> &Space<D> {
+        &self.space
     }
 
     /// Calls `f(j, r_ij, |r_ij|)` for every particle `j` (including `i` itself when
-    /// `point` is particle i's position) with `|r_ij| < radius`, where r_ij = point − x_j.
-    /// `radius` must not exceed the search radius the list was built with.
+    /// `point` is particle i's position) with `|r_ij| < radius`, where r_ij = point − x_j
+    /// (minimum image on periodic axes). `radius` must not exceed the search radius
+    /// the list was built with.
     pub fn for_each_near(
         &self,
         positions: &[Vector<D>],
@@ -115,7 +132,7 @@ impl<const D: usize> CellList<D> {
         radius: Real,
         mut f: impl FnMut(usize, Vector<D>, Real),
     ) {
-        debug_assert!(radius <= self.cell_size * (1.0 + 1e-12));
+        debug_assert!(radius <= self.cell_size() * (1.0 + 1e-12));
         let center = self.coords(point);
         let radius2 = radius * radius;
         // Iterate the 3^D stencil in lexicographic order (fixed, thread-independent).
@@ -126,8 +143,11 @@ impl<const D: usize> CellList<D> {
             for a in 0..D {
                 let offset = (rest % 3) as isize - 1;
                 rest /= 3;
-                let v = center[a] as isize + offset;
-                if v < 0 || v >= self.dims[a] as isize {
+                let mut v = center[a] as isize + offset;
+                let n = self.dims[a] as isize;
+                if self.space.periodic[a] {
+                    v = v.rem_euclid(n);
+                } else if v < 0 || v >= n {
                     continue 'cells;
                 }
                 c[a] = v as usize;
@@ -135,7 +155,7 @@ impl<const D: usize> CellList<D> {
             let cell = self.flat(&c);
             for &j in &self.sorted[self.cell_start[cell]..self.cell_start[cell + 1]] {
                 let j = j as usize;
-                let r = point - positions[j];
+                let r = self.space.delta(point, &positions[j]);
                 let d2 = r.norm_squared();
                 if d2 < radius2 {
                     f(j, r, d2.sqrt());
@@ -165,31 +185,41 @@ impl NeighbourLists {
 
 /// Neighbour lists of particles `0..query_count` among all `positions`, within `radius`.
 /// Built in parallel; the result does not depend on the thread count.
-pub fn neighbour_lists<const D: usize>(
+pub fn neighbour_lists<const D: usize>(positions: &[Vector<D>], query_count: usize, radius: Real) -> NeighbourLists {
+    neighbour_lists_in(positions, query_count, radius, Space::open())
+}
+
+/// [`neighbour_lists`] in a space with periodic axes.
+pub fn neighbour_lists_in<const D: usize>(
     positions: &[Vector<D>],
     query_count: usize,
     radius: Real,
+    space: Space<D>,
 ) -> NeighbourLists {
-    let cells = CellList::build(positions, radius);
-    let per_particle: Vec<Vec<u32>> = (0..query_count)
-        .into_par_iter()
-        .map(|i| {
-            let mut near = Vec::with_capacity(64);
-            cells.for_each_near(positions, &positions[i], radius, |j, _, _| {
-                near.push(j as u32)
-            });
-            near.sort_unstable();
-            near
-        })
-        .collect();
-    let mut offsets = Vec::with_capacity(query_count + 1);
-    offsets.push(0);
-    let mut indices = Vec::with_capacity(per_particle.iter().map(Vec::len).sum());
-    for near in per_particle {
-        indices.extend_from_slice(&near);
-        offsets.push(indices.len());
+    CellList::build_in(positions, radius, space).lists(positions, 0..query_count, radius)
+}
+
+impl<const D: usize> CellList<D> {
+    /// Neighbour lists (self included, sorted by index) of the particles in `queries`.
+    pub fn lists(&self, positions: &[Vector<D>], queries: std::ops::Range<usize>, radius: Real) -> NeighbourLists {
+        let per_particle: Vec<Vec<u32>> = queries
+            .into_par_iter()
+            .map(|i| {
+                let mut near = Vec::with_capacity(64);
+                self.for_each_near(positions, &positions[i], radius, |j, _, _| near.push(j as u32));
+                near.sort_unstable();
+                near
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(per_particle.len() + 1);
+        offsets.push(0);
+        let mut indices = Vec::with_capacity(per_particle.iter().map(Vec::len).sum());
+        for near in per_particle {
+            indices.extend_from_slice(&near);
+            offsets.push(indices.len());
+        }
+        NeighbourLists { offsets, indices }
     }
-    NeighbourLists { offsets, indices }
 }
 
 #[cfg(test)]
@@ -197,17 +227,12 @@ mod tests {
     use super::*;
 
     fn brute_force<const D: usize>(positions: &[Vector<D>], i: usize, radius: Real) -> Vec<u32> {
-        (0..positions.len())
-            .filter(|&j| (positions[i] - positions[j]).norm() < radius)
-            .map(|j| j as u32)
-            .collect()
+        (0..positions.len()).filter(|&j| (positions[i] - positions[j]).norm() < radius).map(|j| j as u32).collect()
     }
 
     fn random_cloud<const D: usize>(n: usize, seed: u64, extent: Real) -> Vec<Vector<D>> {
         let mut rng = fastrand::Rng::with_seed(seed);
-        (0..n)
-            .map(|_| Vector::<D>::from_fn(|_, _| (rng.f64() - 0.3) * extent))
-            .collect()
+        (0..n).map(|_| Vector::<D>::from_fn(|_, _| (rng.f64() - 0.3) * extent)).collect()
     }
 
     fn check_against_brute_force<const D: usize>(seed: u64) {
@@ -215,11 +240,7 @@ mod tests {
         for radius in [0.05, 0.13, 0.4] {
             let lists = neighbour_lists(&positions, positions.len(), radius);
             for i in 0..positions.len() {
-                assert_eq!(
-                    lists.of(i),
-                    brute_force(&positions, i, radius).as_slice(),
-                    "particle {i}, radius {radius}"
-                );
+                assert_eq!(lists.of(i), brute_force(&positions, i, radius).as_slice(), "particle {i}, radius {radius}");
             }
         }
     }
@@ -248,6 +269,53 @@ mod tests {
         for i in 0..positions.len() {
             assert_eq!(lists.of(i), brute_force(&positions, i, 0.05).as_slice());
         }
+    }
+
+    /// Brute force with the minimum image.
+    fn brute_force_periodic<const D: usize>(
+        positions: &[Vector<D>],
+        i: usize,
+        radius: Real,
+        space: &Space<D>,
+    ) -> Vec<u32> {
+        (0..positions.len())
+            .filter(|&j| space.delta(&positions[i], &positions[j]).norm() < radius)
+            .map(|j| j as u32)
+            .collect()
+    }
+
+    #[test]
+    fn periodic_axes_match_brute_force_with_minimum_image() {
+        let mut rng = fastrand::Rng::with_seed(21);
+        let space = Space::<3> {
+            min: Vector::<3>::new(-0.2, 0.0, 0.1),
+            length: Vector::<3>::new(1.0, 0.7, 0.0),
+            periodic: [true, true, false],
+        };
+        let positions: Vec<Vector<3>> =
+            (0..800).map(|_| Vector::<3>::new(-0.2 + rng.f64(), 0.7 * rng.f64(), 0.1 + 0.5 * rng.f64())).collect();
+        for radius in [0.07, 0.2, 0.233] {
+            let lists = neighbour_lists_in(&positions, positions.len(), radius, space);
+            for i in 0..positions.len() {
+                assert_eq!(lists.of(i), brute_force_periodic(&positions, i, radius, &space).as_slice(), "{i} {radius}");
+            }
+        }
+    }
+
+    #[test]
+    fn wrap_maps_into_the_period_and_delta_is_antisymmetric() {
+        let space =
+            Space::<2> { min: Vector::<2>::new(0.0, 0.0), length: Vector::<2>::new(1.0, 0.0), periodic: [true, false] };
+        let mut x = Vector::<2>::new(1.25, 3.0);
+        space.wrap(&mut x);
+        assert!((x.x - 0.25).abs() < 1e-15 && x.y == 3.0);
+        let mut x = Vector::<2>::new(-0.25, 3.0);
+        space.wrap(&mut x);
+        assert!((x.x - 0.75).abs() < 1e-15);
+        let (a, b) = (Vector::<2>::new(0.05, 0.1), Vector::<2>::new(0.93, 0.4));
+        let d = space.delta(&a, &b);
+        assert!((d.x - 0.12).abs() < 1e-12 && (d.y + 0.3).abs() < 1e-12);
+        assert_eq!(d, -space.delta(&b, &a));
     }
 
     #[test]

@@ -17,7 +17,7 @@
 //! ([`ConductionOperator`]); each step is then one sparse product.
 
 use rayon::prelude::*;
-use sph_core::{ConductionForm, ConductivityMean, Real, Vector};
+use sph_core::{ConductionForm, ConductivityMean, Real, Space, Vector};
 use sph_neighbours::NeighbourLists;
 
 use crate::kernel::Kernel;
@@ -31,11 +31,7 @@ pub fn pair_conductivity(mean: ConductivityMean, kappa_i: Real, kappa_j: Real) -
     match mean {
         ConductivityMean::Harmonic => {
             let sum = kappa_i + kappa_j;
-            if sum > 0.0 {
-                4.0 * kappa_i * kappa_j / sum
-            } else {
-                0.0
-            }
+            if sum > 0.0 { 4.0 * kappa_i * kappa_j / sum } else { 0.0 }
         }
         ConductivityMean::Arithmetic => kappa_i + kappa_j,
     }
@@ -74,6 +70,8 @@ pub struct ConductionInputs<'a, const D: usize> {
     pub mean: ConductivityMean,
     /// η²/h² in the Brookshaw denominator |r|² + η² (see [`brookshaw_factor`]).
     pub regularisation: Real,
+    /// Periodic axes (minimum-image distances).
+    pub space: Space<D>,
 }
 
 /// The assembled conduction operator of a static scene (CSR rows for the
@@ -109,11 +107,7 @@ impl ConductionOperator {
                 (cols, coef)
             })
             .collect();
-        let mut op = ConductionOperator {
-            offsets: vec![0],
-            neighbours: Vec::new(),
-            coefficient: Vec::new(),
-        };
+        let mut op = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
         for (cols, coef) in rows {
             op.neighbours.extend_from_slice(&cols);
             op.coefficient.extend_from_slice(&coef);
@@ -129,20 +123,10 @@ impl ConductionOperator {
     /// Heat flowing into each row particle, W (2D: W/m): q_i = Σ_j C_ij (T_i − T_j),
     /// and the part of it that comes from columns `first_ghost..` (the walls).
     /// Gather-style: bitwise identical for any thread count.
-    pub fn heat_rates(
-        &self,
-        temperature: &[Real],
-        first_ghost: usize,
-        total: &mut [Real],
-        from_walls: &mut [Real],
-    ) {
-        total
-            .par_iter_mut()
-            .zip(from_walls.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (q, w))| {
-                (*q, *w) = self.row_flows(i, temperature, first_ghost);
-            });
+    pub fn heat_rates(&self, temperature: &[Real], first_ghost: usize, total: &mut [Real], from_walls: &mut [Real]) {
+        total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate().for_each(|(i, (q, w))| {
+            (*q, *w) = self.row_flows(i, temperature, first_ghost);
+        });
     }
 
     /// (q_i, the part of q_i from columns `first_ghost..`) for one row.
@@ -151,10 +135,7 @@ impl ConductionOperator {
         let ti = temperature[i];
         let range = self.offsets[i]..self.offsets[i + 1];
         let (mut total, mut wall) = (0.0, 0.0);
-        for (&j, &c) in self.neighbours[range.clone()]
-            .iter()
-            .zip(&self.coefficient[range])
-        {
+        for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
             let flow = c * (ti - temperature[j as usize]);
             total += flow;
             if j as usize >= first_ghost {
@@ -179,10 +160,7 @@ impl ConductionOperator {
                 let mut centre = 0.0;
                 let mut radius = 0.0;
                 let range = self.offsets[i]..self.offsets[i + 1];
-                for (&j, &c) in self.neighbours[range.clone()]
-                    .iter()
-                    .zip(&self.coefficient[range])
-                {
+                for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
                     let j = j as usize;
                     centre += c.abs();
                     // A mirrored ghost of i itself adds to the diagonal, others to the radius.
@@ -192,11 +170,7 @@ impl ConductionOperator {
                     }
                 }
                 let mc = heat_capacity_mass[i];
-                if centre + radius > 0.0 {
-                    2.0 * mc / (centre + radius)
-                } else {
-                    Real::INFINITY
-                }
+                if centre + radius > 0.0 { 2.0 * mc / (centre + radius) } else { Real::INFINITY }
             })
             .reduce(|| Real::INFINITY, Real::min)
     }
@@ -210,12 +184,8 @@ pub fn pair_coefficient<const D: usize>(
     i: usize,
     j: usize,
 ) -> Real {
-    let r = (inputs.positions[i] - inputs.positions[j]).norm();
-    let k = pair_conductivity(
-        inputs.mean,
-        inputs.thermal_conductivity[i],
-        inputs.thermal_conductivity[j],
-    );
+    let r = inputs.space.delta(&inputs.positions[i], &inputs.positions[j]).norm();
+    let k = pair_conductivity(inputs.mean, inputs.thermal_conductivity[i], inputs.thermal_conductivity[j]);
     if k == 0.0 {
         return 0.0;
     }
@@ -225,8 +195,7 @@ pub fn pair_coefficient<const D: usize>(
         ConductionForm::Nform => k * f / (inputs.number_density[i] * inputs.number_density[j]),
         // Eq. 7: Σ_j m_j/(ρ_i ρ_j) K (T_i − T_j) F, so m_i dU_i/dt carries m_i m_j/(ρ_i ρ_j).
         ConductionForm::Standard => {
-            k * f * inputs.mass[i] * inputs.mass[j]
-                / (inputs.mass_density[i] * inputs.mass_density[j])
+            k * f * inputs.mass[i] * inputs.mass[j] / (inputs.mass_density[i] * inputs.mass_density[j])
         }
     }
 }
@@ -241,39 +210,20 @@ mod tests {
     #[test]
     fn harmonic_mean_is_zero_for_adiabatic_pairs_and_never_nan() {
         assert_eq!(pair_conductivity(ConductivityMean::Harmonic, 0.0, 0.0), 0.0);
-        assert_eq!(
-            pair_conductivity(ConductivityMean::Harmonic, 0.0, 52.0),
-            0.0
-        );
-        assert_eq!(
-            pair_conductivity(ConductivityMean::Harmonic, 52.0, 52.0),
-            104.0
-        );
+        assert_eq!(pair_conductivity(ConductivityMean::Harmonic, 0.0, 52.0), 0.0);
+        assert_eq!(pair_conductivity(ConductivityMean::Harmonic, 52.0, 52.0), 104.0);
         let h = pair_conductivity(ConductivityMean::Harmonic, 1.0, 100.0);
         assert!((h - 400.0 / 101.0).abs() < 1e-12);
-        assert_eq!(
-            pair_conductivity(ConductivityMean::Arithmetic, 1.0, 100.0),
-            101.0
-        );
+        assert_eq!(pair_conductivity(ConductivityMean::Arithmetic, 1.0, 100.0), 101.0);
     }
 
     /// A disordered 3D cloud with two materials and unequal masses.
     fn cloud() -> (Vec<Vector<3>>, Vec<Real>, Vec<Real>, Vec<Real>) {
         let mut rng = fastrand::Rng::with_seed(11);
         let n = 400;
-        let positions: Vec<Vector<3>> = (0..n)
-            .map(|_| Vector::<3>::from_fn(|_, _| rng.f64()))
-            .collect();
+        let positions: Vec<Vector<3>> = (0..n).map(|_| Vector::<3>::from_fn(|_, _| rng.f64())).collect();
         let mass: Vec<Real> = (0..n).map(|_| 0.5 + rng.f64()).collect();
-        let kappa: Vec<Real> = (0..n)
-            .map(|i| {
-                if i % 3 == 0 {
-                    0.0
-                } else {
-                    1.0 + 99.0 * rng.f64()
-                }
-            })
-            .collect();
+        let kappa: Vec<Real> = (0..n).map(|i| if i % 3 == 0 { 0.0 } else { 1.0 + 99.0 * rng.f64() }).collect();
         let temperature: Vec<Real> = (0..n).map(|_| 100.0 * rng.f64()).collect();
         (positions, mass, kappa, temperature)
     }
@@ -295,6 +245,7 @@ mod tests {
                 form,
                 mean: ConductivityMean::Harmonic,
                 regularisation: 0.01,
+                space: Space::open(),
             };
             for i in 0..positions.len() {
                 for &j in lists.of(i) {
@@ -307,27 +258,16 @@ mod tests {
                     // Heat into i from j equals heat out of j into i.
                     let qij = cij * (temperature[i] - temperature[j]);
                     let qji = cji * (temperature[j] - temperature[i]);
-                    assert!(
-                        (qij + qji).abs() <= 1e-12 * qij.abs().max(1e-300),
-                        "{form:?} {i} {j}"
-                    );
+                    assert!((qij + qji).abs() <= 1e-12 * qij.abs().max(1e-300), "{form:?} {i} {j}");
                     assert!(cij <= 0.0 && cij.is_finite());
                 }
             }
             let op = ConductionOperator::assemble(&inputs, &lists, &kernel);
             let mut q = vec![0.0; positions.len()];
-            op.heat_rates(
-                &temperature,
-                usize::MAX,
-                &mut q,
-                &mut vec![0.0; positions.len()],
-            );
+            op.heat_rates(&temperature, usize::MAX, &mut q, &mut vec![0.0; positions.len()]);
             let total: Real = q.iter().sum();
             let scale: Real = q.iter().map(|v| v.abs()).sum();
-            assert!(
-                total.abs() < 1e-12 * scale,
-                "{form:?}: net heat {total} of {scale}"
-            );
+            assert!(total.abs() < 1e-12 * scale, "{form:?}: net heat {total} of {scale}");
             // Heat flows from hot to cold: the hottest particle loses heat.
             let hottest = (0..positions.len())
                 .filter(|&i| kappa[i] > 0.0)
@@ -355,21 +295,14 @@ mod tests {
                 form,
                 mean: ConductivityMean::Harmonic,
                 regularisation: 0.01,
+                space: Space::open(),
             };
             let op = ConductionOperator::assemble(&inputs, &lists, &kernel);
             let mut q = vec![0.0; positions.len()];
-            op.heat_rates(
-                &temperature,
-                usize::MAX,
-                &mut q,
-                &mut vec![0.0; positions.len()],
-            );
+            op.heat_rates(&temperature, usize::MAX, &mut q, &mut vec![0.0; positions.len()]);
             q
         };
-        let (a, b) = (
-            rates(ConductionForm::Nform),
-            rates(ConductionForm::Standard),
-        );
+        let (a, b) = (rates(ConductionForm::Nform), rates(ConductionForm::Standard));
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-9));
         }

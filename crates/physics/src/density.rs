@@ -3,18 +3,43 @@
 //! With particle-number-density SPH, ρ_i = m_i n_i.
 
 use rayon::prelude::*;
-use sph_core::{Real, Vector};
+use sph_core::{Real, Space, Vector};
 use sph_neighbours::NeighbourLists;
 
 use crate::kernel::Kernel;
 
 /// n_i = Σ_j W_ij (self included) for each query particle of `lists`, 1/m^D.
-pub fn number_density<const D: usize>(
+pub fn number_density<const D: usize>(positions: &[Vector<D>], lists: &NeighbourLists, kernel: &Kernel<D>) -> Vec<Real> {
+    number_density_in(positions, lists, kernel, &Space::open())
+}
+
+/// [`number_density`] with minimum-image distances on periodic axes.
+pub fn number_density_in<const D: usize>(
     positions: &[Vector<D>],
     lists: &NeighbourLists,
     kernel: &Kernel<D>,
+    space: &Space<D>,
 ) -> Vec<Real> {
-    weighted_sum(positions, lists, kernel, |_| 1.0)
+    weighted_sum(positions, lists, kernel, space, |_| 1.0)
+}
+
+/// The number density of an infinite lattice of spacing `dx`, Σ_k W(|k| dx), 1/m^D.
+/// Fluids take m = ρ0 / n0 so that the initial lattice sits exactly at ρ0.
+pub fn lattice_number_density<const D: usize>(kernel: &Kernel<D>, dx: Real) -> Real {
+    let reach = (kernel.support_radius() / dx).ceil() as i64;
+    let side = (2 * reach + 1) as usize;
+    let mut total = 0.0;
+    for flat in 0..side.pow(D as u32) {
+        let mut rest = flat;
+        let mut r2 = 0.0;
+        for _ in 0..D {
+            let k = (rest % side) as i64 - reach;
+            rest /= side;
+            r2 += (k as Real * dx).powi(2);
+        }
+        total += kernel.value(r2.sqrt());
+    }
+    total
 }
 
 /// ρ_i = Σ_j m_j W_ij (self included) for each query particle of `lists`, kg/m^D.
@@ -24,13 +49,25 @@ pub fn mass_density<const D: usize>(
     lists: &NeighbourLists,
     kernel: &Kernel<D>,
 ) -> Vec<Real> {
-    weighted_sum(positions, lists, kernel, |j| mass[j])
+    mass_density_in(positions, mass, lists, kernel, &Space::open())
+}
+
+/// [`mass_density`] with minimum-image distances on periodic axes.
+pub fn mass_density_in<const D: usize>(
+    positions: &[Vector<D>],
+    mass: &[Real],
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+    space: &Space<D>,
+) -> Vec<Real> {
+    weighted_sum(positions, lists, kernel, space, |j| mass[j])
 }
 
 fn weighted_sum<const D: usize>(
     positions: &[Vector<D>],
     lists: &NeighbourLists,
     kernel: &Kernel<D>,
+    space: &Space<D>,
     weight: impl Fn(usize) -> Real + Sync,
 ) -> Vec<Real> {
     (0..lists.offsets.len() - 1)
@@ -41,7 +78,7 @@ fn weighted_sum<const D: usize>(
                 .iter()
                 .map(|&j| {
                     let j = j as usize;
-                    weight(j) * kernel.value((positions[i] - positions[j]).norm())
+                    weight(j) * kernel.value(space.delta(&positions[i], &positions[j]).norm())
                 })
                 .sum()
         })
@@ -58,9 +95,8 @@ mod tests {
     #[test]
     fn lattice_number_density_is_one_over_volume() {
         let dx = 0.01;
-        let positions: Vec<Vector<2>> = (0..40)
-            .flat_map(|i| (0..40).map(move |j| Vector::<2>::new(i as Real * dx, j as Real * dx)))
-            .collect();
+        let positions: Vec<Vector<2>> =
+            (0..40).flat_map(|i| (0..40).map(move |j| Vector::<2>::new(i as Real * dx, j as Real * dx))).collect();
         for choice in KernelChoice::ALL {
             let kernel = Kernel::<2>::new(choice, 1.5 * dx);
             let lists = neighbour_lists(&positions, positions.len(), kernel.support_radius());
@@ -68,6 +104,8 @@ mod tests {
             let centre = 20 * 40 + 20;
             let rel = n[centre] * dx * dx - 1.0;
             assert!(rel.abs() < 0.01, "{choice:?}: n dx² − 1 = {rel}");
+            let n0 = lattice_number_density(&kernel, dx);
+            assert!((n0 - n[centre]).abs() < 1e-9 * n0, "{choice:?}: {n0} vs {}", n[centre]);
             let rho = mass_density(&positions, &vec![2.0; positions.len()], &lists, &kernel);
             assert!((rho[centre] - 2.0 * n[centre]).abs() < 1e-12 * rho[centre]);
         }

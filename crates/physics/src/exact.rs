@@ -48,19 +48,8 @@ pub fn slab_factor(x: Real, length: Real, alpha: Real, t: Real) -> Real {
 /// at time `t` (s) in a box of edge `lengths` (m) with diffusivity `alpha` (m²/s),
 /// initially at `initial` and with all faces held at `wall` (°C).
 /// Converged to better than 1e-6 °C for |initial − wall| ≤ 1e5 °C.
-pub fn fixed_edge_box(
-    x: &[Real],
-    lengths: &[Real],
-    alpha: Real,
-    t: Real,
-    initial: Real,
-    wall: Real,
-) -> Real {
-    let product: Real = x
-        .iter()
-        .zip(lengths)
-        .map(|(&xa, &la)| slab_factor(xa, la, alpha, t))
-        .product();
+pub fn fixed_edge_box(x: &[Real], lengths: &[Real], alpha: Real, t: Real, initial: Real, wall: Real) -> Real {
+    let product: Real = x.iter().zip(lengths).map(|(&xa, &la)| slab_factor(xa, la, alpha, t)).product();
     wall + (initial - wall) * product
 }
 
@@ -117,14 +106,9 @@ mod tests {
         let (x, y, t) = (0.21, 0.13, 150.0);
         let (dx, dt) = (1e-3, 1e-2);
         let dtdt = (f(x, y, t + dt) - f(x, y, t - dt)) / (2.0 * dt);
-        let lap = (f(x + dx, y, t) + f(x - dx, y, t) + f(x, y + dx, t) + f(x, y - dx, t)
-            - 4.0 * f(x, y, t))
-            / (dx * dx);
-        assert!(
-            (dtdt - alpha * lap).abs() < 1e-3 * dtdt.abs(),
-            "{dtdt} vs {}",
-            alpha * lap
-        );
+        let lap =
+            (f(x + dx, y, t) + f(x - dx, y, t) + f(x, y + dx, t) + f(x, y - dx, t) - 4.0 * f(x, y, t)) / (dx * dx);
+        assert!((dtdt - alpha * lap).abs() < 1e-3 * dtdt.abs(), "{dtdt} vs {}", alpha * lap);
         assert_eq!(f(0.0, 0.2, 10.0), 1000.0);
         assert_eq!(f(0.3, 0.4, 10.0), 1000.0);
         // Long after, the plate reaches the wall temperature.

@@ -78,31 +78,17 @@ mod tests {
         let dx = 0.05;
         let positions: Vec<Vector<3>> = (0..12)
             .flat_map(|i| {
-                (0..12).flat_map(move |j| {
-                    (0..12).map(move |k| Vector::<3>::new(i as Real, j as Real, k as Real) * dx)
-                })
+                (0..12).flat_map(move |j| (0..12).map(move |k| Vector::<3>::new(i as Real, j as Real, k as Real) * dx))
             })
             .collect();
         let f = |p: &Vector<3>| 3.0 + p.x - 2.0 * p.y + 5.0 * p.x * p.z + 7.0 * p.y * p.y;
         let field: Vec<Real> = positions.iter().map(f).collect();
         let kernel = Kernel::<3>::new(KernelChoice::WendlandC2, 1.5 * dx);
         let cells = CellList::build(&positions, kernel.support_radius());
-        for point in [
-            Vector::<3>::new(0.27, 0.31, 0.22),
-            Vector::<3>::new(0.301, 0.2, 0.4),
-        ] {
+        for point in [Vector::<3>::new(0.27, 0.31, 0.22), Vector::<3>::new(0.301, 0.2, 0.4)] {
             let v = sample(&positions, &field, &cells, &kernel, &point).unwrap();
             assert!((v - f(&point)).abs() < 1e-10, "{v} vs {}", f(&point));
         }
-        assert!(
-            sample(
-                &positions,
-                &field,
-                &cells,
-                &kernel,
-                &Vector::<3>::repeat(5.0)
-            )
-            .is_none()
-        );
+        assert!(sample(&positions, &field, &cells, &kernel, &Vector::<3>::repeat(5.0)).is_none());
     }
 }

@@ -21,10 +21,7 @@ pub struct Kernel<const D: usize> {
 
 impl<const D: usize> Kernel<D> {
     pub fn new(choice: KernelChoice, smoothing_length: Real) -> Self {
-        assert!(
-            D == 2 || D == 3,
-            "kernels are normalised for 2D and 3D only"
-        );
+        assert!(D == 2 || D == 3, "kernels are normalised for 2D and 3D only");
         let sigma = match (choice, D) {
             (KernelChoice::CubicSpline, 2) => 10.0 / (7.0 * PI),
             (KernelChoice::CubicSpline, _) => 1.0 / PI,
@@ -33,11 +30,7 @@ impl<const D: usize> Kernel<D> {
             (KernelChoice::WendlandC2, 2) => 7.0 / (4.0 * PI),
             (KernelChoice::WendlandC2, _) => 21.0 / (16.0 * PI),
         };
-        Kernel {
-            choice,
-            smoothing_length,
-            scale: sigma / smoothing_length.powi(D as i32),
-        }
+        Kernel { choice, smoothing_length, scale: sigma / smoothing_length.powi(D as i32) }
     }
 
     /// Radius beyond which W vanishes, m.
@@ -52,8 +45,7 @@ impl<const D: usize> Kernel<D> {
 
     /// ∂W/∂r, 1/m^(D+1); zero at r = 0 and beyond the support.
     pub fn derivative(&self, r: Real) -> Real {
-        self.scale * shape_derivative(self.choice, r / self.smoothing_length)
-            / self.smoothing_length
+        self.scale * shape_derivative(self.choice, r / self.smoothing_length) / self.smoothing_length
     }
 
     /// (∂W/∂r)/r, 1/m^(D+2), evaluated without division so it is exact at r = 0,
@@ -65,11 +57,7 @@ impl<const D: usize> Kernel<D> {
 
     /// ∇_i W_ij = ∂W/∂r · r_ij/|r_ij| with r_ij = x_i − x_j; zero for coincident points.
     pub fn gradient(&self, r_ij: &Vector<D>, r: Real) -> Vector<D> {
-        if r > 0.0 {
-            r_ij * (self.derivative(r) / r)
-        } else {
-            Vector::<D>::zeros()
-        }
+        if r > 0.0 { r_ij * (self.derivative(r) / r) } else { Vector::<D>::zeros() }
     }
 }
 
@@ -179,11 +167,7 @@ mod tests {
     fn normalisation<const D: usize>(choice: KernelChoice, h: Real) -> Real {
         let k = Kernel::<D>::new(choice, h);
         let shell = |r: Real| {
-            if D == 2 {
-                2.0 * PI * r
-            } else {
-                4.0 * PI * r * r
-            }
+            if D == 2 { 2.0 * PI * r } else { 4.0 * PI * r * r }
         };
         integrate(|r| k.value(r) * shell(r), k.support_radius(), h)
     }
@@ -208,10 +192,7 @@ mod tests {
                 let r = i as Real * k.support_radius() / 60.0;
                 let eps = 1e-6;
                 let fd = (k.value(r + eps) - k.value(r - eps)) / (2.0 * eps);
-                assert!(
-                    (fd - k.derivative(r)).abs() < 1e-7 * k.value(0.0).max(1.0),
-                    "{choice:?} r={r}"
-                );
+                assert!((fd - k.derivative(r)).abs() < 1e-7 * k.value(0.0).max(1.0), "{choice:?} r={r}");
                 assert!(k.derivative(r) <= 0.0, "kernels decrease monotonically");
             }
             assert_eq!(k.value(k.support_radius()), 0.0);

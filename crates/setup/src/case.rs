@@ -34,6 +34,8 @@ pub struct Case {
     pub probes: Vec<ProbeSpec>,
     #[serde(default)]
     pub reference: Reference,
+    /// Fluid motion; without it nothing moves (pure conduction).
+    pub fluid: Option<Fluid>,
     /// The case as resolved after `--set` overrides, as TOML text (run metadata).
     #[serde(skip)]
     pub resolved_toml: String,
@@ -57,6 +59,10 @@ pub struct Domain {
     pub min: Vec<Real>,
     /// Upper corner of the material block, m.
     pub max: Vec<Real>,
+    /// Lower corner of the part filled with particles at t = 0, m (default: `min`).
+    pub fill_min: Option<Vec<Real>>,
+    /// Upper corner of the part filled with particles at t = 0, m (default: `max`).
+    pub fill_max: Option<Vec<Real>>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -94,6 +100,9 @@ pub struct MaterialSpec {
     pub heat_capacity: Real,
     /// W/(m °C).
     pub thermal_conductivity: Real,
+    /// Dynamic viscosity μ, Pa s (fluids only; default 0).
+    #[serde(default)]
+    pub viscosity: Real,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -128,12 +137,28 @@ pub enum Thermal {
     Adiabatic,
 }
 
+/// Velocity condition of a wall on the fluid.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Slip {
+    /// Ghosts carry 2 v_wall − ṽ_fluid in the viscous term (Adami et al. 2012).
+    #[default]
+    NoSlip,
+    /// Ghosts take no part in the viscous term.
+    FreeSlip,
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Face {
     pub thermal: Thermal,
     /// Wall temperature, °C; required for `fixed_temperature`, refused otherwise.
     pub temperature: Option<Real>,
+    /// Velocity condition (fluids): `no_slip` (default) or `free_slip`.
+    #[serde(default)]
+    pub velocity: Slip,
+    /// Tangential velocity of a sliding wall (a lid), m/s (default: at rest).
+    pub wall_velocity: Option<Vec<Real>>,
 }
 
 /// How fixed-temperature ghosts carry the wall temperature.
@@ -155,6 +180,9 @@ pub struct Walls {
     /// Mirrored (default) or held ghost temperatures on fixed-temperature faces.
     #[serde(default)]
     pub ghost_temperature: GhostTemperature,
+    /// Periodic axes ("x", "y", "z"): no walls there, particles wrap around.
+    #[serde(default)]
+    pub periodic: Vec<String>,
     pub x_min: Option<Face>,
     pub x_max: Option<Face>,
     pub y_min: Option<Face>,
@@ -164,8 +192,7 @@ pub struct Walls {
 }
 
 impl Walls {
-    pub const FACE_NAMES: [&'static str; 6] =
-        ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
+    pub const FACE_NAMES: [&'static str; 6] = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
 
     /// Face by axis and side (0 = min, 1 = max).
     pub fn face(&self, axis: usize, side: usize) -> Option<&Face> {
@@ -195,11 +222,7 @@ pub struct Conduction {
 
 impl Default for Conduction {
     fn default() -> Self {
-        Conduction {
-            form: default_form(),
-            conductivity_mean: default_mean(),
-            regularisation: 0.0,
-        }
+        Conduction { form: default_form(), conductivity_mean: default_mean(), regularisation: 0.0 }
     }
 }
 fn default_form() -> ConductionForm {
@@ -207,6 +230,58 @@ fn default_form() -> ConductionForm {
 }
 fn default_mean() -> ConductivityMean {
     ConductivityMean::Harmonic
+}
+
+/// The equation of state (paper eqs. 8-9); ρ0 is each material's density.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EquationOfStateSpec {
+    /// Morris (2000), eq. 8: p = c0² (ρ − ρ0) + p_b.
+    Linear {
+        /// c0, m/s.
+        sound_speed: Real,
+        /// p_b, Pa.
+        #[serde(default)]
+        background_pressure: Real,
+    },
+    /// Monaghan (1994), eq. 9: p = ρ0 c0²/γ ((ρ/ρ0)^γ − 1) + p_b.
+    Tait {
+        sound_speed: Real,
+        #[serde(default = "default_gamma")]
+        gamma: Real,
+        #[serde(default)]
+        background_pressure: Real,
+    },
+}
+
+fn default_gamma() -> Real {
+    7.0
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    pub equation_of_state: EquationOfStateSpec,
+    /// Body acceleration (gravity, or a driving force per unit mass), m/s².
+    pub gravity: Vec<Real>,
+    /// Initial velocity of every fluid particle, m/s (default: at rest).
+    pub initial_velocity: Option<Vec<Real>>,
+    /// Free surfaces: negative pressures (the number-density deficit at a surface) are clamped to zero.
+    #[serde(default)]
+    pub free_surface: bool,
+    /// η²/h² of the viscous denominator |r|² + η² (Morris et al. 1997: 0.01).
+    #[serde(default = "default_viscous_regularisation")]
+    pub viscosity_regularisation: Real,
+    /// Add the viscous dissipation to the particles' internal energy.
+    #[serde(default = "default_true")]
+    pub viscous_heating: bool,
+}
+
+fn default_viscous_regularisation() -> Real {
+    0.01
+}
+fn default_true() -> bool {
+    true
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -217,8 +292,15 @@ pub struct Time {
     /// C in the diffusion limit dt = C h² ρ c / κ.
     #[serde(default = "default_diffusion_number")]
     pub diffusion_number: Real,
-    /// Fixed time step, s; overrides the limits (refused if above the stability bound).
+    /// Fixed time step, s; overrides the limits.
     pub dt: Option<Real>,
+    /// Safety factor multiplying the smallest limit (moving scenes).
+    #[serde(default = "default_safety")]
+    pub safety: Real,
+}
+
+fn default_safety() -> Real {
+    1.0
 }
 
 fn default_diffusion_number() -> Real {
@@ -266,14 +348,12 @@ impl Case {
     /// Parses case text; `file` names the source in errors.
     pub fn from_toml(text: &str, file: &str, overrides: &[String]) -> Result<Case, CaseError> {
         let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            CaseError::new(file, "", format!("invalid TOML: {}", e.message().trim()))
-                .with_span(text, e.span())
+            CaseError::new(file, "", format!("invalid TOML: {}", e.message().trim())).with_span(text, e.span())
         })?;
         let mut root = toml::Value::Table(table);
         for assignment in overrides {
-            apply_override(&mut root, assignment).map_err(|(key, reason)| {
-                CaseError::new(file, &key, format!("in --set {assignment}: {reason}"))
-            })?;
+            apply_override(&mut root, assignment)
+                .map_err(|(key, reason)| CaseError::new(file, &key, format!("in --set {assignment}: {reason}")))?;
         }
         let resolved_toml = toml::to_string(&root).unwrap_or_default();
         let mut case: Case = serde_path_to_error::deserialize(root).map_err(|e| {
@@ -300,20 +380,38 @@ impl Case {
     pub fn wall_layers(&self) -> usize {
         self.walls.layers.unwrap_or_else(|| {
             // Small tolerance so that a support of exactly k spacings needs k layers.
-            (self.support_radius() / self.resolution.spacing - 1e-9)
-                .ceil()
-                .max(1.0) as usize
+            (self.support_radius() / self.resolution.spacing - 1e-9).ceil().max(1.0) as usize
         })
     }
 
     /// Lattice cells per axis.
     pub fn cells_per_axis(&self) -> Vec<usize> {
         (0..self.case.dimension)
-            .map(|a| {
-                ((self.domain.max[a] - self.domain.min[a]) / self.resolution.spacing).round()
-                    as usize
-            })
+            .map(|a| ((self.domain.max[a] - self.domain.min[a]) / self.resolution.spacing).round() as usize)
             .collect()
+    }
+
+    /// The box filled with particles at t = 0.
+    pub fn fill_box(&self) -> (Vec<Real>, Vec<Real>) {
+        (
+            self.domain.fill_min.clone().unwrap_or_else(|| self.domain.min.clone()),
+            self.domain.fill_max.clone().unwrap_or_else(|| self.domain.max.clone()),
+        )
+    }
+
+    fn axis_index(&self, name: &str) -> Option<usize> {
+        ["x", "y", "z"].iter().position(|a| *a == name)
+    }
+
+    /// Which axes are periodic.
+    pub fn periodic_axes(&self) -> [bool; 3] {
+        let mut p = [false; 3];
+        for name in &self.walls.periodic {
+            if let Some(a) = self.axis_index(name) {
+                p[a] = true;
+            }
+        }
+        p
     }
 
     pub fn material_index(&self, name: &str) -> Option<usize> {
@@ -334,17 +432,11 @@ impl Case {
         check_point(file, "domain.max", &self.domain.max, d)?;
         let dx = self.resolution.spacing;
         if !(dx.is_finite() && dx > 0.0) {
-            return err(
-                "resolution.spacing",
-                format!("must be a positive length in m, got {dx}"),
-            );
+            return err("resolution.spacing", format!("must be a positive length in m, got {dx}"));
         }
         let ratio = self.resolution.smoothing_length_ratio;
         if !(ratio.is_finite() && (0.5..=4.0).contains(&ratio)) {
-            return err(
-                "resolution.smoothing_length_ratio",
-                format!("h/dx must lie in [0.5, 4], got {ratio}"),
-            );
+            return err("resolution.smoothing_length_ratio", format!("h/dx must lie in [0.5, 4], got {ratio}"));
         }
         for a in 0..d {
             let length = self.domain.max[a] - self.domain.min[a];
@@ -355,9 +447,7 @@ impl Case {
             if length < dx {
                 return err(
                     "resolution.spacing",
-                    format!(
-                        "the domain is {length} m along {axis}, smaller than the spacing {dx} m"
-                    ),
+                    format!("the domain is {length} m along {axis}, smaller than the spacing {dx} m"),
                 );
             }
             let cells = length / dx;
@@ -369,6 +459,41 @@ impl Case {
                          the lattice must end exactly on the domain edge, where the walls sit"
                     ),
                 );
+            }
+        }
+        for (key, corner) in [("domain.fill_min", &self.domain.fill_min), ("domain.fill_max", &self.domain.fill_max)] {
+            if let Some(c) = corner {
+                check_point(file, key, c, d)?;
+                for a in 0..d {
+                    let cells = (c[a] - self.domain.min[a]) / dx;
+                    if c[a] < self.domain.min[a] - 1e-12 || c[a] > self.domain.max[a] + 1e-12 {
+                        return err(key, format!("{:?} m lies outside the domain", c));
+                    }
+                    if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+                        return err(key, "must lie a whole number of spacings from domain.min".into());
+                    }
+                }
+            }
+        }
+        let (fill_min, fill_max) = self.fill_box();
+        if (0..d).any(|a| fill_max[a] - fill_min[a] < dx * (1.0 - 1e-9)) {
+            return err("domain.fill_max", "the filled box must span at least one spacing on every axis".into());
+        }
+        for name in &self.walls.periodic {
+            match self.axis_index(name) {
+                Some(a) if a < d => {
+                    if self.walls.face(a, 0).is_some() || self.walls.face(a, 1).is_some() {
+                        return err("walls.periodic", format!("axis {name} is periodic, so it takes no x_min/x_max-style faces"));
+                    }
+                    let period = self.domain.max[a] - self.domain.min[a];
+                    if period < 3.0 * self.support_radius() {
+                        return err(
+                            "walls.periodic",
+                            format!("the period along {name} ({period} m) must hold three kernel supports ({:.4e} m)", 3.0 * self.support_radius()),
+                        );
+                    }
+                }
+                _ => return err("walls.periodic", format!("`{name}` is not an axis of a {d}D case (x, y or z)")),
             }
         }
         let layers = self.wall_layers();
@@ -383,8 +508,9 @@ impl Case {
             );
         }
         let cells = self.cells_per_axis();
+        let periodic = self.periodic_axes();
         for (a, &n) in cells.iter().enumerate() {
-            if n < layers {
+            if n < layers && !periodic[a] {
                 return err(
                     "resolution.spacing",
                     format!(
@@ -395,7 +521,8 @@ impl Case {
             }
         }
         let material_count: f64 = cells.iter().map(|&n| n as f64).product();
-        let total: f64 = cells.iter().map(|&n| (n + 2 * layers) as f64).product();
+        let total: f64 =
+            cells.iter().enumerate().map(|(a, &n)| (n + if periodic[a] { 0 } else { 2 * layers }) as f64).product();
         if total > self.resolution.max_particles as f64 {
             return err(
                 "resolution.spacing",
@@ -418,56 +545,35 @@ impl Case {
                 return err(&key("name"), "must not be empty".into());
             }
             if self.materials[..k].iter().any(|o| o.name == m.name) {
-                return err(
-                    &key("name"),
-                    format!("material `{}` is defined twice", m.name),
-                );
+                return err(&key("name"), format!("material `{}` is defined twice", m.name));
             }
             if !(m.density.is_finite() && m.density > 0.0) {
-                return err(
-                    &key("density"),
-                    format!("must be positive (kg/m³), got {}", m.density),
-                );
+                return err(&key("density"), format!("must be positive (kg/m³), got {}", m.density));
             }
             if !(m.heat_capacity.is_finite() && m.heat_capacity > 0.0) {
-                return err(
-                    &key("heat_capacity"),
-                    format!("must be positive (J/(kg °C)), got {}", m.heat_capacity),
-                );
+                return err(&key("heat_capacity"), format!("must be positive (J/(kg °C)), got {}", m.heat_capacity));
             }
             if !(m.thermal_conductivity.is_finite() && m.thermal_conductivity >= 0.0) {
                 return err(
                     &key("thermal_conductivity"),
-                    format!(
-                        "must be zero or positive (W/(m °C)), got {}",
-                        m.thermal_conductivity
-                    ),
+                    format!("must be zero or positive (W/(m °C)), got {}", m.thermal_conductivity),
                 );
             }
         }
         if self.material_index(&self.initial.material).is_none() {
-            return err(
-                "initial.material",
-                format!("no [[material]] is named `{}`", self.initial.material),
-            );
+            return err("initial.material", format!("no [[material]] is named `{}`", self.initial.material));
         }
         check_temperature(file, "initial.temperature", self.initial.temperature)?;
         for (k, r) in self.regions.iter().enumerate() {
             check_point(file, &format!("region[{k}].min"), &r.min, d)?;
             check_point(file, &format!("region[{k}].max"), &r.max, d)?;
             if (0..d).any(|a| r.max[a] <= r.min[a]) {
-                return err(
-                    &format!("region[{k}].max"),
-                    "must exceed region.min on every axis".into(),
-                );
+                return err(&format!("region[{k}].max"), "must exceed region.min on every axis".into());
             }
             if let Some(name) = &r.material
                 && self.material_index(name).is_none()
             {
-                return err(
-                    &format!("region[{k}].material"),
-                    format!("no [[material]] is named `{name}`"),
-                );
+                return err(&format!("region[{k}].material"), format!("no [[material]] is named `{name}`"));
             }
             if let Some(t) = r.temperature {
                 check_temperature(file, &format!("region[{k}].temperature"), t)?;
@@ -478,19 +584,15 @@ impl Case {
             for side in 0..2 {
                 let name = Walls::FACE_NAMES[2 * axis + side];
                 let face = self.walls.face(axis, side);
-                match (axis < d, face) {
+                let periodic = self.periodic_axes()[axis];
+                match (axis < d && !periodic, face) {
                     (true, None) => {
-                        return err(
-                            &format!("walls.{name}"),
-                            "missing: every face needs a wall".into(),
-                        );
+                        return err(&format!("walls.{name}"), "missing: every face needs a wall".into());
                     }
-                    (false, Some(_)) => {
-                        return err(
-                            &format!("walls.{name}"),
-                            format!("a {d}D case has no such face"),
-                        );
+                    (false, Some(_)) if axis >= d => {
+                        return err(&format!("walls.{name}"), format!("a {d}D case has no such face"));
                     }
+                    (false, Some(_)) => {}
                     (true, Some(f)) => match (f.thermal, f.temperature) {
                         (Thermal::FixedTemperature, None) => {
                             return err(
@@ -514,28 +616,62 @@ impl Case {
             }
         }
 
+        for axis in 0..d {
+            for side in 0..2 {
+                let name = Walls::FACE_NAMES[2 * axis + side];
+                if let Some(v) = self.walls.face(axis, side).and_then(|f| f.wall_velocity.as_ref()) {
+                    let key = format!("walls.{name}.wall_velocity");
+                    check_point(file, &key, v, d)?;
+                    if v[axis] != 0.0 {
+                        return err(&key, "a wall may only slide tangentially: its normal component must be 0".into());
+                    }
+                }
+            }
+        }
+        for (k, m) in self.materials.iter().enumerate() {
+            if !(m.viscosity.is_finite() && m.viscosity >= 0.0) {
+                return err(&format!("material[{k}].viscosity"), format!("must be zero or positive (Pa s), got {}", m.viscosity));
+            }
+        }
+        if let Some(fluid) = &self.fluid {
+            check_point(file, "fluid.gravity", &fluid.gravity, d)?;
+            if let Some(v) = &fluid.initial_velocity {
+                check_point(file, "fluid.initial_velocity", v, d)?;
+            }
+            let (c0, gamma, pb) = match fluid.equation_of_state {
+                EquationOfStateSpec::Linear { sound_speed, background_pressure } => (sound_speed, 1.0, background_pressure),
+                EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => (sound_speed, gamma, background_pressure),
+            };
+            if !(c0.is_finite() && c0 > 0.0) {
+                return err("fluid.equation_of_state.sound_speed", format!("must be a positive speed in m/s, got {c0}"));
+            }
+            if !(gamma.is_finite() && gamma >= 1.0) {
+                return err("fluid.equation_of_state.gamma", format!("must be at least 1, got {gamma}"));
+            }
+            if !pb.is_finite() {
+                return err("fluid.equation_of_state.background_pressure", format!("must be finite, got {pb}"));
+            }
+            let eta = fluid.viscosity_regularisation;
+            if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
+                return err("fluid.viscosity_regularisation", format!("η²/h² must lie in [0, 1], got {eta}"));
+            }
+            if self.reference.solution != ReferenceSolution::None {
+                return err("reference.solution", "the conduction references assume particles at rest; a [fluid] case takes none".into());
+            }
+        }
+        if !(self.time.safety.is_finite() && self.time.safety > 0.0 && self.time.safety <= 1.0) {
+            return err("time.safety", format!("must lie in (0, 1], got {}", self.time.safety));
+        }
         let eta = self.conduction.regularisation;
         if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
-            return err(
-                "conduction.regularisation",
-                format!("η²/h² must lie in [0, 1], got {eta}"),
-            );
+            return err("conduction.regularisation", format!("η²/h² must lie in [0, 1], got {eta}"));
         }
         let t = &self.time;
         if !(t.end.is_finite() && t.end > 0.0) {
-            return err(
-                "time.end",
-                format!("must be a positive time in s, got {}", t.end),
-            );
+            return err("time.end", format!("must be a positive time in s, got {}", t.end));
         }
-        if !(t.diffusion_number.is_finite()
-            && t.diffusion_number > 0.0
-            && t.diffusion_number <= 1.0)
-        {
-            return err(
-                "time.diffusion_number",
-                format!("must lie in (0, 1], got {}", t.diffusion_number),
-            );
+        if !(t.diffusion_number.is_finite() && t.diffusion_number > 0.0 && t.diffusion_number <= 1.0) {
+            return err("time.diffusion_number", format!("must lie in (0, 1], got {}", t.diffusion_number));
         }
         if let Some(dt) = t.dt
             && !(dt.is_finite() && dt > 0.0)
@@ -545,19 +681,11 @@ impl Case {
 
         for (k, p) in self.probes.iter().enumerate() {
             check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
-            if (0..d)
-                .any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a])
-            {
-                return err(
-                    &format!("probe[{k}].position"),
-                    format!("{:?} m lies outside the domain", p.position),
-                );
+            if (0..d).any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a]) {
+                return err(&format!("probe[{k}].position"), format!("{:?} m lies outside the domain", p.position));
             }
             if self.probes[..k].iter().any(|o| o.name == p.name) {
-                return err(
-                    &format!("probe[{k}].name"),
-                    format!("probe `{}` is defined twice", p.name),
-                );
+                return err(&format!("probe[{k}].name"), format!("probe `{}` is defined twice", p.name));
             }
         }
         self.validate_reference(file)
@@ -574,38 +702,27 @@ impl Case {
                 let why = if self.materials.len() != 1 || !self.regions.is_empty() {
                     Some("needs one material, a uniform initial temperature and no regions")
                 } else {
-                    let temps: Vec<Option<Real>> = faces()
-                        .map(|(a, s)| self.walls.face(a, s).and_then(|f| f.temperature))
-                        .collect();
+                    let temps: Vec<Option<Real>> =
+                        faces().map(|(a, s)| self.walls.face(a, s).and_then(|f| f.temperature)).collect();
                     (temps.iter().any(|t| t.is_none()) || temps.iter().any(|t| *t != temps[0]))
                         .then_some("needs every face fixed at the same temperature")
                 };
                 match why {
-                    Some(reason) => Err(CaseError::new(
-                        file,
-                        key,
-                        format!("fixed_edge_box {reason}"),
-                    )),
+                    Some(reason) => Err(CaseError::new(file, key, format!("fixed_edge_box {reason}"))),
                     None => Ok(()),
                 }
             }
             ReferenceSolution::SteadyTwoMaterialBar => {
-                let fixed_x = (0..2).all(|s| {
-                    self.walls
-                        .face(0, s)
-                        .is_some_and(|f| f.thermal == Thermal::FixedTemperature)
-                });
-                let adiabatic_rest = faces().filter(|&(a, _)| a > 0).all(|(a, s)| {
-                    self.walls
-                        .face(a, s)
-                        .is_some_and(|f| f.thermal == Thermal::Adiabatic)
-                });
+                let fixed_x =
+                    (0..2).all(|s| self.walls.face(0, s).is_some_and(|f| f.thermal == Thermal::FixedTemperature));
+                let adiabatic_rest = faces()
+                    .filter(|&(a, _)| a > 0)
+                    .all(|(a, s)| self.walls.face(a, s).is_some_and(|f| f.thermal == Thermal::Adiabatic));
                 if !(fixed_x && adiabatic_rest) {
                     return Err(CaseError::new(
                         file,
                         key,
-                        "steady_two_material_bar needs fixed x faces and adiabatic other faces"
-                            .into(),
+                        "steady_two_material_bar needs fixed x faces and adiabatic other faces".into(),
                     ));
                 }
                 if self.regions.len() != 1 || self.regions[0].material.is_none() {
@@ -616,8 +733,7 @@ impl Case {
                     ));
                 }
                 let r = &self.regions[0];
-                let spans =
-                    |a: usize| r.min[a] <= self.domain.min[a] && r.max[a] >= self.domain.max[a];
+                let spans = |a: usize| r.min[a] <= self.domain.min[a] && r.max[a] >= self.domain.max[a];
                 let starts_inside = r.min[0] > self.domain.min[0] && r.min[0] < self.domain.max[0];
                 if !(starts_inside && r.max[0] >= self.domain.max[0] && (1..d).all(spans)) {
                     return Err(CaseError::new(
@@ -645,18 +761,10 @@ impl Case {
 
 fn check_point(file: &str, key: &str, p: &[Real], d: usize) -> Result<(), CaseError> {
     if p.len() != d {
-        return Err(CaseError::new(
-            file,
-            key,
-            format!("needs {d} coordinates for a {d}D case, got {}", p.len()),
-        ));
+        return Err(CaseError::new(file, key, format!("needs {d} coordinates for a {d}D case, got {}", p.len())));
     }
     if let Some(v) = p.iter().find(|v| !v.is_finite()) {
-        return Err(CaseError::new(
-            file,
-            key,
-            format!("coordinates must be finite, got {v}"),
-        ));
+        return Err(CaseError::new(file, key, format!("coordinates must be finite, got {v}")));
     }
     Ok(())
 }
@@ -664,11 +772,7 @@ fn check_point(file: &str, key: &str, p: &[Real], d: usize) -> Result<(), CaseEr
 fn check_temperature(file: &str, key: &str, t: Real) -> Result<(), CaseError> {
     // Below absolute zero is impossible whatever the scale; °C throughout.
     if !(t.is_finite() && t >= -273.15) {
-        return Err(CaseError::new(
-            file,
-            key,
-            format!("must be a finite temperature ≥ −273.15 °C, got {t}"),
-        ));
+        return Err(CaseError::new(file, key, format!("must be a finite temperature ≥ −273.15 °C, got {t}")));
     }
     Ok(())
 }
@@ -677,9 +781,7 @@ fn check_temperature(file: &str, key: &str, t: Real) -> Result<(), CaseError> {
 /// (number, boolean, array, quoted string), or taken as a bare string.
 /// Array elements are addressed by index: `probe.0.position=[0.1, 0.2]`.
 fn apply_override(root: &mut toml::Value, assignment: &str) -> Result<(), (String, String)> {
-    let (key, raw) = assignment
-        .split_once('=')
-        .ok_or_else(|| (String::new(), "expected key=value".to_string()))?;
+    let (key, raw) = assignment.split_once('=').ok_or_else(|| (String::new(), "expected key=value".to_string()))?;
     let key = key.trim();
     let raw = raw.trim();
     if key.is_empty() || key.split('.').any(|p| p.is_empty()) {
@@ -700,23 +802,15 @@ fn apply_override(root: &mut toml::Value, assignment: &str) -> Result<(), (Strin
                     t.insert(part.to_string(), value);
                     return Ok(());
                 }
-                t.entry(part.to_string())
-                    .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
             }
             toml::Value::Array(items) => {
-                let index: usize = part.parse().map_err(|_| {
-                    (
-                        walked.clone(),
-                        "an array is indexed by a number".to_string(),
-                    )
-                })?;
+                let index: usize =
+                    part.parse().map_err(|_| (walked.clone(), "an array is indexed by a number".to_string()))?;
                 let len = items.len();
-                let slot = items.get_mut(index).ok_or_else(|| {
-                    (
-                        walked.clone(),
-                        format!("index {index} is past the {len} entries"),
-                    )
-                })?;
+                let slot = items
+                    .get_mut(index)
+                    .ok_or_else(|| (walked.clone(), format!("index {index} is past the {len} entries")))?;
                 if last {
                     *slot = value;
                     return Ok(());

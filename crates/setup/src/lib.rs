@@ -14,10 +14,8 @@
 
 pub mod case;
 
-pub use case::{Case, GhostTemperature, ReferenceSolution, Thermal};
-use sph_core::{
-    ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Vector,
-};
+pub use case::{Case, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
+use sph_core::{ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Space, Vector};
 
 /// A case-file problem: which file, which key, and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -31,11 +29,7 @@ pub struct CaseError {
 
 impl CaseError {
     pub fn new(file: &str, key: &str, reason: String) -> Self {
-        CaseError {
-            file: file.to_string(),
-            key: key.to_string(),
-            reason,
-        }
+        CaseError { file: file.to_string(), key: key.to_string(), reason }
     }
 
     /// Adds the line and column of a TOML syntax error.
@@ -44,12 +38,7 @@ impl CaseError {
             let start = span.start.min(text.len());
             let before = &text.as_bytes()[..start];
             let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-            let column = start
-                - before
-                    .iter()
-                    .rposition(|&b| b == b'\n')
-                    .map_or(0, |p| p + 1)
-                + 1;
+            let column = start - before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1) + 1;
             self.reason = format!("{} (line {line}, column {column})", self.reason);
         }
         self
@@ -104,6 +93,8 @@ pub struct Material {
     pub heat_capacity: Real,
     /// W/(m °C).
     pub thermal_conductivity: Real,
+    /// Dynamic viscosity μ, Pa s.
+    pub viscosity: Real,
 }
 
 impl Material {
@@ -113,17 +104,46 @@ impl Material {
     }
 }
 
+/// Velocity condition carried by a wall ghost (fluid scenes).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum GhostVelocity<const D: usize> {
+    /// v_g = 2 v_wall − ṽ_fluid in the viscous term; `wall_velocity` in m/s.
+    NoSlip { wall_velocity: Vector<D> },
+    /// No viscous interaction with this ghost.
+    FreeSlip,
+}
+
+/// What makes a scene move: fluid parameters resolved per material.
+#[derive(Clone, Debug)]
+pub struct FluidSpec<const D: usize> {
+    pub equation_of_state: case::EquationOfStateSpec,
+    /// Body acceleration, m/s².
+    pub gravity: Vector<D>,
+    pub free_surface: bool,
+    /// η²/h² of the viscous denominator.
+    pub viscosity_regularisation: Real,
+    pub viscous_heating: bool,
+    /// Safety factor on the time-step limits.
+    pub safety: Real,
+}
+
 /// A validated scene, ready for the neighbour search and the time loop.
 #[derive(Clone, Debug)]
 pub struct Scene<const D: usize> {
     pub name: String,
     pub particles: Particles<D>,
+    /// Velocity of every particle, m/s (zeros for static scenes).
+    pub velocity: Vec<Vector<D>>,
     /// Particles `0..material_count` are material; the rest are wall ghosts.
     pub material_count: usize,
-    /// For ghost `material_count + g`: its mirror-image material particle.
-    pub ghost_image: Vec<usize>,
+    /// For ghost `material_count + g`: its mirror-image material particle, if that cell was filled.
+    pub ghost_image: Vec<Option<usize>>,
+    /// For ghost `material_count + g`: its mirror point (reflection across the faces it lies beyond), m.
+    pub ghost_mirror: Vec<Vector<D>>,
     /// For ghost `material_count + g`: its thermal condition.
     pub ghost_thermal: Vec<GhostThermal>,
+    /// For ghost `material_count + g`: its velocity condition.
+    pub ghost_velocity: Vec<GhostVelocity<D>>,
     pub materials: Vec<Material>,
     /// Lattice spacing dx, m.
     pub spacing: Real,
@@ -137,24 +157,30 @@ pub struct Scene<const D: usize> {
     /// Domain corners, m.
     pub domain_min: Vector<D>,
     pub domain_max: Vector<D>,
+    /// Periodic axes and their periods.
+    pub space: Space<D>,
     /// End time, s.
     pub end_time: Real,
     pub diffusion_number: Real,
     pub fixed_dt: Option<Real>,
     pub probes: Vec<Probe<D>>,
-    /// Ghost layers on each face.
+    /// Ghost layers on each walled face.
     pub wall_layers: usize,
     pub reference: Reference,
     /// The case after overrides, as TOML text.
     pub resolved_case: String,
-    /// False for pure conduction: nothing moves, so neighbours and pair geometry
+    /// `None` for pure conduction: nothing moves, so neighbours and pair geometry
     /// are built once and no pressure, viscosity or gravity is computed.
-    pub moving: bool,
+    pub fluid: Option<FluidSpec<D>>,
 }
 
 impl<const D: usize> Scene<D> {
     pub fn ghost_count(&self) -> usize {
         self.particles.len() - self.material_count
+    }
+
+    pub fn moving(&self) -> bool {
+        self.fluid.is_some()
     }
 }
 
@@ -164,10 +190,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         return Err(CaseError::new(
             file,
             "case.dimension",
-            format!(
-                "the scene builder was asked for {D}D but the case is {}D",
-                case.case.dimension
-            ),
+            format!("the scene builder was asked for {D}D but the case is {}D", case.case.dimension),
         ));
     }
     let dx = case.resolution.spacing;
@@ -175,9 +198,9 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
     let max = Vector::<D>::from_column_slice(&case.domain.max);
     let cells = case.cells_per_axis();
     let layers = case.wall_layers();
-    let default_material = case
-        .material_index(&case.initial.material)
-        .expect("validated") as u16;
+    let periodic_axes = case.periodic_axes();
+    let periodic: [bool; D] = std::array::from_fn(|a| periodic_axes[a]);
+    let default_material = case.material_index(&case.initial.material).expect("validated") as u16;
     let materials: Vec<Material> = case
         .materials
         .iter()
@@ -186,24 +209,33 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             density: m.density,
             heat_capacity: m.heat_capacity,
             thermal_conductivity: m.thermal_conductivity,
+            viscosity: m.viscosity,
         })
         .collect();
     let volume = dx.powi(D as i32);
-
-    // Material particles in lexicographic lattice order (x fastest).
-    let material_count: usize = cells.iter().product();
-    let mut particles = Particles::<D>::default();
-    let lattice_position = |k: &[i64; 3]| -> Vector<D> {
-        Vector::<D>::from_fn(|a, _| min[a] + (k[a] as Real + 0.5) * dx)
+    let (fill_min, fill_max) = case.fill_box();
+    let initial_velocity = match case.fluid.as_ref().and_then(|f| f.initial_velocity.as_ref()) {
+        Some(v) => Vector::<D>::from_column_slice(v),
+        None => Vector::<D>::zeros(),
     };
+
+    // Material particles in lexicographic lattice order (x fastest), inside the fill box.
+    let cell_count: usize = cells.iter().product();
+    let mut particles = Particles::<D>::default();
+    let mut particle_of_cell: Vec<Option<usize>> = vec![None; cell_count];
+    let lattice_position =
+        |k: &[i64; 3]| -> Vector<D> { Vector::<D>::from_fn(|a, _| min[a] + (k[a] as Real + 0.5) * dx) };
     let mut k = [0i64; 3];
-    for flat in 0..material_count {
+    for (flat, slot) in particle_of_cell.iter_mut().enumerate() {
         let mut rest = flat;
         for a in 0..D {
             k[a] = (rest % cells[a]) as i64;
             rest /= cells[a];
         }
         let x = lattice_position(&k);
+        if (0..D).any(|a| x[a] < fill_min[a] || x[a] > fill_max[a]) {
+            continue;
+        }
         let (mut material, mut temperature) = (default_material, case.initial.temperature);
         for region in &case.regions {
             if (0..D).all(|a| x[a] >= region.min[a] && x[a] <= region.max[a]) {
@@ -216,6 +248,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             }
         }
         let m = &materials[material as usize];
+        *slot = Some(particles.len());
         particles.push(
             x,
             m.density * volume,
@@ -226,6 +259,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             ParticleKind::Material,
         );
     }
+    let material_count = particles.len();
     let flat_index = |k: &[i64; 3]| -> usize {
         let mut flat = 0usize;
         for a in (0..D).rev() {
@@ -234,15 +268,18 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         flat
     };
 
-    // Ghosts: the lattice extended by `layers` on every face, minus the interior.
+    // Ghosts: the lattice extended by `layers` on every walled face, minus the interior.
     let mut ghost_image = Vec::new();
+    let mut ghost_mirror = Vec::new();
     let mut ghost_thermal = Vec::new();
-    let extended: Vec<usize> = cells.iter().map(|&n| n + 2 * layers).collect();
+    let mut ghost_velocity = Vec::new();
+    let pad: Vec<usize> = (0..D).map(|a| if periodic[a] { 0 } else { layers }).collect();
+    let extended: Vec<usize> = (0..D).map(|a| cells[a] + 2 * pad[a]).collect();
     let extended_count: usize = extended.iter().product();
     for flat in 0..extended_count {
         let mut rest = flat;
         for a in 0..D {
-            k[a] = (rest % extended[a]) as i64 - layers as i64;
+            k[a] = (rest % extended[a]) as i64 - pad[a] as i64;
             rest /= extended[a];
         }
         let outside: Vec<(usize, usize)> = (0..D)
@@ -260,22 +297,16 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             continue;
         }
         // Mirror image: reflect across every face the ghost lies beyond.
-        let mut image = k;
+        let mut image_cell = k;
         for &(a, side) in &outside {
             let n = cells[a] as i64;
-            image[a] = if side == 0 {
-                -1 - k[a]
-            } else {
-                2 * n - 1 - k[a]
-            };
+            image_cell[a] = if side == 0 { -1 - k[a] } else { 2 * n - 1 - k[a] };
         }
-        let image = flat_index(&image);
+        let image = particle_of_cell[flat_index(&image_cell)];
         // Corner ghosts take the fixed faces they lie beyond (mean temperature if
         // several); only when all those faces are adiabatic is the ghost adiabatic.
-        let fixed: Vec<Real> = outside
-            .iter()
-            .filter_map(|&(a, s)| case.walls.face(a, s).and_then(|f| f.temperature))
-            .collect();
+        let fixed: Vec<Real> =
+            outside.iter().filter_map(|&(a, s)| case.walls.face(a, s).and_then(|f| f.temperature)).collect();
         let thermal = if fixed.is_empty() {
             GhostThermal::Adiabatic
         } else {
@@ -285,76 +316,89 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
                 GhostTemperature::Held => GhostThermal::Held { wall_temperature },
             }
         };
-        let (temperature, conductivity) = match thermal {
-            GhostThermal::Fixed { wall_temperature } => (
-                2.0 * wall_temperature - particles.temperature[image],
-                particles.thermal_conductivity[image],
-            ),
-            GhostThermal::Held { wall_temperature } => {
-                (wall_temperature, particles.thermal_conductivity[image])
-            }
-            GhostThermal::Adiabatic => (particles.temperature[image], 0.0),
+        // Velocity: no-slip unless every face it lies beyond is free-slip; a corner of a
+        // sliding wall and a fixed wall stays at rest.
+        let faces: Vec<&case::Face> = outside.iter().filter_map(|&(a, s)| case.walls.face(a, s)).collect();
+        let velocity = if faces.iter().all(|f| f.velocity == case::Slip::FreeSlip) {
+            GhostVelocity::FreeSlip
+        } else {
+            let wall_velocity = match faces.as_slice() {
+                [f] => f.wall_velocity.as_ref().map_or(Vector::<D>::zeros(), |v| Vector::<D>::from_column_slice(v)),
+                _ => Vector::<D>::zeros(),
+            };
+            GhostVelocity::NoSlip { wall_velocity }
         };
-        particles.push(
-            lattice_position(&k),
-            particles.mass[image],
-            temperature,
-            particles.heat_capacity[image],
-            conductivity,
-            particles.material[image],
-            ParticleKind::Wall,
-        );
+        // Ghost properties follow the image (or the default material if that cell is empty).
+        let (mass, heat_capacity, kappa, material, image_temperature) = match image {
+            Some(i) => (
+                particles.mass[i],
+                particles.heat_capacity[i],
+                particles.thermal_conductivity[i],
+                particles.material[i],
+                particles.temperature[i],
+            ),
+            None => {
+                let m = &materials[default_material as usize];
+                (m.density * volume, m.heat_capacity, m.thermal_conductivity, default_material, case.initial.temperature)
+            }
+        };
+        let (temperature, conductivity) = match thermal {
+            GhostThermal::Fixed { wall_temperature } => (2.0 * wall_temperature - image_temperature, kappa),
+            GhostThermal::Held { wall_temperature } => (wall_temperature, kappa),
+            GhostThermal::Adiabatic => (image_temperature, 0.0),
+        };
+        particles.push(lattice_position(&k), mass, temperature, heat_capacity, conductivity, material, ParticleKind::Wall);
         ghost_image.push(image);
+        ghost_mirror.push(lattice_position(&image_cell));
         ghost_thermal.push(thermal);
+        ghost_velocity.push(velocity);
     }
 
     let reference = match case.reference.solution {
         ReferenceSolution::None => Reference::None,
         ReferenceSolution::FixedEdgeBox => Reference::FixedEdgeBox {
             initial: case.initial.temperature,
-            wall: case
-                .walls
-                .face(0, 0)
-                .and_then(|f| f.temperature)
-                .expect("validated"),
+            wall: case.walls.face(0, 0).and_then(|f| f.temperature).expect("validated"),
             diffusivity: materials[default_material as usize].diffusivity(),
         },
         ReferenceSolution::SteadyTwoMaterialBar => {
             let region = &case.regions[0];
-            let right = case
-                .material_index(region.material.as_deref().expect("validated"))
-                .expect("validated");
+            let right = case.material_index(region.material.as_deref().expect("validated")).expect("validated");
             Reference::SteadyTwoMaterialBar {
                 x_interface: region.min[0],
                 kappa_left: materials[default_material as usize].thermal_conductivity,
                 kappa_right: materials[right].thermal_conductivity,
-                t_left: case
-                    .walls
-                    .face(0, 0)
-                    .and_then(|f| f.temperature)
-                    .expect("validated"),
-                t_right: case
-                    .walls
-                    .face(0, 1)
-                    .and_then(|f| f.temperature)
-                    .expect("validated"),
+                t_left: case.walls.face(0, 0).and_then(|f| f.temperature).expect("validated"),
+                t_right: case.walls.face(0, 1).and_then(|f| f.temperature).expect("validated"),
             }
         }
     };
     let probes = case
         .probes
         .iter()
-        .map(|p| Probe {
-            name: p.name.clone(),
-            position: Vector::<D>::from_column_slice(&p.position),
-        })
+        .map(|p| Probe { name: p.name.clone(), position: Vector::<D>::from_column_slice(&p.position) })
         .collect();
+    let fluid = case.fluid.as_ref().map(|f| FluidSpec {
+        equation_of_state: f.equation_of_state,
+        gravity: Vector::<D>::from_column_slice(&f.gravity),
+        free_surface: f.free_surface,
+        viscosity_regularisation: f.viscosity_regularisation,
+        viscous_heating: f.viscous_heating,
+        safety: case.time.safety,
+    });
+    let mut velocity = vec![Vector::<D>::zeros(); particles.len()];
+    if fluid.is_some() {
+        velocity[..material_count].fill(initial_velocity);
+    }
     Ok(Scene {
         name: case.case.name.clone(),
         particles,
+        velocity,
         material_count,
         ghost_image,
+        ghost_mirror,
         ghost_thermal,
+        ghost_velocity,
         materials,
         spacing: dx,
         smoothing_length: case.smoothing_length(),
@@ -364,6 +408,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         regularisation: case.conduction.regularisation,
         domain_min: min,
         domain_max: max,
+        space: Space { min, length: max - min, periodic },
         end_time: case.time.end,
         diffusion_number: case.time.diffusion_number,
         fixed_dt: case.time.dt,
@@ -371,6 +416,6 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         wall_layers: layers,
         reference,
         resolved_case: case.resolved_toml.clone(),
-        moving: false,
+        fluid,
     })
 }

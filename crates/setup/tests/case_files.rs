@@ -17,11 +17,7 @@ fn refused(overrides: &[&str], key: &str, reason: &str) {
     let e = plate_with(overrides).expect_err("the case should be refused");
     assert_eq!(e.file, "plate.toml");
     assert_eq!(e.key, key, "{e}");
-    assert!(
-        e.reason.contains(reason),
-        "reason `{}` lacks `{reason}`",
-        e.reason
-    );
+    assert!(e.reason.contains(reason), "reason `{}` lacks `{reason}`", e.reason);
     // The message people read carries all three.
     let text = e.to_string();
     assert!(text.contains("plate.toml") && text.contains(key), "{text}");
@@ -37,114 +33,39 @@ fn shipped_plate_is_valid() {
 #[test]
 fn impossible_values_are_refused_with_their_key() {
     refused(&["resolution.spacing=0"], "resolution.spacing", "positive");
-    refused(
-        &["resolution.spacing=-0.005"],
-        "resolution.spacing",
-        "positive",
-    );
-    refused(
-        &["resolution.spacing=nan"],
-        "resolution.spacing",
-        "positive",
-    );
-    refused(
-        &["resolution.spacing=0.003"],
-        "resolution.spacing",
-        "whole number",
-    );
-    refused(
-        &["resolution.spacing=1.0"],
-        "resolution.spacing",
-        "smaller than the spacing",
-    );
-    refused(
-        &["resolution.spacing=1e-7"],
-        "resolution.spacing",
-        "max_particles",
-    );
+    refused(&["resolution.spacing=-0.005"], "resolution.spacing", "positive");
+    refused(&["resolution.spacing=nan"], "resolution.spacing", "positive");
+    refused(&["resolution.spacing=0.003"], "resolution.spacing", "whole number");
+    refused(&["resolution.spacing=1.0"], "resolution.spacing", "smaller than the spacing");
+    refused(&["resolution.spacing=1e-7"], "resolution.spacing", "max_particles");
     refused(&["material.0.density=0"], "material[0].density", "positive");
-    refused(
-        &["material.0.heat_capacity=-460"],
-        "material[0].heat_capacity",
-        "positive",
-    );
-    refused(
-        &["material.0.thermal_conductivity=-1"],
-        "material[0].thermal_conductivity",
-        "zero or positive",
-    );
-    refused(
-        &["probe.0.position=[0.7, 0.3]"],
-        "probe[0].position",
-        "outside the domain",
-    );
-    refused(
-        &["probe.0.position=[0.4]"],
-        "probe[0].position",
-        "2 coordinates",
-    );
+    refused(&["material.0.heat_capacity=-460"], "material[0].heat_capacity", "positive");
+    refused(&["material.0.thermal_conductivity=-1"], "material[0].thermal_conductivity", "zero or positive");
+    refused(&["probe.0.position=[0.7, 0.3]"], "probe[0].position", "outside the domain");
+    refused(&["probe.0.position=[0.4]"], "probe[0].position", "2 coordinates");
     refused(&["time.end=0"], "time.end", "positive");
     refused(&["time.end=-5"], "time.end", "positive");
     refused(&["time.dt=inf"], "time.dt", "positive");
     refused(&["domain.max=[0.6, 0.0]"], "domain.max", "exceed");
-    refused(
-        &["initial.temperature=-300"],
-        "initial.temperature",
-        "−273.15",
-    );
-    refused(
-        &["initial.material=\"copper\""],
-        "initial.material",
-        "copper",
-    );
+    refused(&["initial.temperature=-300"], "initial.temperature", "−273.15");
+    refused(&["initial.material=\"copper\""], "initial.material", "copper");
     refused(&["case.dimension=4"], "case.dimension", "2 or 3");
-    refused(
-        &["walls.layers=2"],
-        "walls.layers",
-        "thinner than the kernel support",
-    );
-    refused(
-        &["walls.x_min.thermal=\"adiabatic\""],
-        "walls.x_min.temperature",
-        "no temperature",
-    );
-    refused(
-        &["resolution.smoothing_length_ratio=9"],
-        "resolution.smoothing_length_ratio",
-        "[0.5, 4]",
-    );
-    refused(
-        &["conduction.regularisation=-1"],
-        "conduction.regularisation",
-        "[0, 1]",
-    );
+    refused(&["walls.layers=2"], "walls.layers", "thinner than the kernel support");
+    refused(&["walls.x_min.thermal=\"adiabatic\""], "walls.x_min.temperature", "no temperature");
+    refused(&["resolution.smoothing_length_ratio=9"], "resolution.smoothing_length_ratio", "[0.5, 4]");
+    refused(&["conduction.regularisation=-1"], "conduction.regularisation", "[0, 1]");
 }
 
 #[test]
 fn unknown_and_missing_keys_are_refused() {
-    refused(
-        &["resolution.spcing=0.1"],
-        "resolution.spcing",
-        "unknown field `spcing`",
-    );
-    refused(
-        &["walls.z_min={thermal=\"adiabatic\"}"],
-        "walls.z_min",
-        "no such face",
-    );
-    refused(
-        &["resolution.kernel=\"gaussian\""],
-        "resolution.kernel",
-        "unknown variant",
-    );
+    refused(&["resolution.spcing=0.1"], "resolution.spcing", "unknown field `spcing`");
+    refused(&["walls.z_min={thermal=\"adiabatic\"}"], "walls.z_min", "no such face");
+    refused(&["resolution.kernel=\"gaussian\""], "resolution.kernel", "unknown variant");
     let no_end = PLATE.replace("end = 190.0", "");
     let e = Case::from_toml(&no_end, "plate.toml", &[]).unwrap_err();
     assert_eq!(e.key, "time");
     assert!(e.reason.contains("missing field `end`"), "{e}");
-    let no_wall = PLATE.replace(
-        "y_max = { thermal = \"fixed_temperature\", temperature = 1000.0 }",
-        "",
-    );
+    let no_wall = PLATE.replace("y_max = { thermal = \"fixed_temperature\", temperature = 1000.0 }", "");
     let e = Case::from_toml(&no_wall, "plate.toml", &[]).unwrap_err();
     assert_eq!(e.key, "walls.y_max");
 }
@@ -153,20 +74,13 @@ fn unknown_and_missing_keys_are_refused() {
 fn syntax_errors_give_line_and_column() {
     let broken = PLATE.replace("spacing = 0.005", "spacing = = 0.005");
     let e = Case::from_toml(&broken, "plate.toml", &[]).unwrap_err();
-    assert!(
-        e.reason.contains("invalid TOML") && e.reason.contains("line 15"),
-        "{e}"
-    );
+    assert!(e.reason.contains("invalid TOML") && e.reason.contains("line 15"), "{e}");
 }
 
 #[test]
 fn malformed_overrides_are_refused() {
-    for (bad, key) in [
-        ("resolution", ""),
-        ("=3", ""),
-        ("probe.7.name=x", "probe.7"),
-        ("case.name.x=1", "case.name.x"),
-    ] {
+    for (bad, key) in [("resolution", ""), ("=3", ""), ("probe.7.name=x", "probe.7"), ("case.name.x=1", "case.name.x")]
+    {
         let e = plate_with(&[bad]).unwrap_err();
         assert_eq!(e.key, key, "{bad}: {e}");
         assert!(e.reason.contains("--set"), "{e}");
@@ -175,11 +89,7 @@ fn malformed_overrides_are_refused() {
 
 #[test]
 fn references_are_refused_where_their_assumptions_fail() {
-    refused(
-        &["walls.x_min.temperature=500"],
-        "reference.solution",
-        "same temperature",
-    );
+    refused(&["walls.x_min.temperature=500"], "reference.solution", "same temperature");
     let e = Case::from_toml(BAR, "bar.toml", &["region.0.min=[0.051, 0.0]".into()]).unwrap_err();
     assert_eq!(e.key, "region[0].min");
 }
@@ -200,7 +110,8 @@ fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
     // Every ghost mirrors a material particle across the faces it lies beyond.
     for (g, &image) in scene.ghost_image.iter().enumerate() {
         let ghost = p.position[scene.material_count + g];
-        let mirror = p.position[image];
+        let mirror = p.position[image.expect("the plate is filled")];
+        assert_eq!(mirror, scene.ghost_mirror[g]);
         for a in 0..2 {
             let (min, max) = (scene.domain_min[a], scene.domain_max[a]);
             let expected = if ghost[a] < min {
@@ -212,12 +123,7 @@ fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
             };
             assert!((mirror[a] - expected).abs() < 1e-12);
         }
-        assert_eq!(
-            scene.ghost_thermal[g],
-            GhostThermal::Fixed {
-                wall_temperature: 1000.0
-            }
-        );
+        assert_eq!(scene.ghost_thermal[g], GhostThermal::Fixed { wall_temperature: 1000.0 });
         assert_eq!(p.temperature[scene.material_count + g], 2000.0);
     }
     assert_eq!(scene.ghost_count(), (120 + 10) * (80 + 10) - 9600);

@@ -1,0 +1,152 @@
+//! Equations of state p(ρ, T) for weakly compressible SPH.
+//!
+//! - [`EquationOfState::Linear`]: Morris (2000), paper eq. 8: p = c0² (ρ − ρ0) + p_b;
+//! - [`EquationOfState::Tait`]: Monaghan (1994), paper eq. 9: p = B ((ρ/ρ0)^γ − 1) + p_b,
+//!   B = ρ0 c0²/γ.
+//!
+//! Each reports its sound speed c² = ∂p/∂ρ and inverts p → ρ (for wall ghosts,
+//! Adami et al. 2012). Temperature is an argument of every method so that
+//! temperature-dependent forms (paper eq. 10) fit the same interface.
+
+use sph_core::Real;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EquationOfState {
+    /// p = c0² (ρ − ρ0) + p_b.
+    Linear { sound_speed: Real, reference_density: Real, background_pressure: Real },
+    /// p = ρ0 c0²/γ ((ρ/ρ0)^γ − 1) + p_b.
+    Tait { sound_speed: Real, reference_density: Real, gamma: Real, background_pressure: Real },
+}
+
+impl EquationOfState {
+    /// Pressure, Pa (2D: the same per unit depth), at density ρ (kg/m^D) and temperature T (°C).
+    #[inline]
+    pub fn pressure(&self, density: Real, _temperature: Real) -> Real {
+        match *self {
+            EquationOfState::Linear { sound_speed, reference_density, background_pressure } => {
+                sound_speed * sound_speed * (density - reference_density) + background_pressure
+            }
+            EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure } => {
+                let b = reference_density * sound_speed * sound_speed / gamma;
+                b * ((density / reference_density).powf(gamma) - 1.0) + background_pressure
+            }
+        }
+    }
+
+    /// c² = ∂p/∂ρ at (ρ, T), m²/s².
+    #[inline]
+    pub fn sound_speed_squared(&self, density: Real, _temperature: Real) -> Real {
+        match *self {
+            EquationOfState::Linear { sound_speed, .. } => sound_speed * sound_speed,
+            EquationOfState::Tait { sound_speed, reference_density, gamma, .. } => {
+                sound_speed * sound_speed * (density / reference_density).powf(gamma - 1.0)
+            }
+        }
+    }
+
+    /// The density at which the pressure is `pressure` (inverse of [`Self::pressure`]).
+    /// Tait pressures below −B + p_b have no density; the result is then clamped to a
+    /// tiny positive density rather than NaN.
+    #[inline]
+    pub fn density(&self, pressure: Real, _temperature: Real) -> Real {
+        match *self {
+            EquationOfState::Linear { sound_speed, reference_density, background_pressure } => {
+                reference_density + (pressure - background_pressure) / (sound_speed * sound_speed)
+            }
+            EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure } => {
+                let b = reference_density * sound_speed * sound_speed / gamma;
+                let ratio = ((pressure - background_pressure) / b + 1.0).max(1e-12);
+                reference_density * ratio.powf(1.0 / gamma)
+            }
+        }
+    }
+
+    pub fn reference_density(&self) -> Real {
+        match *self {
+            EquationOfState::Linear { reference_density, .. } | EquationOfState::Tait { reference_density, .. } => {
+                reference_density
+            }
+        }
+    }
+
+    /// Elastic (compression) energy per unit mass, e(ρ) = ∫_{ρ0}^{ρ} (p − p_b)/ρ'² dρ', J/kg.
+    /// With summation density, Σ m e(ρ) + kinetic energy is what the pressure force conserves.
+    pub fn elastic_energy(&self, density: Real) -> Real {
+        match *self {
+            EquationOfState::Linear { sound_speed, reference_density: r0, .. } => {
+                sound_speed * sound_speed * ((density / r0).ln() + r0 / density - 1.0)
+            }
+            EquationOfState::Tait { sound_speed, reference_density: r0, gamma, .. } => {
+                let b = r0 * sound_speed * sound_speed / gamma;
+                // ∫ B((ρ/ρ0)^γ − 1)/ρ² dρ = B [ρ^(γ−1)/((γ−1) ρ0^γ) + 1/ρ] from ρ0 to ρ.
+                let f = |rho: Real| (rho / r0).powf(gamma) / ((gamma - 1.0) * rho) + 1.0 / rho;
+                b * (f(density) - f(r0))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn forms() -> [EquationOfState; 3] {
+        [
+            EquationOfState::Linear { sound_speed: 10.0, reference_density: 1000.0, background_pressure: 0.0 },
+            EquationOfState::Tait {
+                sound_speed: 20.0,
+                reference_density: 1000.0,
+                gamma: 7.0,
+                background_pressure: 0.0,
+            },
+            EquationOfState::Tait {
+                sound_speed: 5.0,
+                reference_density: 998.0,
+                gamma: 1.5,
+                background_pressure: 250.0,
+            },
+        ]
+    }
+
+    #[test]
+    fn inverse_recovers_density_and_reference_state_is_background_pressure() {
+        for eos in forms() {
+            let rho0 = eos.reference_density();
+            let pb = eos.pressure(rho0, 20.0);
+            assert!((eos.density(pb, 20.0) - rho0).abs() < 1e-9 * rho0);
+            for rel in [0.9, 0.97, 1.0, 1.01, 1.2] {
+                let rho = rho0 * rel;
+                let p = eos.pressure(rho, 20.0);
+                assert!((eos.density(p, 20.0) - rho).abs() < 1e-9 * rho, "{eos:?} at {rel}");
+            }
+        }
+        assert_eq!(forms()[2].pressure(998.0, 0.0), 250.0);
+    }
+
+    #[test]
+    fn sound_speed_is_the_pressure_derivative() {
+        for eos in forms() {
+            let rho0 = eos.reference_density();
+            for rel in [0.95, 1.0, 1.05] {
+                let rho = rho0 * rel;
+                let d = 1e-4 * rho;
+                let fd = (eos.pressure(rho + d, 0.0) - eos.pressure(rho - d, 0.0)) / (2.0 * d);
+                assert!((fd - eos.sound_speed_squared(rho, 0.0)).abs() < 1e-6 * fd, "{eos:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn elastic_energy_derivative_is_p_over_rho_squared() {
+        for eos in forms() {
+            let rho0 = eos.reference_density();
+            assert!(eos.elastic_energy(rho0).abs() < 1e-12);
+            let rho = 1.03 * rho0;
+            let d = 1e-5 * rho;
+            let fd = (eos.elastic_energy(rho + d) - eos.elastic_energy(rho - d)) / (2.0 * d);
+            let pb = eos.pressure(rho0, 0.0);
+            let expected = (eos.pressure(rho, 0.0) - pb) / (rho * rho);
+            assert!((fd - expected).abs() < 1e-6 * expected.abs(), "{eos:?}: {fd} vs {expected}");
+        }
+    }
+}

@@ -1,0 +1,170 @@
+//! Momentum in the particle-number-density form (Hu & Adams 2006; Tartakovsky &
+//! Meakin 2005):
+//!
+//! m_i dv_i/dt = −Σ_j (p_i/n_i² + p_j/n_j²) ∇_i W_ij
+//!             + Σ_j [μ_ij/(n_i n_j)] v_ij (r_ij·∇_i W_ij)/(|r_ij|² + η²) + m_i g,
+//!
+//! with the laminar viscosity of Morris, Fox & Zhu (1997) rewritten with ρ = m n,
+//! the inter-particle viscosity μ_ij the harmonic mean 4μ_iμ_j/(μ_i+μ_j)
+//! (= μ_i + μ_j for equal viscosities, as in Morris) and η² = 0.01 h² by default.
+//! The pressure term is the exact gradient of Σ_i m_i e(ρ_i) with ρ_i = m_i n_i,
+//! so with the kinetic energy it conserves energy (up to time stepping).
+//! Both pair terms are antisymmetric in i and j bit for bit: a gather loop that
+//! computes each pair twice still conserves momentum to rounding.
+
+use rayon::prelude::*;
+use sph_core::{Real, Vector};
+use sph_neighbours::{NeighbourLists, Space};
+
+use crate::conduction::pair_conductivity;
+use crate::kernel::Kernel;
+
+/// Per-particle state the momentum equation reads.
+pub struct MomentumInputs<'a, const D: usize> {
+    pub positions: &'a [Vector<D>],
+    /// Velocity, m/s; for wall ghosts the velocity the viscous term sees (no-slip ghosts).
+    pub velocity: &'a [Vector<D>],
+    pub mass: &'a [Real],
+    /// n_i, 1/m^D (wall ghosts: from their extrapolated pressure through the inverse EOS).
+    pub number_density: &'a [Real],
+    /// Pa.
+    pub pressure: &'a [Real],
+    /// Dynamic viscosity μ, Pa s.
+    pub viscosity: &'a [Real],
+    /// Whether particle j's velocity enters the viscous term (false: free-slip ghost).
+    pub viscous: &'a [bool],
+    pub space: Space<D>,
+    /// η²/h² of the viscous denominator.
+    pub regularisation: Real,
+}
+
+/// What the gather loop returns for one particle.
+#[derive(Clone, Copy, Debug)]
+pub struct ParticleForces<const D: usize> {
+    /// Pressure and viscous acceleration (no body force), m/s².
+    pub acceleration: Vector<D>,
+    /// Viscous heating power (dissipated kinetic energy) into this particle, W (2D: W/m).
+    pub viscous_heating: Real,
+    /// Distance to the nearest other particle, m.
+    pub nearest: Real,
+    /// Index of that particle.
+    pub nearest_index: usize,
+}
+
+impl<const D: usize> Default for ParticleForces<D> {
+    fn default() -> Self {
+        ParticleForces {
+            acceleration: Vector::<D>::zeros(),
+            viscous_heating: 0.0,
+            nearest: Real::INFINITY,
+            nearest_index: 0,
+        }
+    }
+}
+
+/// Pressure-gradient pair factor −(p_i/n_i² + p_j/n_j²) ∇_i W_ij, N (2D: N/m): the force on i from j.
+#[inline]
+pub fn pressure_pair_force<const D: usize>(
+    kernel: &Kernel<D>,
+    r_ij: &Vector<D>,
+    r: Real,
+    p_i: Real,
+    n_i: Real,
+    p_j: Real,
+    n_j: Real,
+) -> Vector<D> {
+    kernel.gradient(r_ij, r) * -(p_i / (n_i * n_i) + p_j / (n_j * n_j))
+}
+
+/// Forces on particles `0..lists.rows` (gather, parallel, deterministic).
+pub fn forces<const D: usize>(
+    inputs: &MomentumInputs<'_, D>,
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+    out: &mut [ParticleForces<D>],
+) {
+    let h2 = kernel.smoothing_length * kernel.smoothing_length;
+    out.par_iter_mut().enumerate().for_each(|(i, f)| {
+        let xi = &inputs.positions[i];
+        let (pi, ni, mui) = (inputs.pressure[i], inputs.number_density[i], inputs.viscosity[i]);
+        let mut force = Vector::<D>::zeros();
+        let mut heating = 0.0;
+        let (mut nearest, mut nearest_index) = (Real::INFINITY, i);
+        for &j in lists.of(i) {
+            let j = j as usize;
+            if j == i {
+                continue;
+            }
+            let r_ij = inputs.space.delta(xi, &inputs.positions[j]);
+            let r = r_ij.norm();
+            if r < nearest {
+                (nearest, nearest_index) = (r, j);
+            }
+            force += pressure_pair_force(kernel, &r_ij, r, pi, ni, inputs.pressure[j], inputs.number_density[j]);
+            if inputs.viscous[j] {
+                let mu = pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, inputs.viscosity[j]);
+                // F_ij = r·∇W/(r² + η²) ≤ 0, written as (∂W/∂r / r)·r²/(r² + η²).
+                let f_ij = kernel.derivative_over_r(r) * r * r / (r * r + inputs.regularisation * h2);
+                let coefficient = mu * f_ij / (ni * inputs.number_density[j]);
+                let v_ij = inputs.velocity[i] - inputs.velocity[j];
+                force += v_ij * coefficient;
+                // The pair loses −coefficient |v_ij|² of kinetic energy; each side takes half.
+                heating -= 0.5 * coefficient * v_ij.norm_squared();
+            }
+        }
+        *f = ParticleForces { acceleration: force / inputs.mass[i], viscous_heating: heating, nearest, nearest_index };
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::density::number_density;
+    use sph_core::KernelChoice;
+    use sph_neighbours::neighbour_lists_in;
+
+    #[test]
+    fn pair_forces_are_antisymmetric_and_conserve_momentum_bit_for_bit_in_sum() {
+        let mut rng = fastrand::Rng::with_seed(3);
+        let n = 500;
+        let space =
+            Space::<2> { min: Vector::<2>::zeros(), length: Vector::<2>::new(1.0, 1.0), periodic: [true, true] };
+        let positions: Vec<Vector<2>> = (0..n).map(|_| Vector::<2>::new(rng.f64(), rng.f64())).collect();
+        let velocity: Vec<Vector<2>> = (0..n).map(|_| Vector::<2>::new(rng.f64() - 0.5, rng.f64() - 0.5)).collect();
+        let mass: Vec<Real> = (0..n).map(|_| 1.0 + rng.f64()).collect();
+        let kernel = Kernel::<2>::new(KernelChoice::QuinticSpline, 0.04);
+        let lists = neighbour_lists_in(&positions, n, kernel.support_radius(), space);
+        let nd = number_density(&positions, &lists, &kernel);
+        let pressure: Vec<Real> = (0..n).map(|_| rng.f64() * 100.0 - 20.0).collect();
+        let viscosity: Vec<Real> = (0..n).map(|_| 0.1 + rng.f64()).collect();
+        let inputs = MomentumInputs {
+            positions: &positions,
+            velocity: &velocity,
+            mass: &mass,
+            number_density: &nd,
+            pressure: &pressure,
+            viscosity: &viscosity,
+            viscous: &vec![true; n],
+            space,
+            regularisation: 0.01,
+        };
+        let mut out = vec![ParticleForces::default(); n];
+        forces(&inputs, &lists, &kernel, &mut out);
+        let total: Vector<2> = (0..n).map(|i| out[i].acceleration * mass[i]).sum();
+        let scale: Real = (0..n).map(|i| (out[i].acceleration * mass[i]).norm()).sum();
+        assert!(total.norm() < 1e-13 * scale, "net force {total:?} of {scale}");
+        // Pairwise: the pressure pair force of (i, j) is exactly minus that of (j, i).
+        for i in 0..n {
+            for &j in lists.of(i) {
+                let j = j as usize;
+                let rij = space.delta(&positions[i], &positions[j]);
+                let rji = space.delta(&positions[j], &positions[i]);
+                let fij = pressure_pair_force(&kernel, &rij, rij.norm(), pressure[i], nd[i], pressure[j], nd[j]);
+                let fji = pressure_pair_force(&kernel, &rji, rji.norm(), pressure[j], nd[j], pressure[i], nd[i]);
+                assert_eq!(fij, -fji);
+            }
+        }
+        // Viscosity only dissipates.
+        assert!(out.iter().all(|f| f.viscous_heating >= 0.0));
+    }
+}
