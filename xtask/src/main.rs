@@ -3,6 +3,7 @@
 mod bench;
 mod plot;
 mod verify;
+mod verify_fluid;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;

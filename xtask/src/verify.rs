@@ -28,7 +28,7 @@ pub struct Report {
 }
 
 impl Report {
-    fn check(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
+    pub fn check(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
         println!("  [{}] {item}: {measured} (tolerance {tolerance})", if pass { "pass" } else { "FAIL" });
         self.checks.push(Check { item: item.into(), measured, tolerance: tolerance.into(), pass });
     }
@@ -40,11 +40,11 @@ impl Report {
 pub const STUDY: [(KernelChoice, Real); 3] =
     [(KernelChoice::CubicSpline, 1.5), (KernelChoice::QuinticSpline, 1.5), (KernelChoice::WendlandC2, 2.0)];
 
-fn case_path(name: &str) -> PathBuf {
+pub fn case_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases").join(name)
 }
 
-fn load(name: &str, overrides: &[String]) -> Result<Case> {
+pub fn load(name: &str, overrides: &[String]) -> Result<Case> {
     Ok(Case::load(&case_path(name), overrides)?)
 }
 
@@ -63,7 +63,7 @@ fn probe(sim: &Simulation<2>, k: usize) -> (f64, f64) {
     (r.value.expect("probe inside"), r.reference.expect("case has a reference"))
 }
 
-fn set(pairs: &[(&str, String)]) -> Vec<String> {
+pub fn set(pairs: &[(&str, String)]) -> Vec<String> {
     pairs.iter().map(|(k, v)| format!("{k}={v}")).collect()
 }
 
@@ -77,6 +77,7 @@ pub fn verify(dir: &Path) -> Result<Report> {
     energy(&mut report)?;
     two_materials(&mut report)?;
     cube(&mut report)?;
+    crate::verify_fluid::all(&mut report)?;
     Ok(report)
 }
 

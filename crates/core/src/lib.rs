@@ -156,14 +156,20 @@ impl<const D: usize> Space<D> {
         self.periodic.iter().any(|&p| p)
     }
 
-    /// x_i − x_j, by the minimum image along periodic axes.
+    /// x_i − x_j, by the minimum image along periodic axes (both points inside the period).
     #[inline]
     pub fn delta(&self, xi: &Vector<D>, xj: &Vector<D>) -> Vector<D> {
         let mut d = xi - xj;
         for a in 0..D {
             if self.periodic[a] {
+                // Both points lie inside the period, so one shift suffices; the
+                // comparisons keep delta(a, b) = −delta(b, a) exactly.
                 let l = self.length[a];
-                d[a] -= l * (d[a] / l).round();
+                if d[a] > 0.5 * l {
+                    d[a] -= l;
+                } else if d[a] < -0.5 * l {
+                    d[a] += l;
+                }
             }
         }
         d

@@ -87,6 +87,45 @@ impl TwoMaterialBar {
     }
 }
 
+/// Start-up Poiseuille flow between plates at y = 0 and y = `width` (m), driven
+/// from rest by a body force `force` (m/s²) along x, kinematic viscosity `nu` (m²/s)
+/// (Morris, Fox & Zhu 1997, eq. 21):
+/// u = F/(2ν) y (L − y) − Σ_{n odd} 4 F L²/(ν π³ n³) sin(nπy/L) exp(−n²π²νt/L²).
+pub fn poiseuille_startup(y: Real, width: Real, force: Real, nu: Real, t: Real) -> Real {
+    let steady = force / (2.0 * nu) * y * (width - y);
+    let k = nu * PI * PI * t / (width * width);
+    let mut transient = 0.0;
+    let mut n = 1.0;
+    loop {
+        let term = 4.0 * force * width * width / (nu * PI.powi(3) * n * n * n) * (n * PI * y / width).sin() * (-k * n * n).exp();
+        transient += term;
+        // Terms fall as 1/n³ even at t = 0; stop when the bound on the rest is negligible.
+        if 4.0 * force * width * width / (nu * PI.powi(3) * n * n) * (-k * n * n).exp() < 1e-12 * steady.abs().max(1e-300) || n > 1e6 {
+            break;
+        }
+        n += 2.0;
+    }
+    steady - transient
+}
+
+/// Start-up Couette flow: plate y = 0 at rest, plate y = `width` sliding at `speed`
+/// (m/s) from t = 0 (Morris, Fox & Zhu 1997, eq. 22):
+/// u = U y/L + Σ_{n≥1} 2U/(nπ) (−1)^n sin(nπy/L) exp(−n²π²νt/L²).
+pub fn couette_startup(y: Real, width: Real, speed: Real, nu: Real, t: Real) -> Real {
+    let k = nu * PI * PI * t / (width * width);
+    let mut sum = 0.0;
+    let mut n = 1.0;
+    loop {
+        let sign = if (n as i64) % 2 == 0 { 1.0 } else { -1.0 };
+        sum += 2.0 * speed / (n * PI) * sign * (n * PI * y / width).sin() * (-k * n * n).exp();
+        if 2.0 * speed / (n * PI) * (-k * n * n).exp() < 1e-12 * speed.abs() || n > 1e7 {
+            break;
+        }
+        n += 1.0;
+    }
+    speed * y / width + sum
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -141,6 +180,27 @@ mod tests {
             * slab_factor(0.05, 0.1, 1e-5, 40.0)
             * slab_factor(0.07, 0.1, 1e-5, 40.0);
         assert!((a - (100.0 - 80.0 * s)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn startup_flows_start_at_rest_and_reach_their_steady_profiles() {
+        let (l, f, nu) = (1e-3, 1e-4, 1e-6);
+        let steady_peak = f * l * l / (8.0 * nu);
+        assert!((poiseuille_startup(0.5 * l, l, f, nu, 100.0) - steady_peak).abs() < 1e-12 * steady_peak);
+        assert!(poiseuille_startup(0.3 * l, l, f, nu, 0.0).abs() < 1e-3 * steady_peak);
+        assert_eq!(poiseuille_startup(0.0, l, f, nu, 0.3), 0.0);
+        // The PDE: ∂u/∂t = ν ∂²u/∂y² + F.
+        let (y, t, dy, dt) = (0.37 * l, 0.05, 1e-6, 1e-5);
+        let u = |y, t| poiseuille_startup(y, l, f, nu, t);
+        let dudt = (u(y, t + dt) - u(y, t - dt)) / (2.0 * dt);
+        let d2u = (u(y + dy, t) - 2.0 * u(y, t) + u(y - dy, t)) / (dy * dy);
+        assert!((dudt - nu * d2u - f).abs() < 1e-4 * f, "{dudt} vs {}", nu * d2u + f);
+        let c = |y, t| couette_startup(y, l, 2.5e-5, nu, t);
+        assert!((c(0.4 * l, 100.0) - 0.4 * 2.5e-5).abs() < 1e-15);
+        assert!(c(0.4 * l, 1e-4).abs() < 1e-3 * 2.5e-5);
+        let dcdt = (c(y, t + dt) - c(y, t - dt)) / (2.0 * dt);
+        let d2c = (c(y + dy, t) - 2.0 * c(y, t) + c(y - dy, t)) / (dy * dy);
+        assert!((dcdt - nu * d2c).abs() < 1e-3 * dcdt.abs());
     }
 
     #[test]
