@@ -10,11 +10,228 @@ use sph_physics::exact;
 use sph_setup::build_scene;
 
 use crate::plot::{self, Series};
-use crate::verify::{Report, load, set};
+use crate::verify::{Report, load};
 
 pub fn all(report: &mut Report) -> Result<()> {
+    hydrostatic(report)?;
     startup_flow(report, "poiseuille.toml", "Poiseuille")?;
     startup_flow(report, "couette.toml", "Couette")?;
+    dam_break(report)?;
+    momentum(report)?;
+    energy(report)?;
+    Ok(())
+}
+
+/// A picture of the fluid particles coloured by a field.
+fn fluid_picture(report: &Report, sim: &Simulation<2>, file: &str, title: &str, field: &[Real], unit: &str) -> Result<()> {
+    let n = sim.scene.material_count;
+    let positions: Vec<(Real, Real)> = sim.scene.particles.position[..n].iter().map(|p| (p.x, p.y)).collect();
+    plot::field_picture(&report.dir.join(file), title, &positions, &field[..n], sim.scene.spacing, unit)
+}
+
+/// Item 1: a still column settles to hydrostatic pressure.
+fn hydrostatic(report: &mut Report) -> Result<()> {
+    println!("fluid: hydrostatic tank");
+    let case = load("hydrostatic-tank.toml", &[])?;
+    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "hydrostatic")?);
+    let started = Instant::now();
+    let end = sim.scene.end_time;
+    advance(&mut sim, end)?;
+    let seconds = started.elapsed().as_secs_f64();
+    let fluid = sim.fluid().expect("a fluid case");
+    let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[1]);
+    let (rho, g) = (sim.scene.materials[0].density, 9.81);
+    let scale = rho * g * depth;
+    let p = &sim.scene.particles;
+    let width = sim.scene.domain_max.x - sim.scene.domain_min.x;
+    // The row of particles nearest mid-depth, and the weight of the fluid above it:
+    // hydrostatic balance says its pressure carries that weight per unit width.
+    let mid_y = (0..sim.scene.material_count)
+        .map(|i| p.position[i].y)
+        .min_by(|a, b| (a - 0.5 * depth).abs().total_cmp(&(b - 0.5 * depth).abs()))
+        .unwrap_or(0.5 * depth);
+    let in_row = |y: Real| (y - mid_y).abs() < 0.5 * sim.scene.spacing;
+    let (mut sum, mut count, mut above) = (0.0, 0, 0.0);
+    for i in 0..sim.scene.material_count {
+        let y = p.position[i].y;
+        if in_row(y) {
+            sum += fluid.pressure[i];
+            count += 1;
+            above += 0.5 * p.mass[i];
+        } else if y > mid_y {
+            above += p.mass[i];
+        }
+    }
+    let mid = sum / count as Real;
+    let expected = above * g / width;
+    let pressure_error = (mid - expected).abs() / scale;
+    let nominal = rho * g * (depth - mid_y);
+    let speed = fluid.max_speed(&sim.scene);
+    let speed_limit = 1e-3 * (g * depth).sqrt();
+    report.check(
+        "fluid 1. hydrostatic pressure at mid-depth",
+        format!("{mid:.2} Pa vs the weight above, {expected:.2} Pa ({:.3} % of ρ g H)", 100.0 * pressure_error),
+        "1 % of ρ g H",
+        pressure_error < 0.01,
+    );
+    report.check("fluid 1. hydrostatic residual speed", format!("{speed:.3e} m/s"), &format!("1e-3 √(g H) = {speed_limit:.2e} m/s"), speed < speed_limit);
+    let pressure = fluid.pressure.clone();
+    fluid_picture(report, &sim, "hydrostatic.png", "Hydrostatic tank after 2 s: pressure", &pressure, "p (Pa)")?;
+    writeln!(
+        report.body,
+        "## Fluid 1. Hydrostatic tank\n\n`cases/hydrostatic-tank.toml`: H = {depth} m of water (Tait, c0 = 10 √(gH), continuity density, \
+         free surface), ν = 5e-3 m²/s to damp the start-up waves; {} steps in {seconds:.1} s. Mean pressure of the \
+         mid-depth row (y = {mid_y:.4} m): {mid:.2} Pa against the weight of the fluid above it per unit width, {expected:.2} Pa \
+         (ρ0 g (H − y) with the unstrained depth would be {nominal:.2} Pa; the column has compressed by about g H/(2 c0²) = 0.5 %); \
+         largest speed {speed:.2e} m/s.\n\n![hydrostatic](hydrostatic.png)\n",
+        sim.step_count
+    )?;
+    Ok(())
+}
+
+/// Martin & Moyce (1952) surge front data, (T, Z).
+fn martin_moyce() -> Result<Vec<(Real, Real)>> {
+    let path = crate::verify::case_path("../../shared/reference/martin_moyce_1952.tsv");
+    let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
+    Ok(text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
+        .filter_map(|l| {
+            let mut cols = l.split('\t').map(|c| c.trim().parse::<Real>());
+            Some((cols.next()?.ok()?, cols.next()?.ok()?))
+        })
+        .collect())
+}
+
+/// Item 4: dam break surge front against Martin & Moyce (1952).
+fn dam_break(report: &mut Report) -> Result<()> {
+    println!("fluid: dam break");
+    let case = load("dam-break.toml", &[])?;
+    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "dam-break")?);
+    let a = case.domain.fill_max.as_ref().map_or(0.05715, |f| f[0]);
+    let g = 9.81;
+    let time_scale = (a / (2.0 * g)).sqrt();
+    let reference = martin_moyce()?;
+    let end = sim.scene.end_time;
+    let started = Instant::now();
+    let mut front: Vec<(Real, Real)> = Vec::new();
+    let mut t_next = 0.0;
+    while sim.time < end * (1.0 - 1e-12) {
+        t_next = (t_next + 0.1 * time_scale).min(end);
+        advance(&mut sim, t_next)?;
+        let p = &sim.scene.particles;
+        // The front: the farthest fluid particle along the floor, plus half a spacing.
+        let z = (0..sim.scene.material_count).map(|i| p.position[i].x).fold(0.0, Real::max) + 0.5 * sim.scene.spacing;
+        front.push((sim.time / time_scale, z / a));
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let rate = sim.scene.material_count as Real * sim.step_count as Real / seconds;
+    // Deviation at each experimental point inside the simulated range.
+    let interpolate = |t: Real| -> Option<Real> {
+        front.windows(2).find(|w| w[0].0 <= t && t <= w[1].0).map(|w| w[0].1 + (w[1].1 - w[0].1) * (t - w[0].0) / (w[1].0 - w[0].0))
+    };
+    let mut table = String::from("| T | Z experiment | Z SPH | difference |\n|---|---|---|---|\n");
+    let mut deviations = Vec::new();
+    for &(t, z) in &reference {
+        if let Some(zs) = interpolate(t) {
+            writeln!(table, "| {t:.3} | {z:.3} | {zs:.3} | {:+.1} % |", 100.0 * (zs - z) / z)?;
+            deviations.push(((zs - z) / z).abs());
+        }
+    }
+    let mean = deviations.iter().sum::<Real>() / deviations.len().max(1) as Real;
+    let worst = deviations.iter().copied().fold(0.0, Real::max);
+    plot::line_chart(
+        &report.dir.join("dam-break-front.png"),
+        "Dam break surge front",
+        "T = t √(2g/a)",
+        "Z = z/a",
+        &[
+            Series { label: "SPH".into(), points: front.clone(), dashed: false },
+            Series { label: "Martin & Moyce (1952)".into(), points: reference.clone(), dashed: true },
+        ],
+        false,
+        false,
+    )?;
+    let speed: Vec<Real> = sim.scene.velocity.iter().map(|v| v.norm()).collect();
+    fluid_picture(report, &sim, "dam-break.png", &format!("Dam break at T = {:.2}: speed", sim.time / time_scale), &speed, "|v| (m/s)")?;
+    // No tolerance is set by the issue; the front must at least run ahead of the column and stay within 25 % of the experiment.
+    report.check("fluid 4. dam-break front vs Martin & Moyce", format!("mean |ΔZ|/Z {:.1} %, worst {:.1} % over {} points", 100.0 * mean, 100.0 * worst, deviations.len()), "reported (mean below 25 %)", mean < 0.25 && !deviations.is_empty());
+    let threads = rayon::current_num_threads();
+    writeln!(
+        report.body,
+        "## Fluid 4. Dam break\n\n`cases/dam-break.toml`: column a = {a} m by 2a, {} fluid particles (Wendland C2, h = 1.3 dx), Tait γ = 7, \
+         continuity density, free-slip walls. {} steps in {seconds:.1} s on {threads} thread(s): {rate:.3e} particle-steps/s. \
+         Front position z (farthest particle + dx/2) against the experiment; SPH fronts commonly lead the experiment because the \
+         real gate takes time to lift.\n\n{table}\n![front](dam-break-front.png)\n![dam break](dam-break.png)\n",
+        sim.scene.material_count,
+        sim.step_count
+    )?;
+    Ok(())
+}
+
+/// Item 5: momentum in a periodic box.
+fn momentum(report: &mut Report) -> Result<()> {
+    println!("fluid: momentum conservation");
+    let case = load("periodic-shear.toml", &[])?;
+    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "periodic-shear")?);
+    let p0 = sim.fluid().unwrap().momentum(&sim.scene);
+    let mut worst: Real = 0.0;
+    let end = sim.scene.end_time;
+    sim.scene.end_time = end;
+    sim.run(100, |s| {
+        let p = s.fluid().unwrap().momentum(&s.scene);
+        worst = worst.max((p - p0).norm() / p0.norm());
+    });
+    anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
+    report.check("fluid 5. periodic box: total momentum", format!("{} steps, largest relative drift {worst:.2e}", sim.step_count), "1e-10", worst < 1e-10 && sim.step_count == 10_000);
+    writeln!(report.body, "## Fluid 5. Momentum\n\n`cases/periodic-shear.toml`: a band moving through a periodic box, {} steps; largest |P(t) − P(0)|/|P(0)| = {worst:.2e}.\n", sim.step_count)?;
+    Ok(())
+}
+
+/// Item 6: total energy of a moving, conducting fluid in a closed adiabatic box.
+fn energy(report: &mut Report) -> Result<()> {
+    println!("fluid: energy with conduction");
+    let case = load("heated-box.toml", &[])?;
+    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "heated-box")?);
+    let parts = |s: &Simulation<2>| {
+        let f = s.fluid().unwrap();
+        (f.kinetic_energy(&s.scene), f.potential_energy(&s.scene), f.elastic_energy(&s.scene), s.thermal_energy())
+    };
+    let (k0, v0, e0, u0) = parts(&sim);
+    let total0 = k0 + v0 + e0 + u0;
+    let mut history = Vec::new();
+    let mut worst: Real = 0.0;
+    sim.run(50, |s| {
+        let (k, v, e, u) = parts(s);
+        let imbalance = (k + v + e + u - total0) / k0;
+        worst = worst.max(imbalance.abs());
+        history.push((s.time, k / k0, (u - u0) / k0, imbalance));
+    });
+    anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
+    let (k, _, _, u) = parts(&sim);
+    plot::line_chart(
+        &report.dir.join("energy-fluid.png"),
+        "Closed box: energy / initial kinetic energy",
+        "t (s)",
+        "energy / KE(0)",
+        &[
+            Series { label: "kinetic".into(), points: history.iter().map(|h| (h.0, h.1)).collect(), dashed: false },
+            Series { label: "internal gained".into(), points: history.iter().map(|h| (h.0, h.2)).collect(), dashed: false },
+            Series { label: "total − total(0)".into(), points: history.iter().map(|h| (h.0, h.3)).collect(), dashed: false },
+        ],
+        false,
+        false,
+    )?;
+    report.check("fluid 6. closed adiabatic box: total energy", format!("largest |ΔE|/KE(0) = {:.2} % (KE fell to {:.1} % of its start)", 100.0 * worst, 100.0 * k / k0), "5 % of the initial kinetic energy", worst < 0.05);
+    writeln!(
+        report.body,
+        "## Fluid 6. Energy with conduction\n\n`cases/heated-box.toml`: a hot band stirring a closed box with adiabatic no-slip walls, gravity \
+         and conduction on, viscous heating included. Total = kinetic + potential + elastic (Σ m e(ρ)) + internal (Σ m c T); \
+         its largest excursion is {:.2} % of the initial kinetic energy while the internal energy gained {:.3e} J/m. \
+         The remainder is the Adami walls, whose extrapolated pressure is not derived from an energy, and time stepping.\n\n![energy](energy-fluid.png)\n",
+        100.0 * worst,
+        u - u0
+    )?;
     Ok(())
 }
 

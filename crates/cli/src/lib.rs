@@ -124,9 +124,27 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
         sim.pair_count()
     )?;
     writeln!(out, "  conduction: {:?} form, {:?} conductivity mean", s.conduction_form, s.conductivity_mean)?;
+    match &s.fluid {
+        Some(f) => writeln!(
+            out,
+            "  fluid: {:?}, {:?} density, free surface {}, gravity {:?} m/s²",
+            f.equation_of_state,
+            f.density,
+            f.free_surface,
+            f.gravity.as_slice()
+        )?,
+        None => writeln!(out, "  static: particles never move (no pressure, viscosity or gravity)")?,
+    }
     writeln!(out, "  time-step limits:")?;
     writeln!(out, "    diffusion  C h² ρ c / κ (C = {}): {:.6e} s", s.diffusion_number, limits.diffusion)?;
-    writeln!(out, "    stability  Gershgorin bound of the operator: {:.6e} s", limits.stability)?;
+    if s.moving() {
+        writeln!(out, "    cfl        0.25 h / (c + |v|)_max: {:.6e} s", limits.cfl)?;
+        writeln!(out, "    viscous    0.125 h² / ν_max: {:.6e} s", limits.viscous)?;
+        writeln!(out, "    force      0.25 √(h / |a|_max): {:.6e} s", limits.force)?;
+        writeln!(out, "    safety factor {}", limits.safety)?;
+    } else {
+        writeln!(out, "    stability  Gershgorin bound of the operator: {:.6e} s", limits.stability)?;
+    }
     if let Some(dt) = limits.fixed {
         writeln!(out, "    fixed      time.dt: {dt:.6e} s")?;
         if dt > limits.stability {
@@ -134,7 +152,8 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
         }
     }
     writeln!(out, "  chosen dt = {:.6e} s ({})", limits.chosen, limits.limiter.name())?;
-    writeln!(out, "  end time {} s: about {} steps", s.end_time, sim.estimated_steps())?;
+    let note = if s.moving() { " at the initial step" } else { "" };
+    writeln!(out, "  end time {} s: about {} steps{note}", s.end_time, sim.estimated_steps())?;
     Ok(())
 }
 
@@ -227,7 +246,8 @@ fn run_scene<const D: usize>(
             wall_seconds,
             particle_steps_per_second: steps_per_second,
             threads,
-            status: if sim.status.is_completed() { "completed".into() } else { sim.status.describe() },
+            status: sim.status.word().into(),
+            message: (!sim.status.is_completed()).then(|| sim.status.describe()),
             failure: (!sim.status.is_completed()).then(|| sim.status.clone()),
             time_step: limits,
             thermal_energy_initial: energy_initial,

@@ -12,9 +12,15 @@
 //! 6. v ← v + ½ dt a;  T ← T + dt q/(m c).
 //!
 //! Free surfaces: summation density is deficient where a particle's support
-//! is cut by the surface, which would give negative (tensile) pressures. With
-//! `fluid.free_surface = true` pressures are clamped at zero (walls included),
-//! so surface particles feel no tension and the surface stays in place.
+//! is cut by the surface (a flat surface's top row has about 0.6 n0), which
+//! gives tension, or with negative pressures clamped gives no resistance at
+//! all: under gravity the top rows then fall into the rows below until pairs
+//! collapse (seen on the hydrostatic tank and the dam break, caught by the
+//! collapse check). Free-surface cases therefore integrate the number-density
+//! continuity equation dn_i/dt = Σ_j v_ij·∇_i W_ij from the lattice value n0
+//! (`fluid.density = "continuity"`), so no deficit arises, and clamp negative
+//! pressures at zero (`fluid.free_surface = true`, walls included) so that
+//! splashes feel no tension.
 
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
@@ -25,7 +31,7 @@ use sph_physics::density::{lattice_number_density, mass_density_in};
 use sph_physics::eos::EquationOfState;
 use sph_physics::momentum::{self, MomentumInputs, ParticleForces};
 use sph_physics::walls::WallSums;
-use sph_setup::{EquationOfStateSpec, GhostThermal, GhostVelocity, Scene};
+use sph_setup::{DensityModel, EquationOfStateSpec, GhostThermal, GhostVelocity, Scene};
 
 use crate::{Limiter, Status};
 
@@ -38,6 +44,7 @@ pub struct FluidModel<const D: usize> {
     eos: Vec<EquationOfState>,
     gravity: Vector<D>,
     free_surface: bool,
+    density_model: DensityModel,
     viscosity_regularisation: Real,
     viscous_heating: bool,
     pub safety: Real,
@@ -64,6 +71,8 @@ pub struct FluidModel<const D: usize> {
     pub nearest: (Real, usize, usize),
     pairs: usize,
     conducts: bool,
+    /// The step being taken (continuity density integrates over it).
+    dt: Real,
 }
 
 impl<const D: usize> FluidModel<D> {
@@ -99,6 +108,7 @@ impl<const D: usize> FluidModel<D> {
             eos,
             gravity: spec.gravity,
             free_surface: spec.free_surface,
+            density_model: spec.density,
             viscosity_regularisation: spec.viscosity_regularisation,
             viscous_heating: spec.viscous_heating,
             safety: spec.safety,
@@ -115,6 +125,7 @@ impl<const D: usize> FluidModel<D> {
             nearest: (Real::INFINITY, 0, 0),
             pairs: 0,
             conducts,
+            dt: 0.0,
         };
         model.evaluate(scene, kernel);
         model
@@ -130,7 +141,15 @@ impl<const D: usize> FluidModel<D> {
     }
 
     /// One kick-drift-kick step of size `dt` (see the module docs).
-    pub fn step(&mut self, scene: &mut Scene<D>, kernel: &Kernel<D>, heat_capacity_mass: &[Real], dt: Real, wall_heat: &mut Real) {
+    pub fn step(
+        &mut self,
+        scene: &mut Scene<D>,
+        kernel: &Kernel<D>,
+        heat_capacity_mass: &[Real],
+        dt: Real,
+        wall_heat: &mut Real,
+    ) {
+        self.dt = dt;
         let mc = scene.material_count;
         let space = scene.space;
         {
@@ -164,12 +183,33 @@ impl<const D: usize> FluidModel<D> {
         self.pairs = fluid_lists.pair_count() - mc;
 
         // 3. Number density, density and pressure of the fluid.
-        let fluid_n: Vec<Real> = (0..mc)
-            .into_par_iter()
-            .map(|i| {
-                fluid_lists.of(i).iter().map(|&j| kernel.value(space.delta(&positions[i], &positions[j as usize]).norm())).sum()
-            })
-            .collect();
+        let fluid_n: Vec<Real> = match self.density_model {
+            DensityModel::Summation => (0..mc)
+                .into_par_iter()
+                .map(|i| {
+                    let near = fluid_lists.of(i).iter();
+                    near.map(|&j| kernel.value(space.delta(&positions[i], &positions[j as usize]).norm())).sum()
+                })
+                .collect(),
+            // dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij at the new positions and the half-step velocity;
+            // walls enter with their own (wall) velocity.
+            DensityModel::Continuity => (0..mc)
+                .into_par_iter()
+                .map(|i| {
+                    let rate: Real = fluid_lists
+                        .of(i)
+                        .iter()
+                        .map(|&j| {
+                            let j = j as usize;
+                            let r_ij = space.delta(&positions[i], &positions[j]);
+                            let v_j = if j < mc { scene.velocity[j] } else { self.wall_velocity(scene, j - mc) };
+                            (scene.velocity[i] - v_j).dot(&kernel.gradient(&r_ij, r_ij.norm()))
+                        })
+                        .sum();
+                    self.number_density[i] + self.dt * rate
+                })
+                .collect(),
+        };
         let p = &scene.particles;
         for i in 0..mc {
             self.number_density[i] = fluid_n[i];
@@ -208,6 +248,7 @@ impl<const D: usize> FluidModel<D> {
             viscous: &self.viscous,
             space,
             regularisation: self.viscosity_regularisation,
+            first_ghost: mc,
         };
         momentum::forces(&inputs, &fluid_lists, kernel, &mut self.forces);
         self.nearest = (Real::INFINITY, 0, 0);
@@ -298,6 +339,14 @@ impl<const D: usize> FluidModel<D> {
             GhostVelocity::FreeSlip => Vector::<D>::zeros(),
         };
         (pressure, density, velocity, temperature)
+    }
+
+    /// The velocity of ghost `g`'s wall, m/s.
+    fn wall_velocity(&self, scene: &Scene<D>, g: usize) -> Vector<D> {
+        match scene.ghost_velocity[g] {
+            GhostVelocity::NoSlip { wall_velocity } => wall_velocity,
+            GhostVelocity::FreeSlip => Vector::<D>::zeros(),
+        }
     }
 
     /// (CFL, viscous, force) limits at the current state, s.

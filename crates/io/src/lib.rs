@@ -30,8 +30,10 @@ pub struct RunSummary {
     /// Material particles × steps / wall_seconds.
     pub particle_steps_per_second: f64,
     pub threads: usize,
-    /// `"completed"`, or what stopped the run.
+    /// `"completed"`, or what stopped the run: `non_finite`, `left_domain`, `collapsed`, `interrupted`.
     pub status: String,
+    /// What stopped the run, in words; null when completed.
+    pub message: Option<String>,
     /// Machine-readable details of a failure; null when completed.
     pub failure: Option<Status>,
     pub time_step: TimeStepLimits,

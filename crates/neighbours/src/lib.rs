@@ -166,7 +166,7 @@ impl<const D: usize> CellList<D> {
 }
 
 /// Compressed neighbour lists: the neighbours of query `q` are
-/// `indices[offsets[q]..offsets[q + 1]]`, sorted by index, self included.
+/// `indices[offsets[q]..offsets[q + 1]]`, self included, in a fixed order.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct NeighbourLists {
     pub offsets: Vec<usize>,
@@ -200,23 +200,36 @@ pub fn neighbour_lists_in<const D: usize>(
 }
 
 impl<const D: usize> CellList<D> {
-    /// Neighbour lists (self included, sorted by index) of the particles in `queries`.
+    /// Neighbour lists (self included) of the particles in `queries`, each in the
+    /// list's fixed visiting order (stencil cell by cell, by index within a cell),
+    /// which does not depend on the thread count. Built in parallel chunks, each
+    /// writing one contiguous block, so no per-particle allocation is needed.
     pub fn lists(&self, positions: &[Vector<D>], queries: std::ops::Range<usize>, radius: Real) -> NeighbourLists {
-        let per_particle: Vec<Vec<u32>> = queries
+        const CHUNK: usize = 256;
+        let starts: Vec<usize> = queries.clone().step_by(CHUNK).collect();
+        let blocks: Vec<(Vec<u32>, Vec<usize>)> = starts
             .into_par_iter()
-            .map(|i| {
-                let mut near = Vec::with_capacity(64);
-                self.for_each_near(positions, &positions[i], radius, |j, _, _| near.push(j as u32));
-                near.sort_unstable();
-                near
+            .map(|start| {
+                let end = (start + CHUNK).min(queries.end);
+                let mut indices = Vec::with_capacity((end - start) * 64);
+                let mut counts = Vec::with_capacity(end - start);
+                for i in start..end {
+                    let before = indices.len();
+                    self.for_each_near(positions, &positions[i], radius, |j, _, _| indices.push(j as u32));
+                    counts.push(indices.len() - before);
+                }
+                (indices, counts)
             })
             .collect();
-        let mut offsets = Vec::with_capacity(per_particle.len() + 1);
+        let total = blocks.iter().map(|b| b.0.len()).sum();
+        let mut offsets = Vec::with_capacity(queries.len() + 1);
         offsets.push(0);
-        let mut indices = Vec::with_capacity(per_particle.iter().map(Vec::len).sum());
-        for near in per_particle {
-            indices.extend_from_slice(&near);
-            offsets.push(indices.len());
+        let mut indices = Vec::with_capacity(total);
+        for (block, counts) in blocks {
+            indices.extend_from_slice(&block);
+            for c in counts {
+                offsets.push(offsets.last().unwrap() + c);
+            }
         }
         NeighbourLists { offsets, indices }
     }
@@ -225,6 +238,12 @@ impl<const D: usize> CellList<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn sorted(list: &[u32]) -> Vec<u32> {
+        let mut v = list.to_vec();
+        v.sort_unstable();
+        v
+    }
 
     fn brute_force<const D: usize>(positions: &[Vector<D>], i: usize, radius: Real) -> Vec<u32> {
         (0..positions.len()).filter(|&j| (positions[i] - positions[j]).norm() < radius).map(|j| j as u32).collect()
@@ -240,7 +259,7 @@ mod tests {
         for radius in [0.05, 0.13, 0.4] {
             let lists = neighbour_lists(&positions, positions.len(), radius);
             for i in 0..positions.len() {
-                assert_eq!(lists.of(i), brute_force(&positions, i, radius).as_slice(), "particle {i}, radius {radius}");
+                assert_eq!(sorted(lists.of(i)), brute_force(&positions, i, radius), "particle {i}, radius {radius}");
             }
         }
     }
@@ -267,7 +286,7 @@ mod tests {
         assert!(list.cell_size() >= 0.05);
         let lists = neighbour_lists(&positions, positions.len(), 0.05);
         for i in 0..positions.len() {
-            assert_eq!(lists.of(i), brute_force(&positions, i, 0.05).as_slice());
+            assert_eq!(sorted(lists.of(i)), brute_force(&positions, i, 0.05));
         }
     }
 
@@ -297,7 +316,7 @@ mod tests {
         for radius in [0.07, 0.2, 0.233] {
             let lists = neighbour_lists_in(&positions, positions.len(), radius, space);
             for i in 0..positions.len() {
-                assert_eq!(lists.of(i), brute_force_periodic(&positions, i, radius, &space).as_slice(), "{i} {radius}");
+                assert_eq!(sorted(lists.of(i)), brute_force_periodic(&positions, i, radius, &space), "{i} {radius}");
             }
         }
     }

@@ -36,6 +36,8 @@ pub struct MomentumInputs<'a, const D: usize> {
     pub space: Space<D>,
     /// η²/h² of the viscous denominator.
     pub regularisation: Real,
+    /// Particles from this index on are wall ghosts (at rest in the lab frame).
+    pub first_ghost: usize,
 }
 
 /// What the gather loop returns for one particle.
@@ -108,8 +110,13 @@ pub fn forces<const D: usize>(
                 let coefficient = mu * f_ij / (ni * inputs.number_density[j]);
                 let v_ij = inputs.velocity[i] - inputs.velocity[j];
                 force += v_ij * coefficient;
-                // The pair loses −coefficient |v_ij|² of kinetic energy; each side takes half.
-                heating -= 0.5 * coefficient * v_ij.norm_squared();
+                heating -= if j < inputs.first_ghost {
+                    // The pair loses −coefficient |v_ij|² of kinetic energy; each side takes half.
+                    0.5 * coefficient * v_ij.norm_squared()
+                } else {
+                    // A resting wall does no work: all the friction work on i becomes i's heat.
+                    coefficient * v_ij.dot(&inputs.velocity[i])
+                };
             }
         }
         *f = ParticleForces { acceleration: force / inputs.mass[i], viscous_heating: heating, nearest, nearest_index };
@@ -147,6 +154,7 @@ mod tests {
             viscous: &vec![true; n],
             space,
             regularisation: 0.01,
+            first_ghost: n,
         };
         let mut out = vec![ParticleForces::default(); n];
         forces(&inputs, &lists, &kernel, &mut out);

@@ -125,6 +125,8 @@ pub struct RegionSpec {
     pub material: Option<String>,
     /// Initial temperature inside the region, °C (default: keep).
     pub temperature: Option<Real>,
+    /// Initial velocity inside the region, m/s (fluids; default: keep).
+    pub velocity: Option<Vec<Real>>,
 }
 
 /// Thermal condition on one face of the domain.
@@ -266,15 +268,30 @@ pub struct Fluid {
     pub gravity: Vec<Real>,
     /// Initial velocity of every fluid particle, m/s (default: at rest).
     pub initial_velocity: Option<Vec<Real>>,
-    /// Free surfaces: negative pressures (the number-density deficit at a surface) are clamped to zero.
+    /// Free surfaces: negative pressures are clamped to zero (no tension at a surface).
     #[serde(default)]
     pub free_surface: bool,
+    /// How number density is found: `summation` (n_i = Σ_j W_ij) or `continuity`
+    /// (dn_i/dt = Σ_j v_ij·∇_i W_ij from the lattice value; for free surfaces).
+    #[serde(default)]
+    pub density: DensityModel,
     /// η²/h² of the viscous denominator |r|² + η² (Morris et al. 1997: 0.01).
     #[serde(default = "default_viscous_regularisation")]
     pub viscosity_regularisation: Real,
     /// Add the viscous dissipation to the particles' internal energy.
     #[serde(default = "default_true")]
     pub viscous_heating: bool,
+}
+
+/// How the number density is obtained.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityModel {
+    /// n_i = Σ_j W_ij: exact mass bookkeeping, but deficient where a free surface cuts the support.
+    #[default]
+    Summation,
+    /// dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij, starting from the lattice's n0: no surface deficit.
+    Continuity,
 }
 
 fn default_viscous_regularisation() -> Real {
@@ -577,6 +594,9 @@ impl Case {
             }
             if let Some(t) = r.temperature {
                 check_temperature(file, &format!("region[{k}].temperature"), t)?;
+            }
+            if let Some(v) = &r.velocity {
+                check_point(file, &format!("region[{k}].velocity"), v, d)?;
             }
         }
 

@@ -14,7 +14,7 @@
 
 pub mod case;
 
-pub use case::{Case, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
+pub use case::{Case, DensityModel, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
 use sph_core::{ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Space, Vector};
 
 /// A case-file problem: which file, which key, and why.
@@ -120,6 +120,7 @@ pub struct FluidSpec<const D: usize> {
     /// Body acceleration, m/s².
     pub gravity: Vector<D>,
     pub free_surface: bool,
+    pub density: case::DensityModel,
     /// η²/h² of the viscous denominator.
     pub viscosity_regularisation: Real,
     pub viscous_heating: bool,
@@ -223,6 +224,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
     let cell_count: usize = cells.iter().product();
     let mut particles = Particles::<D>::default();
     let mut particle_of_cell: Vec<Option<usize>> = vec![None; cell_count];
+    let mut velocity = Vec::new();
     let lattice_position =
         |k: &[i64; 3]| -> Vector<D> { Vector::<D>::from_fn(|a, _| min[a] + (k[a] as Real + 0.5) * dx) };
     let mut k = [0i64; 3];
@@ -236,7 +238,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         if (0..D).any(|a| x[a] < fill_min[a] || x[a] > fill_max[a]) {
             continue;
         }
-        let (mut material, mut temperature) = (default_material, case.initial.temperature);
+        let (mut material, mut temperature, mut v) = (default_material, case.initial.temperature, initial_velocity);
         for region in &case.regions {
             if (0..D).all(|a| x[a] >= region.min[a] && x[a] <= region.max[a]) {
                 if let Some(name) = &region.material {
@@ -245,8 +247,12 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
                 if let Some(t) = region.temperature {
                     temperature = t;
                 }
+                if let Some(rv) = &region.velocity {
+                    v = Vector::<D>::from_column_slice(rv);
+                }
             }
         }
+        velocity.push(v);
         let m = &materials[material as usize];
         *slot = Some(particles.len());
         particles.push(
@@ -382,14 +388,16 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         equation_of_state: f.equation_of_state,
         gravity: Vector::<D>::from_column_slice(&f.gravity),
         free_surface: f.free_surface,
+        density: f.density,
         viscosity_regularisation: f.viscosity_regularisation,
         viscous_heating: f.viscous_heating,
         safety: case.time.safety,
     });
-    let mut velocity = vec![Vector::<D>::zeros(); particles.len()];
-    if fluid.is_some() {
-        velocity[..material_count].fill(initial_velocity);
+    // Static scenes never move, whatever the case says about velocities.
+    if fluid.is_none() {
+        velocity.fill(Vector::<D>::zeros());
     }
+    velocity.resize(particles.len(), Vector::<D>::zeros());
     Ok(Scene {
         name: case.case.name.clone(),
         particles,

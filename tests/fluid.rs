@@ -1,0 +1,94 @@
+//! Fluid runs end to end: every stability status, and determinism across thread counts.
+
+use sph_end_to_end::{repo_root, run_case_with_summary};
+use sph_integrate::Simulation;
+use sph_setup::{Case, build_scene};
+
+#[track_caller]
+fn stops_with(case: &str, overrides: &[&str], status: &str, words: &str) {
+    let (o, json) = run_case_with_summary(case, overrides, &[]);
+    assert_eq!(o.code, 1, "a failed run exits 1: {}\n{}", o.stdout, o.stderr);
+    assert_eq!(json["status"], status, "{json}");
+    assert_eq!(json["failure"]["status"], status);
+    let message = json["message"].as_str().unwrap();
+    assert!(message.contains(words) && message.contains("step") && message.contains("limited by"), "{message}");
+    assert!(json["failure"]["time"].as_f64().unwrap() > 0.0 && json["failure"]["position"].is_array());
+    assert!(o.stdout.contains(words), "{}", o.stdout);
+}
+
+#[test]
+fn a_particle_crossing_a_wall_stops_the_run() {
+    stops_with(
+        "poiseuille.toml",
+        &["fluid.initial_velocity=[0.0, -5.0]", "fluid.gravity=[0.0, 0.0]", "time.end=0.01"],
+        "left_domain",
+        "crossed the y_min wall",
+    );
+}
+
+#[test]
+fn collapsing_particles_stop_the_run() {
+    stops_with(
+        "periodic-shear.toml",
+        &[
+            "fluid.equation_of_state.sound_speed=1e-4",
+            "material.0.viscosity=0.0",
+            "material.0.thermal_conductivity=0.0",
+            "fluid.initial_velocity=[0.0, 0.0]",
+            "region.0.velocity=[0.0, 0.5]",
+        ],
+        "collapsed",
+        "collapsed",
+    );
+}
+
+#[test]
+fn a_blown_up_temperature_stops_the_run() {
+    stops_with(
+        "periodic-shear.toml",
+        &[
+            "material.0.viscosity=0.0",
+            "fluid.equation_of_state.sound_speed=1e-6",
+            "fluid.initial_velocity=[0.0, 0.0]",
+            "region.0.velocity=[0.0, 0.0]",
+            "time.dt=1000.0",
+            "time.end=1e9",
+        ],
+        "non_finite",
+        "temperature",
+    );
+}
+
+#[test]
+fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
+    let path = repo_root().join("cases/heated-box.toml");
+    let case = Case::load(&path, &["time.end=0.01".into(), "resolution.spacing=0.005".into()]).unwrap();
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(build_scene::<2>(&case, "heated-box").unwrap());
+            sim.run(u64::MAX, |_| {});
+            assert!(sim.status.is_completed(), "{}", sim.status.describe());
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let positions: Vec<f64> = sim.scene.particles.position.iter().flat_map(|p| [p.x, p.y]).collect();
+            let velocity: Vec<f64> = sim.scene.velocity.iter().flat_map(|v| [v.x, v.y]).collect();
+            (bits(&positions), bits(&velocity), bits(sim.temperature()), sim.step_count)
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.3 > 10);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn still_water_with_no_forces_stays_still() {
+    // A lattice at ρ0 without gravity has zero pressure everywhere: nothing may move.
+    let path = repo_root().join("cases/periodic-shear.toml");
+    let overrides: Vec<String> =
+        ["fluid.initial_velocity=[0.0, 0.0]", "region.0.velocity=[0.0, 0.0]", "time.end=0.05"].iter().map(|s| s.to_string()).collect();
+    let case = Case::load(&path, &overrides).unwrap();
+    let mut sim = Simulation::new(build_scene::<2>(&case, "still").unwrap());
+    sim.run(u64::MAX, |_| {});
+    let fluid = sim.fluid().unwrap();
+    assert!(fluid.max_speed(&sim.scene) < 1e-12, "{}", fluid.max_speed(&sim.scene));
+}
