@@ -84,8 +84,10 @@ fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
 fn still_water_with_no_forces_stays_still() {
     // A lattice at ρ0 without gravity has zero pressure everywhere: nothing may move.
     let path = repo_root().join("cases/periodic-shear.toml");
-    let overrides: Vec<String> =
-        ["fluid.initial_velocity=[0.0, 0.0]", "region.0.velocity=[0.0, 0.0]", "time.end=0.05"].iter().map(|s| s.to_string()).collect();
+    let overrides: Vec<String> = ["fluid.initial_velocity=[0.0, 0.0]", "region.0.velocity=[0.0, 0.0]", "time.end=0.05"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let case = Case::load(&path, &overrides).unwrap();
     let mut sim = Simulation::new(build_scene::<2>(&case, "still").unwrap());
     sim.run(u64::MAX, |_| {});

@@ -100,9 +100,8 @@ impl<const D: usize> FluidModel<D> {
         let n = p.len();
         let mc = scene.material_count;
         let viscosity = (0..n).map(|i| scene.materials[p.material[i] as usize].viscosity).collect();
-        let viscous = (0..n)
-            .map(|i| i < mc || matches!(scene.ghost_velocity[i - mc], GhostVelocity::NoSlip { .. }))
-            .collect();
+        let viscous =
+            (0..n).map(|i| i < mc || matches!(scene.ghost_velocity[i - mc], GhostVelocity::NoSlip { .. })).collect();
         let conducts = (0..mc).any(|i| p.thermal_conductivity[i] > 0.0);
         let mut model = FluidModel {
             eos,
@@ -223,10 +222,8 @@ impl<const D: usize> FluidModel<D> {
         }
 
         // 4. Wall ghosts from their fluid neighbours.
-        let ghost_states: Vec<(Real, Real, Vector<D>, Real)> = (0..n_all - mc)
-            .into_par_iter()
-            .map(|g| self.ghost_state(scene, kernel, &cells, &wall_lists, g))
-            .collect();
+        let ghost_states: Vec<(Real, Real, Vector<D>, Real)> =
+            (0..n_all - mc).into_par_iter().map(|g| self.ghost_state(scene, kernel, &cells, &wall_lists, g)).collect();
         let p = &mut scene.particles;
         for (g, (pressure, density, velocity, temperature)) in ghost_states.into_iter().enumerate() {
             let w = mc + g;
@@ -320,7 +317,14 @@ impl<const D: usize> FluidModel<D> {
                 let mut mirror = WallSums::<D>::default();
                 cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, _, r| {
                     if f < mc {
-                        mirror.add(kernel.value(r), &Vector::<D>::zeros(), 0.0, 0.0, &Vector::<D>::zeros(), p.temperature[f]);
+                        mirror.add(
+                            kernel.value(r),
+                            &Vector::<D>::zeros(),
+                            0.0,
+                            0.0,
+                            &Vector::<D>::zeros(),
+                            p.temperature[f],
+                        );
                     }
                 });
                 mirror.temperature().map_or(wall_temperature, |t| 2.0 * wall_temperature - t)
@@ -383,7 +387,14 @@ impl<const D: usize> FluidModel<D> {
                 None
             };
             if let Some(quantity) = bad {
-                return Some(Status::NonFinite { quantity: quantity.into(), particle: i, position: at(i), time, step, limiter });
+                return Some(Status::NonFinite {
+                    quantity: quantity.into(),
+                    particle: i,
+                    position: at(i),
+                    time,
+                    step,
+                    limiter,
+                });
             }
             for a in 0..D {
                 if scene.space.periodic[a] {
@@ -416,7 +427,9 @@ impl<const D: usize> FluidModel<D> {
 
     /// Potential energy −Σ m g·x, J (2D: J/m).
     pub fn potential_energy(&self, scene: &Scene<D>) -> Real {
-        (0..scene.material_count).map(|i| -scene.particles.mass[i] * self.gravity.dot(&scene.particles.position[i])).sum()
+        (0..scene.material_count)
+            .map(|i| -scene.particles.mass[i] * self.gravity.dot(&scene.particles.position[i]))
+            .sum()
     }
 
     /// Elastic (compression) energy Σ m e(ρ), J (2D: J/m).

@@ -12,6 +12,9 @@
 //! The whole pipeline of a step is visible in [`Simulation::step`] and
 //! [`fluid::FluidModel::step`].
 
+// Structure-of-arrays loops index several arrays with one particle index.
+#![allow(clippy::needless_range_loop)]
+
 pub mod fluid;
 
 use serde::Serialize;
@@ -110,13 +113,38 @@ impl TimeStepLimits {
 pub enum Status {
     Completed,
     /// A temperature, position or velocity became NaN or infinite.
-    NonFinite { quantity: String, particle: usize, position: Vec<Real>, time: Real, step: u64, limiter: Limiter },
+    NonFinite {
+        quantity: String,
+        particle: usize,
+        position: Vec<Real>,
+        time: Real,
+        step: u64,
+        limiter: Limiter,
+    },
     /// A fluid particle left the domain, i.e. crossed a wall.
-    LeftDomain { particle: usize, position: Vec<Real>, face: String, time: Real, step: u64, limiter: Limiter },
+    LeftDomain {
+        particle: usize,
+        position: Vec<Real>,
+        face: String,
+        time: Real,
+        step: u64,
+        limiter: Limiter,
+    },
     /// Two particles came closer than [`fluid::COLLAPSE_FRACTION`] of the spacing.
-    Collapsed { particle: usize, other: usize, distance: Real, position: Vec<Real>, time: Real, step: u64, limiter: Limiter },
+    Collapsed {
+        particle: usize,
+        other: usize,
+        distance: Real,
+        position: Vec<Real>,
+        time: Real,
+        step: u64,
+        limiter: Limiter,
+    },
     /// Stopped from outside (Ctrl-C).
-    Interrupted { time: Real, step: u64 },
+    Interrupted {
+        time: Real,
+        step: u64,
+    },
 }
 
 impl Status {

@@ -9,7 +9,11 @@ use sph_neighbours::NeighbourLists;
 use crate::kernel::Kernel;
 
 /// n_i = Σ_j W_ij (self included) for each query particle of `lists`, 1/m^D.
-pub fn number_density<const D: usize>(positions: &[Vector<D>], lists: &NeighbourLists, kernel: &Kernel<D>) -> Vec<Real> {
+pub fn number_density<const D: usize>(
+    positions: &[Vector<D>],
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+) -> Vec<Real> {
     number_density_in(positions, lists, kernel, &Space::open())
 }
 

@@ -69,18 +69,20 @@ impl EquationOfState {
         }
     }
 
-    /// Elastic (compression) energy per unit mass, e(ρ) = ∫_{ρ0}^{ρ} (p − p_b)/ρ'² dρ', J/kg.
-    /// With summation density, Σ m e(ρ) + kinetic energy is what the pressure force conserves.
+    /// Elastic (compression) energy per unit mass, e(ρ) = ∫_{ρ0}^{ρ} p/ρ'² dρ', J/kg,
+    /// the background pressure's share p_b (1/ρ0 − 1/ρ) included. With summation
+    /// density, Σ m e(ρ) + kinetic energy is what the pressure force conserves.
     pub fn elastic_energy(&self, density: Real) -> Real {
         match *self {
-            EquationOfState::Linear { sound_speed, reference_density: r0, .. } => {
+            EquationOfState::Linear { sound_speed, reference_density: r0, background_pressure } => {
                 sound_speed * sound_speed * ((density / r0).ln() + r0 / density - 1.0)
+                    + background_pressure * (1.0 / r0 - 1.0 / density)
             }
-            EquationOfState::Tait { sound_speed, reference_density: r0, gamma, .. } => {
+            EquationOfState::Tait { sound_speed, reference_density: r0, gamma, background_pressure } => {
                 let b = r0 * sound_speed * sound_speed / gamma;
                 // ∫ B((ρ/ρ0)^γ − 1)/ρ² dρ = B [ρ^(γ−1)/((γ−1) ρ0^γ) + 1/ρ] from ρ0 to ρ.
                 let f = |rho: Real| (rho / r0).powf(gamma) / ((gamma - 1.0) * rho) + 1.0 / rho;
-                b * (f(density) - f(r0))
+                b * (f(density) - f(r0)) + background_pressure * (1.0 / r0 - 1.0 / density)
             }
         }
     }
@@ -144,8 +146,7 @@ mod tests {
             let rho = 1.03 * rho0;
             let d = 1e-5 * rho;
             let fd = (eos.elastic_energy(rho + d) - eos.elastic_energy(rho - d)) / (2.0 * d);
-            let pb = eos.pressure(rho0, 0.0);
-            let expected = (eos.pressure(rho, 0.0) - pb) / (rho * rho);
+            let expected = eos.pressure(rho, 0.0) / (rho * rho);
             assert!((fd - expected).abs() < 1e-6 * expected.abs(), "{eos:?}: {fd} vs {expected}");
         }
     }

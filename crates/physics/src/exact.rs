@@ -97,10 +97,15 @@ pub fn poiseuille_startup(y: Real, width: Real, force: Real, nu: Real, t: Real) 
     let mut transient = 0.0;
     let mut n = 1.0;
     loop {
-        let term = 4.0 * force * width * width / (nu * PI.powi(3) * n * n * n) * (n * PI * y / width).sin() * (-k * n * n).exp();
+        let term = 4.0 * force * width * width / (nu * PI.powi(3) * n * n * n)
+            * (n * PI * y / width).sin()
+            * (-k * n * n).exp();
         transient += term;
         // Terms fall as 1/n³ even at t = 0; stop when the bound on the rest is negligible.
-        if 4.0 * force * width * width / (nu * PI.powi(3) * n * n) * (-k * n * n).exp() < 1e-12 * steady.abs().max(1e-300) || n > 1e6 {
+        if 4.0 * force * width * width / (nu * PI.powi(3) * n * n) * (-k * n * n).exp()
+            < 1e-12 * steady.abs().max(1e-300)
+            || n > 1e6
+        {
             break;
         }
         n += 2.0;

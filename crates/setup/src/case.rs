@@ -500,13 +500,19 @@ impl Case {
             match self.axis_index(name) {
                 Some(a) if a < d => {
                     if self.walls.face(a, 0).is_some() || self.walls.face(a, 1).is_some() {
-                        return err("walls.periodic", format!("axis {name} is periodic, so it takes no x_min/x_max-style faces"));
+                        return err(
+                            "walls.periodic",
+                            format!("axis {name} is periodic, so it takes no x_min/x_max-style faces"),
+                        );
                     }
                     let period = self.domain.max[a] - self.domain.min[a];
                     if period < 3.0 * self.support_radius() {
                         return err(
                             "walls.periodic",
-                            format!("the period along {name} ({period} m) must hold three kernel supports ({:.4e} m)", 3.0 * self.support_radius()),
+                            format!(
+                                "the period along {name} ({period} m) must hold three kernel supports ({:.4e} m)",
+                                3.0 * self.support_radius()
+                            ),
                         );
                     }
                 }
@@ -650,7 +656,10 @@ impl Case {
         }
         for (k, m) in self.materials.iter().enumerate() {
             if !(m.viscosity.is_finite() && m.viscosity >= 0.0) {
-                return err(&format!("material[{k}].viscosity"), format!("must be zero or positive (Pa s), got {}", m.viscosity));
+                return err(
+                    &format!("material[{k}].viscosity"),
+                    format!("must be zero or positive (Pa s), got {}", m.viscosity),
+                );
             }
         }
         if let Some(fluid) = &self.fluid {
@@ -659,11 +668,18 @@ impl Case {
                 check_point(file, "fluid.initial_velocity", v, d)?;
             }
             let (c0, gamma, pb) = match fluid.equation_of_state {
-                EquationOfStateSpec::Linear { sound_speed, background_pressure } => (sound_speed, 1.0, background_pressure),
-                EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => (sound_speed, gamma, background_pressure),
+                EquationOfStateSpec::Linear { sound_speed, background_pressure } => {
+                    (sound_speed, 1.0, background_pressure)
+                }
+                EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => {
+                    (sound_speed, gamma, background_pressure)
+                }
             };
             if !(c0.is_finite() && c0 > 0.0) {
-                return err("fluid.equation_of_state.sound_speed", format!("must be a positive speed in m/s, got {c0}"));
+                return err(
+                    "fluid.equation_of_state.sound_speed",
+                    format!("must be a positive speed in m/s, got {c0}"),
+                );
             }
             if !(gamma.is_finite() && gamma >= 1.0) {
                 return err("fluid.equation_of_state.gamma", format!("must be at least 1, got {gamma}"));
@@ -676,7 +692,10 @@ impl Case {
                 return err("fluid.viscosity_regularisation", format!("η²/h² must lie in [0, 1], got {eta}"));
             }
             if self.reference.solution != ReferenceSolution::None {
-                return err("reference.solution", "the conduction references assume particles at rest; a [fluid] case takes none".into());
+                return err(
+                    "reference.solution",
+                    "the conduction references assume particles at rest; a [fluid] case takes none".into(),
+                );
             }
         }
         if !(self.time.safety.is_finite() && self.time.safety > 0.0 && self.time.safety <= 1.0) {

@@ -345,7 +345,13 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             ),
             None => {
                 let m = &materials[default_material as usize];
-                (m.density * volume, m.heat_capacity, m.thermal_conductivity, default_material, case.initial.temperature)
+                (
+                    m.density * volume,
+                    m.heat_capacity,
+                    m.thermal_conductivity,
+                    default_material,
+                    case.initial.temperature,
+                )
             }
         };
         let (temperature, conductivity) = match thermal {
@@ -353,7 +359,15 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             GhostThermal::Held { wall_temperature } => (wall_temperature, kappa),
             GhostThermal::Adiabatic => (image_temperature, 0.0),
         };
-        particles.push(lattice_position(&k), mass, temperature, heat_capacity, conductivity, material, ParticleKind::Wall);
+        particles.push(
+            lattice_position(&k),
+            mass,
+            temperature,
+            heat_capacity,
+            conductivity,
+            material,
+            ParticleKind::Wall,
+        );
         ghost_image.push(image);
         ghost_mirror.push(lattice_position(&image_cell));
         ghost_thermal.push(thermal);
