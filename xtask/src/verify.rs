@@ -67,17 +67,34 @@ pub fn set(pairs: &[(&str, String)]) -> Vec<String> {
     pairs.iter().map(|(k, v)| format!("{k}={v}")).collect()
 }
 
-pub fn verify(dir: &Path) -> Result<Report> {
+/// A verification section: its name (for `--only`) and what it runs.
+type Section = (&'static str, fn(&mut Report) -> Result<()>);
+
+const SECTIONS: [Section; 12] = [
+    ("plate", plate_forms),
+    ("convergence", convergence),
+    ("lattice", lattice_factors),
+    ("energy", energy),
+    ("two-materials", two_materials),
+    ("cube", cube),
+    ("hydrostatic", crate::verify_fluid::hydrostatic),
+    ("poiseuille", crate::verify_fluid::poiseuille),
+    ("couette", crate::verify_fluid::couette),
+    ("dam-break", crate::verify_fluid::dam_break),
+    ("momentum", crate::verify_fluid::momentum),
+    ("fluid-energy", crate::verify_fluid::energy),
+];
+
+/// Runs every section whose name contains `only` (all of them without a filter).
+pub fn verify(dir: &Path, only: Option<&str>) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     plot::register_font()?;
     let mut report = Report { dir: dir.to_path_buf(), checks: Vec::new(), body: String::new() };
-    plate_forms(&mut report)?;
-    convergence(&mut report)?;
-    lattice_factors(&mut report)?;
-    energy(&mut report)?;
-    two_materials(&mut report)?;
-    cube(&mut report)?;
-    crate::verify_fluid::all(&mut report)?;
+    for (name, section) in SECTIONS {
+        if only.is_none_or(|o| name.contains(o)) {
+            section(&mut report)?;
+        }
+    }
     Ok(report)
 }
 

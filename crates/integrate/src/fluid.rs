@@ -73,6 +73,11 @@ pub struct FluidModel<const D: usize> {
     conducts: bool,
     /// The step being taken (continuity density integrates over it).
     dt: Real,
+    /// The non-conservative wall pressure force on each fluid particle at the last evaluation, N.
+    wall_force: Vec<Vector<D>>,
+    /// Work done on the fluid by the wall pressure forces since t = 0, J (2D: J/m): the
+    /// part of the energy balance that Adami walls, not being derived from an energy, add.
+    pub wall_work: Real,
 }
 
 impl<const D: usize> FluidModel<D> {
@@ -125,6 +130,8 @@ impl<const D: usize> FluidModel<D> {
             pairs: 0,
             conducts,
             dt: 0.0,
+            wall_force: vec![Vector::<D>::zeros(); mc],
+            wall_work: 0.0,
         };
         model.evaluate(scene, kernel);
         model
@@ -160,7 +167,11 @@ impl<const D: usize> FluidModel<D> {
                 space.wrap(&mut p.position[i]);
             }
         }
+        let before = std::mem::take(&mut self.wall_force);
         self.evaluate(scene, kernel);
+        // Work over the step by the trapezoidal rule at the drift velocity: second order.
+        self.wall_work +=
+            dt * (0..mc).map(|i| 0.5 * (before[i] + self.wall_force[i]).dot(&scene.velocity[i])).sum::<Real>();
         let p = &mut scene.particles;
         for i in 0..mc {
             scene.velocity[i] += self.acceleration[i] * (0.5 * dt);
@@ -249,6 +260,7 @@ impl<const D: usize> FluidModel<D> {
         };
         momentum::forces(&inputs, &fluid_lists, kernel, &mut self.forces);
         self.nearest = (Real::INFINITY, 0, 0);
+        self.wall_force = self.forces.iter().map(|f| f.wall_force).collect();
         for (i, f) in self.forces.iter().enumerate() {
             self.acceleration[i] = f.acceleration + self.gravity;
             self.heat[i] = if self.viscous_heating { f.viscous_heating } else { 0.0 };

@@ -47,6 +47,10 @@ pub struct ParticleForces<const D: usize> {
     pub acceleration: Vector<D>,
     /// Viscous heating power (dissipated kinetic energy) into this particle, W (2D: W/m).
     pub viscous_heating: Real,
+    /// The non-conservative part of the wall ghosts' pressure force on this particle
+    /// (the p_w/n_w² half), N (2D: N/m). Adami's extrapolated wall pressure is not
+    /// derived from an energy, so through it fixed walls do net work.
+    pub wall_force: Vector<D>,
     /// Distance to the nearest other particle, m.
     pub nearest: Real,
     /// Index of that particle.
@@ -58,6 +62,7 @@ impl<const D: usize> Default for ParticleForces<D> {
         ParticleForces {
             acceleration: Vector::<D>::zeros(),
             viscous_heating: 0.0,
+            wall_force: Vector::<D>::zeros(),
             nearest: Real::INFINITY,
             nearest_index: 0,
         }
@@ -91,6 +96,7 @@ pub fn forces<const D: usize>(
         let (pi, ni, mui) = (inputs.pressure[i], inputs.number_density[i], inputs.viscosity[i]);
         let mut force = Vector::<D>::zeros();
         let mut heating = 0.0;
+        let mut wall_force = Vector::<D>::zeros();
         let (mut nearest, mut nearest_index) = (Real::INFINITY, i);
         for &j in lists.of(i) {
             let j = j as usize;
@@ -102,7 +108,13 @@ pub fn forces<const D: usize>(
             if r < nearest {
                 (nearest, nearest_index) = (r, j);
             }
-            force += pressure_pair_force(kernel, &r_ij, r, pi, ni, inputs.pressure[j], inputs.number_density[j]);
+            let (pj, nj) = (inputs.pressure[j], inputs.number_density[j]);
+            if j >= inputs.first_ghost {
+                // The p_i/n_i² half is the gradient of Σ m e(ρ) (n_i counts the ghosts);
+                // the ghost's own p_w/n_w² half comes from no energy and does net work.
+                wall_force -= kernel.gradient(&r_ij, r) * (pj / (nj * nj));
+            }
+            force += pressure_pair_force(kernel, &r_ij, r, pi, ni, pj, nj);
             if inputs.viscous[j] {
                 let mu = pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, inputs.viscosity[j]);
                 // F_ij = r·∇W/(r² + η²) ≤ 0, written as (∂W/∂r / r)·r²/(r² + η²).
@@ -119,7 +131,13 @@ pub fn forces<const D: usize>(
                 };
             }
         }
-        *f = ParticleForces { acceleration: force / inputs.mass[i], viscous_heating: heating, nearest, nearest_index };
+        *f = ParticleForces {
+            acceleration: force / inputs.mass[i],
+            viscous_heating: heating,
+            wall_force,
+            nearest,
+            nearest_index,
+        };
     });
 }
 
