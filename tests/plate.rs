@@ -23,6 +23,9 @@ fn run_writes_the_summary_with_probe_against_exact() {
     assert_eq!(json["particles"], 9600);
     assert_eq!(json["threads"], 2);
     assert_eq!(json["end_time"], 190.0);
+    // Every step but the shortened last one was limited by the diffusion criterion.
+    assert_eq!(json["limiter_steps"]["diffusion"].as_u64().unwrap() + 1, json["steps"].as_u64().unwrap());
+    assert_eq!(json["limiter_steps"]["end_time"], 1);
     let probe = &json["probes"][0];
     for key in ["name", "position", "time", "value", "reference", "error"] {
         assert!(probe.get(key).is_some(), "probe lacks {key}");

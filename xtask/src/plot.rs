@@ -127,8 +127,15 @@ pub fn field_picture(
     spacing: f64,
     unit: &str,
 ) -> Result<()> {
-    let (x0, x1) = bounds(positions.iter().map(|p| p.0));
-    let (y0, y1) = bounds(positions.iter().map(|p| p.1));
+    let (x0, mut x1) = bounds(positions.iter().map(|p| p.0));
+    let (y0, mut y1) = bounds(positions.iter().map(|p| p.1));
+    // Equal scales on both axes: widen the shorter range to the plot's aspect ratio.
+    let aspect = 1.35;
+    if (x1 - x0) > aspect * (y1 - y0) {
+        y1 = y0 + (x1 - x0) / aspect;
+    } else {
+        x1 = x0 + (y1 - y0) * aspect;
+    }
     let (v0, v1) = bounds(values.iter().copied());
     let span = (v1 - v0).max(1e-300);
     let root = BitMapBackend::new(path, (1000, 640)).into_drawing_area();

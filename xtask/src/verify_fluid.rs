@@ -125,6 +125,7 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
     let end = sim.scene.end_time;
     let started = Instant::now();
     let mut front: Vec<(Real, Real)> = Vec::new();
+    let mut snapshot = None;
     let mut t_next = 0.0;
     while sim.time < end * (1.0 - 1e-12) {
         t_next = (t_next + 0.1 * time_scale).min(end);
@@ -133,6 +134,12 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
         // The front: the farthest fluid particle along the floor, plus half a spacing.
         let z = (0..sim.scene.material_count).map(|i| p.position[i].x).fold(0.0, Real::max) + 0.5 * sim.scene.spacing;
         front.push((sim.time / time_scale, z / a));
+        if snapshot.is_none() && sim.time / time_scale >= 2.5 {
+            let speed: Vec<Real> = sim.scene.velocity.iter().map(|v| v.norm()).collect();
+            let title = format!("Dam break at T = {:.2}: speed", sim.time / time_scale);
+            fluid_picture(report, &sim, "dam-break.png", &title, &speed, "|v| (m/s)")?;
+            snapshot = Some(sim.time);
+        }
     }
     let seconds = started.elapsed().as_secs_f64();
     let rate = sim.scene.material_count as Real * sim.step_count as Real / seconds;
@@ -164,15 +171,6 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
         ],
         false,
         false,
-    )?;
-    let speed: Vec<Real> = sim.scene.velocity.iter().map(|v| v.norm()).collect();
-    fluid_picture(
-        report,
-        &sim,
-        "dam-break.png",
-        &format!("Dam break at T = {:.2}: speed", sim.time / time_scale),
-        &speed,
-        "|v| (m/s)",
     )?;
     // No tolerance is set by the issue; the front must at least run ahead of the column and stay within 25 % of the experiment.
     report.check(

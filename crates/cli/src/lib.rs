@@ -250,6 +250,7 @@ fn run_scene<const D: usize>(
             message: (!sim.status.is_completed()).then(|| sim.status.describe()),
             failure: (!sim.status.is_completed()).then(|| sim.status.clone()),
             time_step: limits,
+            limiter_steps: sim.limiter_steps.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
             thermal_energy_initial: energy_initial,
             thermal_energy_final: sim.thermal_energy(),
             wall_heat: sim.wall_heat,

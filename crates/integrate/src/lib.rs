@@ -230,6 +230,8 @@ pub struct Simulation<const D: usize> {
     /// Heat that entered the material through the walls since t = 0, J (2D: J/m).
     pub wall_heat: Real,
     pub status: Status,
+    /// How many steps each time-step criterion limited, by name.
+    pub limiter_steps: std::collections::BTreeMap<&'static str, u64>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -263,6 +265,7 @@ impl<const D: usize> Simulation<D> {
             step_count: 0,
             wall_heat: 0.0,
             status: Status::Completed,
+            limiter_steps: Default::default(),
             scene,
         };
         sim.update_limits();
@@ -386,6 +389,7 @@ impl<const D: usize> Simulation<D> {
             (self.limits.chosen, self.limits.limiter)
         };
         let next_step = self.step_count + 1;
+        *self.limiter_steps.entry(limiter.name()).or_insert(0) += 1;
         let status = match &mut self.model {
             Model::Static(st) => {
                 Self::static_step(&mut self.scene, st, &self.heat_capacity_mass, dt, &mut self.wall_heat);

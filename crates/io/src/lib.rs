@@ -37,6 +37,8 @@ pub struct RunSummary {
     /// Machine-readable details of a failure; null when completed.
     pub failure: Option<Status>,
     pub time_step: TimeStepLimits,
+    /// Steps limited by each criterion (`cfl`, `viscous`, `force`, `diffusion`, `stability`, `fixed`, `end_time`).
+    pub limiter_steps: std::collections::BTreeMap<String, u64>,
     /// Thermal energy Σ m c T at the start and the end, J (2D: J per metre of depth).
     pub thermal_energy_initial: f64,
     pub thermal_energy_final: f64,
