@@ -29,11 +29,39 @@ use sph_physics::Kernel;
 use sph_physics::conduction::{ConductionInputs, ConductionOperator};
 use sph_physics::density::{lattice_number_density, mass_density_in};
 use sph_physics::eos::EquationOfState;
+use sph_physics::geometry::PairGeometry;
 use sph_physics::momentum::{self, MomentumInputs, ParticleForces};
 use sph_physics::walls::WallSums;
 use sph_setup::{DensityModel, EquationOfStateSpec, GhostThermal, GhostVelocity, Scene};
 
 use crate::{Limiter, Status};
+
+/// The fluid neighbours of every ghost, by transposing the fluid lists' fluid→ghost
+/// pairs (the pair relation is symmetric). Built in fluid-index order, so each ghost's
+/// list is sorted and independent of the thread count.
+fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize) -> NeighbourLists {
+    let mut counts = vec![0usize; ghosts + 1];
+    for &j in &fluid_lists.indices {
+        if j as usize >= first_ghost {
+            counts[j as usize - first_ghost + 1] += 1;
+        }
+    }
+    for g in 0..ghosts {
+        counts[g + 1] += counts[g];
+    }
+    let mut fill = counts.clone();
+    let mut indices = vec![0u32; counts[ghosts]];
+    for i in 0..first_ghost {
+        for &j in fluid_lists.of(i) {
+            if j as usize >= first_ghost {
+                let g = j as usize - first_ghost;
+                indices[fill[g]] = i as u32;
+                fill[g] += 1;
+            }
+        }
+    }
+    NeighbourLists { offsets: counts, indices }
+}
 
 /// A pair closer than this fraction of the lattice spacing counts as collapsed.
 pub const COLLAPSE_FRACTION: Real = 0.1;
@@ -189,37 +217,35 @@ impl<const D: usize> FluidModel<D> {
         let n_all = positions.len();
         let cells = CellList::build_in(positions, radius, space);
         let fluid_lists = cells.lists(positions, 0..mc, radius);
-        let wall_lists = cells.lists(positions, mc..n_all, radius);
+        let geometry = PairGeometry::new(positions, &fluid_lists, kernel, &space);
+        let wall_lists = ghost_lists(&fluid_lists, mc, n_all - mc);
         self.pairs = fluid_lists.pair_count() - mc;
 
         // 3. Number density, density and pressure of the fluid.
-        let fluid_n: Vec<Real> = match self.density_model {
-            DensityModel::Summation => (0..mc)
-                .into_par_iter()
-                .map(|i| {
-                    let near = fluid_lists.of(i).iter();
-                    near.map(|&j| kernel.value(space.delta(&positions[i], &positions[j as usize]).norm())).sum()
-                })
-                .collect(),
-            // dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij at the new positions and the half-step velocity;
-            // walls enter with their own (wall) velocity.
-            DensityModel::Continuity => (0..mc)
-                .into_par_iter()
-                .map(|i| {
-                    let rate: Real = fluid_lists
-                        .of(i)
-                        .iter()
-                        .map(|&j| {
-                            let j = j as usize;
-                            let r_ij = space.delta(&positions[i], &positions[j]);
-                            let v_j = if j < mc { scene.velocity[j] } else { self.wall_velocity(scene, j - mc) };
-                            (scene.velocity[i] - v_j).dot(&kernel.gradient(&r_ij, r_ij.norm()))
-                        })
-                        .sum();
-                    self.number_density[i] + self.dt * rate
-                })
-                .collect(),
-        };
+        let fluid_n: Vec<Real> = (0..mc)
+            .into_par_iter()
+            .with_min_len(64)
+            .map(|i| {
+                let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
+                let near = fluid_lists.indices[range.clone()].iter().zip(&geometry.displacement[range.clone()]);
+                match self.density_model {
+                    DensityModel::Summation => near.map(|(_, r_ij)| kernel.value(r_ij.norm())).sum(),
+                    // dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij at the new positions and the half-step
+                    // velocity; walls enter with their own (wall) velocity.
+                    DensityModel::Continuity => {
+                        let rate: Real = near
+                            .zip(&geometry.gradient_over_r[range])
+                            .map(|((&j, r_ij), &g)| {
+                                let j = j as usize;
+                                let v_j = if j < mc { scene.velocity[j] } else { self.wall_velocity(scene, j - mc) };
+                                (scene.velocity[i] - v_j).dot(r_ij) * g
+                            })
+                            .sum();
+                        self.number_density[i] + self.dt * rate
+                    }
+                }
+            })
+            .collect();
         let p = &scene.particles;
         for i in 0..mc {
             self.number_density[i] = fluid_n[i];
@@ -258,7 +284,7 @@ impl<const D: usize> FluidModel<D> {
             regularisation: self.viscosity_regularisation,
             first_ghost: mc,
         };
-        momentum::forces(&inputs, &fluid_lists, kernel, &mut self.forces);
+        momentum::forces(&inputs, &fluid_lists, &geometry, kernel, &mut self.forces);
         self.nearest = (Real::INFINITY, 0, 0);
         self.wall_force = self.forces.iter().map(|f| f.wall_force).collect();
         for (i, f) in self.forces.iter().enumerate() {
@@ -299,7 +325,8 @@ impl<const D: usize> FluidModel<D> {
         }
     }
 
-    /// (pressure, density, viscous velocity, temperature) of ghost `g`.
+    /// (pressure, density, viscous velocity, temperature) of ghost `g`; `wall_lists.of(g)`
+    /// holds its fluid neighbours.
     fn ghost_state(
         &self,
         scene: &Scene<D>,
@@ -315,9 +342,6 @@ impl<const D: usize> FluidModel<D> {
         let mut sums = WallSums::<D>::default();
         for &f in wall_lists.of(g) {
             let f = f as usize;
-            if f >= mc {
-                continue;
-            }
             let r_wf = space.delta(&p.position[w], &p.position[f]);
             let weight = kernel.value(r_wf.norm());
             sums.add(weight, &r_wf, self.pressure[f], self.density[f], &scene.velocity[f], p.temperature[f]);

@@ -4,6 +4,7 @@
 //! - [`density`]: number density n_i = Σ_j W_ij (ρ_i = m_i n_i) and mass density;
 //! - [`conduction`]: the paper's NForm (eq. 6) and standard form (eq. 7) with the
 //!   harmonic-mean conductivity of eq. 5;
+//! - [`geometry`]: per-pair displacement and kernel gradient, computed once per step;
 //! - [`eos`]: equations of state (paper eqs. 8-9), their sound speeds and inverses;
 //! - [`momentum`]: number-density momentum with Morris viscosity;
 //! - [`walls`]: Adami wall pressure and no-slip velocity;
@@ -14,6 +15,7 @@ pub mod conduction;
 pub mod density;
 pub mod eos;
 pub mod exact;
+pub mod geometry;
 pub mod interpolate;
 pub mod kernel;
 pub mod momentum;

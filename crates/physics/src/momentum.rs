@@ -17,6 +17,7 @@ use sph_core::{Real, Vector};
 use sph_neighbours::{NeighbourLists, Space};
 
 use crate::conduction::pair_conductivity;
+use crate::geometry::PairGeometry;
 use crate::kernel::Kernel;
 
 /// Per-particle state the momentum equation reads.
@@ -83,43 +84,52 @@ pub fn pressure_pair_force<const D: usize>(
     kernel.gradient(r_ij, r) * -(p_i / (n_i * n_i) + p_j / (n_j * n_j))
 }
 
-/// Forces on particles `0..lists.rows` (gather, parallel, deterministic).
+/// Forces on particles `0..out.len()` (gather, parallel, deterministic), with the
+/// pair geometry of `lists` computed once by [`PairGeometry::new`].
 pub fn forces<const D: usize>(
     inputs: &MomentumInputs<'_, D>,
     lists: &NeighbourLists,
+    geometry: &PairGeometry<D>,
     kernel: &Kernel<D>,
     out: &mut [ParticleForces<D>],
 ) {
     let h2 = kernel.smoothing_length * kernel.smoothing_length;
-    out.par_iter_mut().enumerate().for_each(|(i, f)| {
-        let xi = &inputs.positions[i];
+    let eta2 = inputs.regularisation * h2;
+    out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, f)| {
         let (pi, ni, mui) = (inputs.pressure[i], inputs.number_density[i], inputs.viscosity[i]);
+        let pi_term = pi / (ni * ni);
         let mut force = Vector::<D>::zeros();
         let mut heating = 0.0;
         let mut wall_force = Vector::<D>::zeros();
-        let (mut nearest, mut nearest_index) = (Real::INFINITY, i);
-        for &j in lists.of(i) {
+        let (mut nearest2, mut nearest_index) = (Real::INFINITY, i);
+        let range = lists.offsets[i]..lists.offsets[i + 1];
+        for ((&j, r_ij), &g) in lists.indices[range.clone()]
+            .iter()
+            .zip(&geometry.displacement[range.clone()])
+            .zip(&geometry.gradient_over_r[range])
+        {
             let j = j as usize;
             if j == i {
                 continue;
             }
-            let r_ij = inputs.space.delta(xi, &inputs.positions[j]);
-            let r = r_ij.norm();
-            if r < nearest {
-                (nearest, nearest_index) = (r, j);
+            let r2 = r_ij.norm_squared();
+            if r2 < nearest2 {
+                (nearest2, nearest_index) = (r2, j);
             }
             let (pj, nj) = (inputs.pressure[j], inputs.number_density[j]);
+            let pj_term = pj / (nj * nj);
+            // −(p_i/n_i² + p_j/n_j²) ∇_i W_ij with ∇_i W_ij = r_ij (∂W/∂r)/r.
+            force -= r_ij * ((pi_term + pj_term) * g);
             if j >= inputs.first_ghost {
                 // The p_i/n_i² half is the gradient of Σ m e(ρ) (n_i counts the ghosts);
                 // the ghost's own p_w/n_w² half comes from no energy and does net work.
-                wall_force -= kernel.gradient(&r_ij, r) * (pj / (nj * nj));
+                wall_force -= r_ij * (pj_term * g);
             }
-            force += pressure_pair_force(kernel, &r_ij, r, pi, ni, pj, nj);
             if inputs.viscous[j] {
                 let mu = pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, inputs.viscosity[j]);
                 // F_ij = r·∇W/(r² + η²) ≤ 0, written as (∂W/∂r / r)·r²/(r² + η²).
-                let f_ij = kernel.derivative_over_r(r) * r * r / (r * r + inputs.regularisation * h2);
-                let coefficient = mu * f_ij / (ni * inputs.number_density[j]);
+                let f_ij = g * r2 / (r2 + eta2);
+                let coefficient = mu * f_ij / (ni * nj);
                 let v_ij = inputs.velocity[i] - inputs.velocity[j];
                 force += v_ij * coefficient;
                 heating -= if j < inputs.first_ghost {
@@ -135,7 +145,7 @@ pub fn forces<const D: usize>(
             acceleration: force / inputs.mass[i],
             viscous_heating: heating,
             wall_force,
-            nearest,
+            nearest: nearest2.sqrt(),
             nearest_index,
         };
     });
@@ -175,7 +185,8 @@ mod tests {
             first_ghost: n,
         };
         let mut out = vec![ParticleForces::default(); n];
-        forces(&inputs, &lists, &kernel, &mut out);
+        let geometry = PairGeometry::new(&positions, &lists, &kernel, &space);
+        forces(&inputs, &lists, &geometry, &kernel, &mut out);
         let total: Vector<2> = (0..n).map(|i| out[i].acceleration * mass[i]).sum();
         let scale: Real = (0..n).map(|i| (out[i].acceleration * mass[i]).norm()).sum();
         assert!(total.norm() < 1e-13 * scale, "net force {total:?} of {scale}");
