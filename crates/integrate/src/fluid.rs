@@ -75,6 +75,9 @@ pub struct FluidModel<const D: usize> {
     density_model: DensityModel,
     viscosity_regularisation: Real,
     viscous_heating: bool,
+    artificial_viscosity: Real,
+    /// Sound speed of every fluid particle, m/s (kept only with artificial viscosity).
+    sound_speed: Vec<Real>,
     pub safety: Real,
     /// μ of every particle, Pa s.
     viscosity: Vec<Real>,
@@ -143,6 +146,8 @@ impl<const D: usize> FluidModel<D> {
             density_model: spec.density,
             viscosity_regularisation: spec.viscosity_regularisation,
             viscous_heating: spec.viscous_heating,
+            artificial_viscosity: spec.artificial_viscosity,
+            sound_speed: if spec.artificial_viscosity > 0.0 { vec![0.0; mc] } else { Vec::new() },
             safety: spec.safety,
             viscosity,
             viscous,
@@ -257,6 +262,12 @@ impl<const D: usize> FluidModel<D> {
             self.pressure[i] = pressure;
             self.viscous_velocity[i] = scene.velocity[i];
         }
+        if self.artificial_viscosity > 0.0 {
+            for i in 0..mc {
+                let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], p.temperature[i]);
+                self.sound_speed[i] = c2.max(0.0).sqrt();
+            }
+        }
 
         // 4. Wall ghosts from their fluid neighbours.
         let ghost_states: Vec<(Real, Real, Vector<D>, Real)> =
@@ -283,6 +294,9 @@ impl<const D: usize> FluidModel<D> {
             space,
             regularisation: self.viscosity_regularisation,
             first_ghost: mc,
+            artificial_viscosity: self.artificial_viscosity,
+            sound_speed: &self.sound_speed,
+            density: &self.density,
         };
         momentum::forces(&inputs, &fluid_lists, &geometry, kernel, &mut self.forces);
         self.nearest = (Real::INFINITY, 0, 0);

@@ -11,6 +11,11 @@
 //! so with the kinetic energy it conserves energy (up to time stepping).
 //! Both pair terms are antisymmetric in i and j bit for bit: a gather loop that
 //! computes each pair twice still conserves momentum to rounding.
+//!
+//! Optional, off unless a case asks for it: Monaghan's (1992) artificial viscosity
+//! between fluid particles, m_i dv_i/dt −= Σ_j m_i m_j Π_ij ∇_i W_ij with
+//! Π_ij = −α c̄_ij h μ_ij / ρ̄_ij for approaching pairs (v_ij·r_ij < 0),
+//! μ_ij = h v_ij·r_ij/(|r_ij|² + 0.01 h²); its dissipation heats both particles equally.
 
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
@@ -39,6 +44,12 @@ pub struct MomentumInputs<'a, const D: usize> {
     pub regularisation: Real,
     /// Particles from this index on are wall ghosts (at rest in the lab frame).
     pub first_ghost: usize,
+    /// Monaghan's artificial viscosity α (0: off), applied between fluid particles.
+    pub artificial_viscosity: Real,
+    /// Sound speed of every fluid particle, m/s (read only when α > 0).
+    pub sound_speed: &'a [Real],
+    /// ρ of every particle, kg/m^D (read only when α > 0).
+    pub density: &'a [Real],
 }
 
 /// What the gather loop returns for one particle.
@@ -93,8 +104,10 @@ pub fn forces<const D: usize>(
     kernel: &Kernel<D>,
     out: &mut [ParticleForces<D>],
 ) {
-    let h2 = kernel.smoothing_length * kernel.smoothing_length;
+    let h = kernel.smoothing_length;
+    let h2 = h * h;
     let eta2 = inputs.regularisation * h2;
+    let alpha = inputs.artificial_viscosity;
     out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, f)| {
         let (pi, ni, mui) = (inputs.pressure[i], inputs.number_density[i], inputs.viscosity[i]);
         let pi_term = pi / (ni * ni);
@@ -124,6 +137,20 @@ pub fn forces<const D: usize>(
                 // The p_i/n_i² half is the gradient of Σ m e(ρ) (n_i counts the ghosts);
                 // the ghost's own p_w/n_w² half comes from no energy and does net work.
                 wall_force -= r_ij * (pj_term * g);
+            }
+            if alpha > 0.0 && j < inputs.first_ghost {
+                let v_ij = inputs.velocity[i] - inputs.velocity[j];
+                let approach = v_ij.dot(r_ij);
+                if approach < 0.0 {
+                    let mu_ij = h * approach / (r2 + 0.01 * h2);
+                    let c = 0.5 * (inputs.sound_speed[i] + inputs.sound_speed[j]);
+                    let rho = 0.5 * (inputs.density[i] + inputs.density[j]);
+                    let pi_ij = -alpha * c * mu_ij / rho;
+                    let pair = inputs.mass[i] * inputs.mass[j] * pi_ij * g;
+                    force -= r_ij * pair;
+                    // Power lost by the pair: m_i m_j Π_ij (v_ij·∇_i W_ij) ≥ 0; half to each side.
+                    heating += 0.5 * pair * approach;
+                }
             }
             if inputs.viscous[j] {
                 let mu = pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, inputs.viscosity[j]);
@@ -183,6 +210,9 @@ mod tests {
             space,
             regularisation: 0.01,
             first_ghost: n,
+            artificial_viscosity: 0.3,
+            sound_speed: &vec![10.0; n],
+            density: &nd,
         };
         let mut out = vec![ParticleForces::default(); n];
         let geometry = PairGeometry::new(&positions, &lists, &kernel, &space);

@@ -281,6 +281,9 @@ pub struct Fluid {
     /// Add the viscous dissipation to the particles' internal energy.
     #[serde(default = "default_true")]
     pub viscous_heating: bool,
+    /// Monaghan's (1992) artificial viscosity α between fluid particles (0: off).
+    #[serde(default)]
+    pub artificial_viscosity: Real,
 }
 
 /// How the number density is obtained.
@@ -686,6 +689,10 @@ impl Case {
             }
             if !pb.is_finite() {
                 return err("fluid.equation_of_state.background_pressure", format!("must be finite, got {pb}"));
+            }
+            let alpha = fluid.artificial_viscosity;
+            if !(alpha.is_finite() && (0.0..=10.0).contains(&alpha)) {
+                return err("fluid.artificial_viscosity", format!("α must lie in [0, 10], got {alpha}"));
             }
             let eta = fluid.viscosity_regularisation;
             if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {

@@ -124,6 +124,8 @@ pub struct FluidSpec<const D: usize> {
     /// η²/h² of the viscous denominator.
     pub viscosity_regularisation: Real,
     pub viscous_heating: bool,
+    /// Monaghan's artificial viscosity α (0: off).
+    pub artificial_viscosity: Real,
     /// Safety factor on the time-step limits.
     pub safety: Real,
 }
@@ -405,6 +407,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         density: f.density,
         viscosity_regularisation: f.viscosity_regularisation,
         viscous_heating: f.viscous_heating,
+        artificial_viscosity: f.artificial_viscosity,
         safety: case.time.safety,
     });
     // Static scenes never move, whatever the case says about velocities.
