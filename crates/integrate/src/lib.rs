@@ -298,8 +298,10 @@ impl<const D: usize> Simulation<D> {
             regularisation: scene.regularisation,
             space,
         };
+        let mut operator = ConductionOperator::assemble(&inputs, &lists, kernel);
+        operator.sort_rows();
         StaticConduction {
-            operator: ConductionOperator::assemble(&inputs, &lists, kernel),
+            operator,
             cells: CellList::build_in(&p.position, kernel.support_radius(), space),
             heat_rate: vec![0.0; rows],
             wall_rate: vec![0.0; rows],

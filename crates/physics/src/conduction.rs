@@ -120,6 +120,21 @@ impl ConductionOperator {
         self.offsets.len() - 1
     }
 
+    /// Orders each row by column, so a static scene's repeated products read the
+    /// temperature array in ascending order (cache friendly). One-time cost.
+    pub fn sort_rows(&mut self) {
+        for i in 0..self.rows() {
+            let range = self.offsets[i]..self.offsets[i + 1];
+            let mut row: Vec<(u32, Real)> =
+                self.neighbours[range.clone()].iter().copied().zip(self.coefficient[range.clone()].iter().copied()).collect();
+            row.sort_unstable_by_key(|&(j, _)| j);
+            for (k, (j, c)) in row.into_iter().enumerate() {
+                self.neighbours[range.start + k] = j;
+                self.coefficient[range.start + k] = c;
+            }
+        }
+    }
+
     /// Heat flowing into each row particle, W (2D: W/m): q_i = Σ_j C_ij (T_i − T_j),
     /// and the part of it that comes from columns `first_ghost..` (the walls).
     /// Gather-style: bitwise identical for any thread count.
