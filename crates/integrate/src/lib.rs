@@ -140,11 +140,6 @@ pub enum Status {
         step: u64,
         limiter: Limiter,
     },
-    /// Stopped from outside (Ctrl-C).
-    Interrupted {
-        time: Real,
-        step: u64,
-    },
 }
 
 impl Status {
@@ -171,7 +166,6 @@ impl Status {
                  (step {step}, time step limited by {})",
                 limiter.name()
             ),
-            Status::Interrupted { time, step } => format!("interrupted at t = {time} s (step {step})"),
         }
     }
 
@@ -182,7 +176,6 @@ impl Status {
             Status::NonFinite { .. } => "non_finite",
             Status::LeftDomain { .. } => "left_domain",
             Status::Collapsed { .. } => "collapsed",
-            Status::Interrupted { .. } => "interrupted",
         }
     }
 }
@@ -268,6 +261,8 @@ impl<const D: usize> Simulation<D> {
             limiter_steps: Default::default(),
             scene,
         };
+        // Material constants only: the diffusion limit never changes during a run.
+        sim.limits.diffusion = sim.diffusion_limit();
         sim.update_limits();
         sim
     }
@@ -324,7 +319,6 @@ impl<const D: usize> Simulation<D> {
 
     fn update_limits(&mut self) {
         let mut limits = self.limits;
-        limits.diffusion = self.diffusion_limit();
         match &self.model {
             Model::Static(st) => {
                 let scene = &self.scene;

@@ -30,7 +30,7 @@ pub struct RunSummary {
     /// Material particles × steps / wall_seconds.
     pub particle_steps_per_second: f64,
     pub threads: usize,
-    /// `"completed"`, or what stopped the run: `non_finite`, `left_domain`, `collapsed`, `interrupted`.
+    /// `"completed"`, or what stopped the run: `non_finite`, `left_domain`, `collapsed`.
     pub status: String,
     /// What stopped the run, in words; null when completed.
     pub message: Option<String>,
