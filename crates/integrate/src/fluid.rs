@@ -364,20 +364,15 @@ impl<const D: usize> FluidModel<D> {
         let temperature = match scene.ghost_thermal[g] {
             GhostThermal::Fixed { wall_temperature } => {
                 // Mirrored: T_w = 2 T_wall − T(mirror point), T by Shepard over the fluid.
-                let mut mirror = WallSums::<D>::default();
+                let (mut weight, mut sum) = (0.0, 0.0);
                 cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, _, r| {
                     if f < mc {
-                        mirror.add(
-                            kernel.value(r),
-                            &Vector::<D>::zeros(),
-                            0.0,
-                            0.0,
-                            &Vector::<D>::zeros(),
-                            p.temperature[f],
-                        );
+                        let w = kernel.value(r);
+                        weight += w;
+                        sum += w * p.temperature[f];
                     }
                 });
-                mirror.temperature().map_or(wall_temperature, |t| 2.0 * wall_temperature - t)
+                if weight > 0.0 { 2.0 * wall_temperature - sum / weight } else { wall_temperature }
             }
             GhostThermal::Held { wall_temperature } => wall_temperature,
             GhostThermal::Adiabatic => sums.temperature().unwrap_or(p.temperature[w]),

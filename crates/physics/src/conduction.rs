@@ -125,8 +125,11 @@ impl ConductionOperator {
     pub fn sort_rows(&mut self) {
         for i in 0..self.rows() {
             let range = self.offsets[i]..self.offsets[i + 1];
-            let mut row: Vec<(u32, Real)> =
-                self.neighbours[range.clone()].iter().copied().zip(self.coefficient[range.clone()].iter().copied()).collect();
+            let mut row: Vec<(u32, Real)> = self.neighbours[range.clone()]
+                .iter()
+                .copied()
+                .zip(self.coefficient[range.clone()].iter().copied())
+                .collect();
             row.sort_unstable_by_key(|&(j, _)| j);
             for (k, (j, c)) in row.into_iter().enumerate() {
                 self.neighbours[range.start + k] = j;

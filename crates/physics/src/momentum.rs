@@ -81,18 +81,17 @@ impl<const D: usize> Default for ParticleForces<D> {
     }
 }
 
-/// Pressure-gradient pair factor −(p_i/n_i² + p_j/n_j²) ∇_i W_ij, N (2D: N/m): the force on i from j.
+/// The pressure force on i from j, −(p_i/n_i² + p_j/n_j²) ∇_i W_ij, N (2D: N/m), from
+/// the pair's r_ij, (∂W/∂r)/r and the two terms p/n². Exactly antisymmetric: swapping
+/// i and j negates r_ij and keeps the (commutative) sum of the terms.
 #[inline]
 pub fn pressure_pair_force<const D: usize>(
-    kernel: &Kernel<D>,
     r_ij: &Vector<D>,
-    r: Real,
-    p_i: Real,
-    n_i: Real,
-    p_j: Real,
-    n_j: Real,
+    gradient_over_r: Real,
+    term_i: Real,
+    term_j: Real,
 ) -> Vector<D> {
-    kernel.gradient(r_ij, r) * -(p_i / (n_i * n_i) + p_j / (n_j * n_j))
+    r_ij * -((term_i + term_j) * gradient_over_r)
 }
 
 /// Forces on particles `0..out.len()` (gather, parallel, deterministic), with the
@@ -132,7 +131,7 @@ pub fn forces<const D: usize>(
             let (pj, nj) = (inputs.pressure[j], inputs.number_density[j]);
             let pj_term = pj / (nj * nj);
             // −(p_i/n_i² + p_j/n_j²) ∇_i W_ij with ∇_i W_ij = r_ij (∂W/∂r)/r.
-            force -= r_ij * ((pi_term + pj_term) * g);
+            force += pressure_pair_force(r_ij, g, pi_term, pj_term);
             if j >= inputs.first_ghost {
                 // The p_i/n_i² half is the gradient of Σ m e(ρ) (n_i counts the ghosts);
                 // the ghost's own p_w/n_w² half comes from no energy and does net work.
@@ -226,8 +225,9 @@ mod tests {
                 let j = j as usize;
                 let rij = space.delta(&positions[i], &positions[j]);
                 let rji = space.delta(&positions[j], &positions[i]);
-                let fij = pressure_pair_force(&kernel, &rij, rij.norm(), pressure[i], nd[i], pressure[j], nd[j]);
-                let fji = pressure_pair_force(&kernel, &rji, rji.norm(), pressure[j], nd[j], pressure[i], nd[i]);
+                let (ti, tj) = (pressure[i] / (nd[i] * nd[i]), pressure[j] / (nd[j] * nd[j]));
+                let fij = pressure_pair_force(&rij, kernel.derivative_over_r(rij.norm()), ti, tj);
+                let fji = pressure_pair_force(&rji, kernel.derivative_over_r(rji.norm()), tj, ti);
                 assert_eq!(fij, -fji);
             }
         }
