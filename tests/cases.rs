@@ -138,3 +138,22 @@ fn mutated_cases_never_panic() {
         "accepted {accepted}, refused {refused}: the mutations exercise both paths"
     );
 }
+
+/// Eq. 10 takes T in °C and has no pressure at 0 °C: a case that sets a temperature
+/// at or below it is refused, naming the key.
+#[test]
+fn temperature_eos_refuses_temperatures_at_or_below_zero_celsius() {
+    let cavity = sph_end_to_end::repo_root().join("cases/peacock-cavity.toml");
+    let cavity = cavity.to_str().unwrap();
+    for (set, key) in [
+        ("walls.x_max.temperature=0.0", "walls.x_max.temperature"),
+        ("initial.temperature=-5.0", "initial.temperature"),
+    ] {
+        let o = sph_cli(&["check", cavity, "--set", set]);
+        assert_eq!(o.code, 2, "{set}: {}", o.stdout);
+        assert!(o.stderr.contains(key) && o.stderr.contains("0 °C") && o.stderr.contains("eq. 10"), "{}", o.stderr);
+    }
+    let o = sph_cli(&["check", cavity, "--set", "fluid.equation_of_state.coefficient=-0.01"]);
+    assert_eq!(o.code, 2);
+    assert!(o.stderr.contains("fluid.equation_of_state.coefficient"), "{}", o.stderr);
+}

@@ -96,3 +96,58 @@ fn a_too_large_fixed_step_stops_with_a_clear_status() {
     assert_eq!(json["failure"]["status"], "non_finite");
     assert!(json["failure"]["step"].as_u64().unwrap() > 0);
 }
+
+/// Steady conduction between a hot wall (80 °C) and a cold one (40 °C), run to ten
+/// e-folding times L²/(π² α) of the slowest mode on a coarse lattice: (hot, cold)
+/// Nusselt numbers of the last record, and the number of records.
+fn steady_two_wall_nusselt(spacing: f64, periodic_y: bool) -> (f64, f64, usize) {
+    let spacing = format!("resolution.spacing={spacing}");
+    let hot_and_cold = "x_min = { thermal = \"fixed_temperature\", temperature = 80.0 }, \
+                        x_max = { thermal = \"fixed_temperature\", temperature = 40.0 }";
+    let walls = if periodic_y {
+        format!("walls={{ {hot_and_cold}, periodic = [\"y\"] }}")
+    } else {
+        format!(
+            "walls={{ {hot_and_cold}, y_min = {{ thermal = \"adiabatic\" }}, y_max = {{ thermal = \"adiabatic\" }} }}"
+        )
+    };
+    let overrides = [
+        spacing.as_str(),
+        "reference.solution=\"none\"",
+        "probe=[]",
+        "initial.temperature=60.0",
+        walls.as_str(),
+        "time.end=25330.0",
+    ];
+    let (o, json) = run_case_with_summary("plate-conduction.toml", &overrides, &[]);
+    assert_eq!(o.code, 0, "{}\n{}", o.stdout, o.stderr);
+    let records = json["diagnostics"].as_array().unwrap();
+    // At t = 0 the profile is a step: the walls' flux is far above the steady one.
+    assert!(records[0]["nusselt"]["x_min"].as_f64().unwrap() > 5.0);
+    let last = records.last().unwrap();
+    (last["nusselt"]["x_min"].as_f64().unwrap(), last["nusselt"]["x_max"].as_f64().unwrap(), records.len())
+}
+
+/// Steady conduction across a slab has the linear profile and Nu = 1 exactly; the
+/// discrete flux carries the kernel's lattice factor (0.99985 for the quintic spline
+/// at h = 1.5 dx). Periodic along the walls, so nothing else truncates the kernel.
+#[test]
+fn steady_conduction_between_two_walls_has_unit_nusselt_number() {
+    let (hot, cold, records) = steady_two_wall_nusselt(0.02, true);
+    assert!(records >= 100, "a record per hundredth of the run: {records}");
+    assert!((hot - 1.0).abs() < 1e-3, "hot-wall Nu = {hot}");
+    assert!((cold + 1.0).abs() < 1e-3, "cold-wall Nu = {cold}");
+}
+
+/// With κ = 0 (adiabatic) walls above and below, the particles within a kernel of
+/// them lose the wall half of their support, and with it part of the flux along the
+/// wall: a boundary error that shrinks in proportion to dx (measured: Nu = 0.963 with
+/// 20 rows, recorded here as at most 0.6 of that deficit with 40).
+#[test]
+fn adiabatic_walls_cost_a_first_order_nusselt_deficit() {
+    let (coarse, _, _) = steady_two_wall_nusselt(0.02, false);
+    let (fine, cold, _) = steady_two_wall_nusselt(0.01, false);
+    assert!(coarse < 1.0 && fine < 1.0 && fine > coarse, "Nu {coarse} then {fine}");
+    assert!(1.0 - fine < 0.6 * (1.0 - coarse), "deficit {} then {}", 1.0 - coarse, 1.0 - fine);
+    assert!((fine + cold).abs() < 1e-6, "steady: what enters leaves ({fine} vs {cold})");
+}

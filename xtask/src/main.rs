@@ -1,7 +1,9 @@
-//! Project tasks: `cargo xtask verify` (verification report) and `cargo xtask bench`.
+//! Project tasks: `cargo xtask verify` (verification report), `cargo xtask table1` (the paper's
+//! Table 1) and `cargo xtask bench`.
 
 mod bench;
 mod plot;
+mod table1;
 mod verify;
 mod verify_fluid;
 
@@ -10,10 +12,14 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-const USAGE: &str = "usage: cargo xtask <verify | bench> [--out DIR] [--threads N] [--only SECTION]\n\
+const USAGE: &str = "usage: cargo xtask <verify | table1 | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
           hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy)\n\
+  table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity.toml), write DIR/table1.md and pictures\n\
+          (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
+          --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
+          --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)\n\
   bench   time the 5 mm plate run (median of repeated runs) and write DIR/bench.md (default target/bench)";
 
 fn main() {
@@ -36,12 +42,32 @@ fn real_main() -> Result<i32> {
     let mut out: Option<PathBuf> = None;
     let mut threads: Option<usize> = None;
     let mut only: Option<String> = None;
+    let mut overrides: Vec<String> = Vec::new();
+    let mut configs: Vec<(f64, f64)> = Vec::new();
+    let mut check = false;
+    let mut convergence = false;
     let mut rest = args.iter().skip(1);
     while let Some(a) = rest.next() {
         match a.as_str() {
             "--out" => out = rest.next().map(PathBuf::from),
             "--threads" => threads = rest.next().and_then(|n| n.parse().ok()),
             "--only" => only = rest.next().cloned(),
+            "--set" => overrides.extend(rest.next().cloned()),
+            "--check" => check = true,
+            "--convergence" => convergence = true,
+            "--config" => {
+                let parsed = rest.next().and_then(|c| {
+                    let (g, k) = c.split_once(',')?;
+                    Some((g.parse().ok()?, k.parse().ok()?))
+                });
+                match parsed {
+                    Some(c) => configs.push(c),
+                    None => {
+                        eprintln!("--config takes GAMMA,C0SQ (for example 1,0.01)\n{USAGE}");
+                        return Ok(2);
+                    }
+                }
+            }
             other => {
                 eprintln!("unknown argument `{other}`\n{USAGE}");
                 return Ok(2);
@@ -79,6 +105,10 @@ fn real_main() -> Result<i32> {
             std::fs::write(&path, text)?;
             println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
             Ok(if failed == 0 { 0 } else { 1 })
+        }
+        "table1" => {
+            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
+            if convergence { table1::convergence(&dir) } else { table1::main(&dir, &overrides, &configs, check) }
         }
         "bench" => {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/bench"));

@@ -127,44 +127,77 @@ pub fn field_picture(
     spacing: f64,
     unit: &str,
 ) -> Result<()> {
+    let root = BitMapBackend::new(path, (1000, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    draw_field(&root, title, positions, values, spacing, unit, None)?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// [`field_picture`] onto any drawing area (a panel of a contact sheet), with the
+/// colour range fixed by `range` (else the data's own).
+pub fn draw_field<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    positions: &[(f64, f64)],
+    values: &[f64],
+    spacing: f64,
+    unit: &str,
+    range: Option<(f64, f64)>,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let (x0, mut x1) = bounds(positions.iter().map(|p| p.0));
     let (y0, mut y1) = bounds(positions.iter().map(|p| p.1));
+    let (width, height) = area.dim_in_pixel();
+    let bar_width = (width as f64 * 0.16) as u32;
     // Equal scales on both axes: widen the shorter range to the plot's aspect ratio.
-    let aspect = 1.35;
+    let aspect = (width - bar_width) as f64 / height as f64 * 0.93;
     if (x1 - x0) > aspect * (y1 - y0) {
         y1 = y0 + (x1 - x0) / aspect;
     } else {
         x1 = x0 + (y1 - y0) * aspect;
     }
-    let (v0, v1) = bounds(values.iter().copied());
+    let (v0, v1) = range.unwrap_or_else(|| bounds(values.iter().copied()));
     let span = (v1 - v0).max(1e-300);
-    let root = BitMapBackend::new(path, (1000, 640)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (plot, bar) = root.split_horizontally(840);
+    let (plot, bar) = area.split_horizontally(width - bar_width);
     let half = spacing / 2.0;
+    let font = (height as f64 / 29.0).clamp(10.0, 22.0) as u32;
     let mut chart = ChartBuilder::on(&plot)
-        .caption(title, ("sans-serif", 22))
-        .margin(14)
-        .x_label_area_size(45)
-        .y_label_area_size(60)
+        .caption(title, ("sans-serif", font))
+        .margin(8)
+        .x_label_area_size(font * 2)
+        .y_label_area_size(font * 3)
         .build_cartesian_2d(x0 - half..x1 + half, y0 - half..y1 + half)?;
-    chart.configure_mesh().disable_mesh().x_desc("x (m)").y_desc("y (m)").label_style(("sans-serif", 14)).draw()?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", font * 2 / 3))
+        .draw()?;
     chart.draw_series(positions.iter().zip(values).map(|(&(x, y), &v)| {
         Rectangle::new([(x - half, y - half), (x + half, y + half)], colour_map((v - v0) / span).filled())
     }))?;
     let mut scale = ChartBuilder::on(&bar)
-        .margin_top(50)
-        .margin_bottom(60)
-        .margin_right(10)
-        .y_label_area_size(90)
+        .margin_top(font * 2)
+        .margin_bottom(font * 3)
+        .margin_right(6)
+        .y_label_area_size(bar_width * 3 / 5)
         .build_cartesian_2d(0.0..1.0, v0..v1.max(v0 + 1e-300))?;
-    scale.configure_mesh().disable_mesh().disable_x_axis().y_desc(unit).label_style(("sans-serif", 14)).draw()?;
+    scale
+        .configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(unit)
+        .label_style(("sans-serif", font * 2 / 3))
+        .draw()?;
     let steps = 200;
     scale.draw_series((0..steps).map(|k| {
         let a = v0 + span * k as f64 / steps as f64;
         let b = v0 + span * (k + 1) as f64 / steps as f64;
         Rectangle::new([(0.0, a), (1.0, b)], colour_map((k as f64 + 0.5) / steps as f64).filled())
     }))?;
-    root.present().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

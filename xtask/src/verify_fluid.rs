@@ -220,7 +220,10 @@ pub fn momentum(report: &mut Report) -> Result<()> {
 /// Item 6: total energy of a moving, conducting fluid in a closed adiabatic box.
 pub fn energy(report: &mut Report) -> Result<()> {
     println!("fluid: energy with conduction");
-    let case = load("heated-box.toml", &[])?;
+    // The walls' weights lag one step behind the fluid (fluid module docs), which makes
+    // the bookkeeping of their work first order in dt: 15.8 % of KE(0) at the default
+    // step, 3.4 % at a quarter of it, 1.3 % at a tenth (measured). A tenth it is.
+    let case = load("heated-box.toml", &["time.safety=0.1".to_string()])?;
     let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "heated-box")?);
     let parts = |s: &Simulation<2>| {
         let f = s.fluid().unwrap();
@@ -281,8 +284,11 @@ pub fn energy(report: &mut Report) -> Result<()> {
          and conduction on, viscous heating included. E = kinetic + potential + elastic (Σ m e(ρ)) + internal (Σ m c T). \
          Fixed walls should do no work, but Adami's wall pressure is extrapolated from the fluid rather than derived from an energy, \
          so the walls' pressure forces do net work W_walls on the fluid (here mostly while the unstrained start settles under gravity, \
-         up to {:.0} % of the initial kinetic energy): that is the documented imbalance. Tracked as a term of its own, the balance \
-         E(t) − E(0) − W_walls(t) stays within {:.2} % of KE(0); KE fell to {:.1} % of its start and the internal energy gained {:.3e} J/m.\n\n\
+         up to {:.0} % of the initial kinetic energy), and a change of a ghost's weight (w = ρ_w/ρ0, cases/README.md \"Walls\") \
+         changes the fluid's summation density and elastic energy with no force doing work; both are booked in W_walls. Tracked \
+         as a term of its own, the balance E(t) − E(0) − W_walls(t) stays within {:.2} % of KE(0) at time.safety = 0.1 (the \
+         weights lag a step behind the fluid, which makes their bookkeeping first order in dt: 15.8 % at the default step, \
+         3.4 % at a quarter); KE fell to {:.1} % of its start and the internal energy gained {:.3e} J/m.\n\n\
          ![energy](energy-fluid.png)\n",
         100.0 * worst_wall,
         100.0 * worst,

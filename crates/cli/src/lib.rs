@@ -256,6 +256,7 @@ fn run_scene<const D: usize>(
             wall_heat: sim.wall_heat,
             rms_error,
             probes,
+            diagnostics: sim.diagnostics.clone(),
         };
         write_summary(path, &summary)?;
         writeln!(out, "summary written to {}", path.display())?;

@@ -6,7 +6,8 @@
 //!    those of the current positions);
 //! 3. n_i = Σ_j W_ij over fluid and wall particles, ρ_i = m_i n_i, p_i = p(ρ_i, T_i);
 //! 4. walls (Adami et al. 2012): p_w extrapolated with the hydrostatic term,
-//!    ρ_w from the inverted EOS, no-slip ghost velocity, mirrored wall temperature;
+//!    ρ_w from the inverted EOS, no-slip ghost velocity, mirrored wall temperature,
+//!    and each ghost's particle weight w = ρ_w/ρ0 (see below);
 //! 5. forces (Hu & Adams 2006 pressure, Morris et al. 1997 viscosity, gravity) and
 //!    heat (paper eq. 6 or 7, plus viscous dissipation);
 //! 6. v ← v + ½ dt a;  T ← T + dt q/(m c).
@@ -21,6 +22,20 @@
 //! (`fluid.density = "continuity"`), so no deficit arises, and clamp negative
 //! pressures at zero (`fluid.free_surface = true`, walls included) so that
 //! splashes feel no tension.
+//!
+//! Ghost weights: wall ghosts sit on the lattice, one per dx^D, but stand for fluid
+//! of number density n_w = ρ_w/m. Every sum Σ_j f_j over neighbours approximates
+//! ∫ f n dV, so a ghost counts w = n_w/n0 = ρ_w/ρ0 times in the density sum, the
+//! pressure and viscous terms (through its ∇W) and the conduction coefficient.
+//! Without this, fluid compressed to 2.5 ρ0 (the paper's Table 1 runs) sees a wall
+//! of lattice density, i.e. a wall pressure p_w/n_w² · n0 only 0.4 of the fluid's,
+//! and is sucked through all the ghost layers. With it, the wall continues the
+//! fluid's own pressure gradient at any compression. Impacts and gas-like equations
+//! of state are handled in [`FluidModel::ghost_state`]; see cases/README.md ("Walls")
+//! for what each addition prevents. The weights come from the ghost states of the
+//! previous evaluation (the ghost state itself needs the fluid pressures) and serve
+//! the whole evaluation, so the pressure force stays the gradient of the elastic
+//! energy; the energy a change of weight adds is booked in `wall_work`.
 
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
@@ -63,9 +78,6 @@ fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize) 
     NeighbourLists { offsets: counts, indices }
 }
 
-/// A pair closer than this fraction of the lattice spacing counts as collapsed.
-pub const COLLAPSE_FRACTION: Real = 0.1;
-
 /// The state of a moving scene beyond the particle store.
 pub struct FluidModel<const D: usize> {
     /// Equation of state of each material (ρ0 = the material's density).
@@ -75,7 +87,12 @@ pub struct FluidModel<const D: usize> {
     density_model: DensityModel,
     viscosity_regularisation: Real,
     viscous_heating: bool,
-    artificial_viscosity: Real,
+    /// Artificial viscosity: α_min and α_max (equal: constant α; α_min = 0: off).
+    artificial_viscosity: (Real, Real),
+    /// α of every fluid particle (empty when off).
+    pub alpha: Vec<Real>,
+    /// ∇·v of every fluid particle at the last evaluation, 1/s (kept only under the switch).
+    divergence: Vec<Real>,
     /// Sound speed of every fluid particle, m/s (kept only with artificial viscosity).
     sound_speed: Vec<Real>,
     pub safety: Real,
@@ -106,9 +123,27 @@ pub struct FluidModel<const D: usize> {
     dt: Real,
     /// The non-conservative wall pressure force on each fluid particle at the last evaluation, N.
     wall_force: Vec<Vector<D>>,
-    /// Work done on the fluid by the wall pressure forces since t = 0, J (2D: J/m): the
-    /// part of the energy balance that Adami walls, not being derived from an energy, add.
+    /// Work done on the fluid by the walls since t = 0, J (2D: J/m): their pressure forces
+    /// (Adami walls are not derived from an energy) and the elastic energy their changing
+    /// weights add to the fluid's summation density.
     pub wall_work: Real,
+    /// How many lattice particles each ghost stands for, w = ρ_w/ρ0 (module docs).
+    pub ghost_weight: Vec<Real>,
+    /// The weights this evaluation uses everywhere (the density sum, forces and heat):
+    /// `ghost_weight` as the previous evaluation left it, so that the forces are the
+    /// exact gradient of the elastic energy the density sum defines.
+    weight_in_use: Vec<Real>,
+    /// Conduction heat into the fluid through each fixed-temperature face (indexed as
+    /// `Walls::FACE_NAMES`) at the last evaluation, W (2D: W/m).
+    pub face_heat_rate: [Real; 6],
+    /// The lattice's number density n0, 1/m^D.
+    pub lattice_number_density: Real,
+    /// Pairs closer than this fraction of dx stop the run (`fluid.collapse_fraction`).
+    collapse_fraction: Real,
+    /// Whether the EOS reads the kernel-smoothed temperature.
+    smooth_temperature: bool,
+    /// The temperature each fluid particle's EOS read at the last evaluation, °C.
+    pub eos_temperature: Vec<Real>,
 }
 
 impl<const D: usize> FluidModel<D> {
@@ -131,6 +166,9 @@ impl<const D: usize> FluidModel<D> {
                 EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => {
                     EquationOfState::Tait { sound_speed, reference_density: m.density, gamma, background_pressure }
                 }
+                EquationOfStateSpec::Temperature { coefficient, gamma } => {
+                    EquationOfState::Temperature { coefficient, reference_density: m.density, gamma }
+                }
             })
             .collect();
         let n = p.len();
@@ -146,7 +184,12 @@ impl<const D: usize> FluidModel<D> {
             density_model: spec.density,
             viscosity_regularisation: spec.viscosity_regularisation,
             viscous_heating: spec.viscous_heating,
-            artificial_viscosity: spec.artificial_viscosity,
+            artificial_viscosity: (
+                spec.artificial_viscosity,
+                spec.artificial_viscosity_max.filter(|&m| m > 0.0).unwrap_or(spec.artificial_viscosity),
+            ),
+            alpha: if spec.artificial_viscosity > 0.0 { vec![spec.artificial_viscosity; mc] } else { Vec::new() },
+            divergence: Vec::new(),
             sound_speed: if spec.artificial_viscosity > 0.0 { vec![0.0; mc] } else { Vec::new() },
             safety: spec.safety,
             viscosity,
@@ -165,6 +208,13 @@ impl<const D: usize> FluidModel<D> {
             dt: 0.0,
             wall_force: vec![Vector::<D>::zeros(); mc],
             wall_work: 0.0,
+            ghost_weight: vec![1.0; n - mc],
+            weight_in_use: vec![1.0; n - mc],
+            face_heat_rate: [0.0; 6],
+            lattice_number_density: n0,
+            smooth_temperature: matches!(spec.equation_of_state, EquationOfStateSpec::Temperature { .. }),
+            eos_temperature: vec![0.0; mc],
+            collapse_fraction: spec.collapse_fraction,
         };
         model.evaluate(scene, kernel);
         model
@@ -210,6 +260,7 @@ impl<const D: usize> FluidModel<D> {
             scene.velocity[i] += self.acceleration[i] * (0.5 * dt);
             p.temperature[i] += dt * self.heat[i] / heat_capacity_mass[i];
         }
+        self.update_alpha(kernel.smoothing_length, dt);
         *wall_heat += dt * self.wall_heat_rate;
     }
 
@@ -222,7 +273,7 @@ impl<const D: usize> FluidModel<D> {
         let n_all = positions.len();
         let cells = CellList::build_in(positions, radius, space);
         let fluid_lists = cells.lists(positions, 0..mc, radius);
-        let geometry = PairGeometry::new(positions, &fluid_lists, kernel, &space);
+        let mut geometry = PairGeometry::new(positions, &fluid_lists, kernel, &space);
         let wall_lists = ghost_lists(&fluid_lists, mc, n_all - mc);
         self.pairs = fluid_lists.pair_count() - mc;
 
@@ -233,8 +284,9 @@ impl<const D: usize> FluidModel<D> {
             .map(|i| {
                 let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
                 let near = fluid_lists.indices[range.clone()].iter().zip(&geometry.displacement[range.clone()]);
+                let weight = |j: u32| if (j as usize) < mc { 1.0 } else { self.ghost_weight[j as usize - mc] };
                 match self.density_model {
-                    DensityModel::Summation => near.map(|(_, r_ij)| kernel.value(r_ij.norm())).sum(),
+                    DensityModel::Summation => near.map(|(&j, r_ij)| weight(j) * kernel.value(r_ij.norm())).sum(),
                     // dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij at the new positions and the half-step
                     // velocity; walls enter with their own (wall) velocity.
                     DensityModel::Continuity => {
@@ -243,7 +295,7 @@ impl<const D: usize> FluidModel<D> {
                             .map(|((&j, r_ij), &g)| {
                                 let j = j as usize;
                                 let v_j = if j < mc { scene.velocity[j] } else { self.wall_velocity(scene, j - mc) };
-                                (scene.velocity[i] - v_j).dot(r_ij) * g
+                                weight(j as u32) * (scene.velocity[i] - v_j).dot(r_ij) * g
                             })
                             .sum();
                         self.number_density[i] + self.dt * rate
@@ -252,21 +304,104 @@ impl<const D: usize> FluidModel<D> {
             })
             .collect();
         let p = &scene.particles;
+        // A temperature EOS (eq. 10) reads the kernel-smoothed temperature Σ T_j W_ij/Σ W_ij
+        // over fluid neighbours, as consistent with the kernel-averaged summation density:
+        // with the sharp particle temperature a one-particle-thick cold layer has a
+        // pressure 15 % below its neighbours' and is pushed into the cold wall.
+        let smoothed = self.smooth_temperature.then(|| {
+            (0..mc)
+                .into_par_iter()
+                .with_min_len(64)
+                .map(|i| {
+                    let (mut weight, mut sum) = (0.0, 0.0);
+                    let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
+                    for (&j, r_ij) in fluid_lists.indices[range.clone()].iter().zip(&geometry.displacement[range]) {
+                        if (j as usize) < mc {
+                            let w = kernel.value(r_ij.norm());
+                            weight += w;
+                            sum += w * p.temperature[j as usize];
+                        }
+                    }
+                    sum / weight
+                })
+                .collect::<Vec<Real>>()
+        });
+        self.eos_temperature = smoothed.unwrap_or_else(|| p.temperature[..mc].to_vec());
         for i in 0..mc {
             self.number_density[i] = fluid_n[i];
             self.density[i] = p.mass[i] * fluid_n[i];
-            let mut pressure = self.eos_of(scene, i).pressure(self.density[i], p.temperature[i]);
+            let mut pressure = self.eos_of(scene, i).pressure(self.density[i], self.eos_temperature[i]);
             if self.free_surface {
                 pressure = pressure.max(0.0);
             }
             self.pressure[i] = pressure;
             self.viscous_velocity[i] = scene.velocity[i];
         }
-        if self.artificial_viscosity > 0.0 {
+        // A change of ghost weight changes the fluid's summation density, and so its
+        // elastic energy, with no force doing work: Σ_i m_i [e(ρ_i) − e(ρ_i − m_i Δn_i)] with
+        // Δn_i = Σ_g Δw_g W_ig, J (2D: J/m), booked as wall work (exact, not linearised:
+        // the weights jitter with the acoustic noise and a linearised sum drifts).
+        if self.density_model == DensityModel::Summation {
+            let (used, previous) = (&self.ghost_weight, &self.weight_in_use);
+            let density = &self.density;
+            let work: Real = (0..mc)
+                .into_par_iter()
+                .with_min_len(256)
+                .map(|i| {
+                    let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
+                    let change: Real = fluid_lists.indices[range.clone()]
+                        .iter()
+                        .zip(&geometry.displacement[range])
+                        .filter(|(j, _)| **j as usize >= mc)
+                        .map(|(&j, r)| (used[j as usize - mc] - previous[j as usize - mc]) * kernel.value(r.norm()))
+                        .sum();
+                    if change == 0.0 {
+                        return 0.0;
+                    }
+                    let (m, t) = (p.mass[i], self.eos_temperature[i]);
+                    let eos = &self.eos[p.material[i] as usize];
+                    m * (eos.elastic_energy(density[i], t) - eos.elastic_energy(density[i] - m * change, t))
+                })
+                .collect::<Vec<Real>>()
+                .iter()
+                .sum();
+            self.wall_work += work;
+        }
+        self.weight_in_use.clone_from(&self.ghost_weight);
+        if !self.alpha.is_empty() {
             for i in 0..mc {
-                let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], p.temperature[i]);
+                let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], self.eos_temperature[i]);
                 self.sound_speed[i] = c2.max(0.0).sqrt();
             }
+        }
+
+        // ∇·v_i = −(1/n_i) Σ_j w_j v_ij·∇_i W_ij, for the viscosity switch.
+        if self.artificial_viscosity.1 > self.artificial_viscosity.0 {
+            let velocity = &scene.velocity;
+            let number_density = &self.number_density;
+            let weights = &self.weight_in_use;
+            self.divergence = (0..mc)
+                .into_par_iter()
+                .with_min_len(64)
+                .map(|i| {
+                    let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
+                    let rate: Real = fluid_lists.indices[range.clone()]
+                        .iter()
+                        .zip(&geometry.displacement[range.clone()])
+                        .zip(&geometry.gradient_over_r[range])
+                        .map(|((&j, r_ij), &g)| {
+                            let j = j as usize;
+                            let (v_j, w) = if j < mc {
+                                (velocity[j], 1.0)
+                            } else {
+                                (self.wall_velocity(scene, j - mc), weights[j - mc])
+                            };
+                            w * (velocity[i] - v_j).dot(r_ij) * g
+                        })
+                        .sum();
+                    -rate / number_density[i]
+                })
+                .collect();
         }
 
         // 4. Wall ghosts from their fluid neighbours.
@@ -280,7 +415,20 @@ impl<const D: usize> FluidModel<D> {
             self.number_density[w] = density / p.mass[w];
             self.viscous_velocity[w] = velocity;
             p.temperature[w] = temperature;
+            self.ghost_weight[g] = density / scene.materials[p.material[w] as usize].density;
         }
+        // A ghost counts w times in every pair term: scaling its ∇W carries w into the
+        // pressure (both halves), viscous and wall-work terms at once.
+        let weights = &self.weight_in_use;
+        geometry.gradient_over_r.par_chunks_mut(1024).zip(fluid_lists.indices.par_chunks(1024)).for_each(
+            |(gradients, near)| {
+                for (g, &j) in gradients.iter_mut().zip(near) {
+                    if j as usize >= mc {
+                        *g *= weights[j as usize - mc];
+                    }
+                }
+            },
+        );
 
         // 5. Forces and heat.
         let inputs = MomentumInputs {
@@ -294,7 +442,7 @@ impl<const D: usize> FluidModel<D> {
             space,
             regularisation: self.viscosity_regularisation,
             first_ghost: mc,
-            artificial_viscosity: self.artificial_viscosity,
+            artificial_viscosity: &self.alpha,
             sound_speed: &self.sound_speed,
             density: &self.density,
         };
@@ -329,13 +477,35 @@ impl<const D: usize> FluidModel<D> {
                 regularisation: scene.regularisation,
                 space,
             };
-            let operator = ConductionOperator::assemble(&conduction, &fluid_lists, kernel);
+            let mut operator = ConductionOperator::assemble(&conduction, &fluid_lists, kernel);
+            for (c, &j) in operator.coefficient.iter_mut().zip(&operator.neighbours) {
+                if j as usize >= mc {
+                    *c *= self.weight_in_use[j as usize - mc];
+                }
+            }
             let (mut rates, mut from_walls) = (vec![0.0; mc], vec![0.0; mc]);
             operator.heat_rates(&p.temperature, mc, &mut rates, &mut from_walls);
             for i in 0..mc {
                 self.heat[i] += rates[i];
             }
             self.wall_heat_rate = from_walls.iter().sum();
+            self.face_heat_rate = crate::face_heat_rates(&operator, &p.temperature, mc, &scene.ghost_heat_face);
+        }
+    }
+
+    /// The viscosity switch of Morris & Monaghan (1997): dα_i/dt = −(α_i − α_min)/τ_i +
+    /// max(−∇·v_i, 0)(α_max − α_i), τ_i = h/(0.2 c_i), so α rises towards α_max where
+    /// the flow compresses (shocks, impacts) and decays to α_min within a few sound
+    /// crossings of h elsewhere. Integrated implicitly over the step (stable at any dt).
+    fn update_alpha(&mut self, h: Real, dt: Real) {
+        let (low, high) = self.artificial_viscosity;
+        if high <= low || self.alpha.is_empty() {
+            return;
+        }
+        for i in 0..self.alpha.len() {
+            let decay = 0.2 * self.sound_speed[i] / h;
+            let source = (-self.divergence[i]).max(0.0);
+            self.alpha[i] = (self.alpha[i] + dt * (decay * low + source * high)) / (1.0 + dt * (decay + source));
         }
     }
 
@@ -377,12 +547,29 @@ impl<const D: usize> FluidModel<D> {
             GhostThermal::Held { wall_temperature } => wall_temperature,
             GhostThermal::Adiabatic => sums.temperature().unwrap_or(p.temperature[w]),
         };
-        let background = eos.pressure(eos.reference_density(), temperature);
-        let mut pressure = sums.pressure(&self.gravity, &Vector::<D>::zeros()).unwrap_or(background);
+        // The ghost continues the fluid's state, so its density comes from the fluid-side
+        // temperature: the mirrored T_w (which makes the wall flux right) would, in a
+        // temperature EOS, make a hot wall look lighter than the fluid beside it.
+        let fluid_temperature = sums.temperature().unwrap_or(temperature);
+        let background = eos.pressure(eos.reference_density(), fluid_temperature);
+        let extrapolated = match eos {
+            EquationOfState::Temperature { .. } => sums.pressure_multiplicative(&self.gravity, &Vector::<D>::zeros()),
+            _ => sums.pressure(&self.gravity, &Vector::<D>::zeros()),
+        };
+        let mut pressure = extrapolated.unwrap_or(background);
+        // Fluid running into the wall: the impedance term (walls module docs). Without
+        // it the soft gas-like EOS of eq. 10 lets an impact at Mach 0.4 through the wall.
+        let outward = p.position[w] - scene.ghost_mirror[g];
+        if let Some(density) = sums.density()
+            && outward.norm() > 0.0
+        {
+            let c = eos.sound_speed_squared(density, fluid_temperature).max(0.0).sqrt();
+            pressure += sums.impact_pressure(&outward.normalize(), &self.wall_velocity(scene, g), c);
+        }
         if self.free_surface {
             pressure = pressure.max(0.0);
         }
-        let density = eos.density(pressure, temperature);
+        let density = eos.density(pressure, fluid_temperature);
         let velocity = match scene.ghost_velocity[g] {
             GhostVelocity::NoSlip { wall_velocity } => sums.no_slip_velocity(&wall_velocity).unwrap_or(wall_velocity),
             GhostVelocity::FreeSlip => Vector::<D>::zeros(),
@@ -405,7 +592,7 @@ impl<const D: usize> FluidModel<D> {
         let p = &scene.particles;
         let (mut c_max, mut v_max, mut a_max, mut nu_max) = (0.0 as Real, 0.0 as Real, 0.0 as Real, 0.0 as Real);
         for i in 0..mc {
-            let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], p.temperature[i]);
+            let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], self.eos_temperature[i]);
             c_max = c_max.max(c2.max(0.0).sqrt());
             v_max = v_max.max(scene.velocity[i].norm());
             a_max = a_max.max(self.acceleration[i].norm());
@@ -446,9 +633,14 @@ impl<const D: usize> FluidModel<D> {
                     continue;
                 }
                 let axis = ["x", "y", "z"][a];
-                let face = if p.position[i][a] < scene.domain_min[a] {
+                // The ghosts fill the wall from the face outwards, their first layer
+                // centred dx/2 beyond it: a particle has entered the wall once its
+                // centre passes that layer. Shallower excursions are reported by
+                // [`Self::wall_penetration`].
+                let depth = 0.5 * scene.spacing;
+                let face = if p.position[i][a] < scene.domain_min[a] - depth {
                     Some(format!("{axis}_min"))
-                } else if p.position[i][a] > scene.domain_max[a] {
+                } else if p.position[i][a] > scene.domain_max[a] + depth {
                     Some(format!("{axis}_max"))
                 } else {
                     None
@@ -459,7 +651,7 @@ impl<const D: usize> FluidModel<D> {
             }
         }
         let (distance, i, j) = self.nearest;
-        if distance < COLLAPSE_FRACTION * scene.spacing {
+        if distance < self.collapse_fraction * scene.spacing {
             return Some(Status::Collapsed { particle: i, other: j, distance, position: at(i), time, step, limiter });
         }
         None
@@ -480,13 +672,35 @@ impl<const D: usize> FluidModel<D> {
     /// Elastic (compression) energy Σ m e(ρ), J (2D: J/m).
     pub fn elastic_energy(&self, scene: &Scene<D>) -> Real {
         (0..scene.material_count)
-            .map(|i| scene.particles.mass[i] * self.eos_of(scene, i).elastic_energy(self.density[i]))
+            .map(|i| {
+                scene.particles.mass[i]
+                    * self.eos_of(scene, i).elastic_energy(self.density[i], scene.particles.temperature[i])
+            })
             .sum()
     }
 
     /// Total momentum Σ m v, kg m/s (2D: per metre).
     pub fn momentum(&self, scene: &Scene<D>) -> Vector<D> {
         (0..scene.material_count).map(|i| scene.velocity[i] * scene.particles.mass[i]).sum()
+    }
+
+    /// How far the deepest fluid particle lies beyond a (non-periodic) face, m; 0 if
+    /// every particle is inside the domain.
+    pub fn wall_penetration(&self, scene: &Scene<D>) -> Real {
+        let p = &scene.particles;
+        let mut deepest: Real = 0.0;
+        for i in 0..scene.material_count {
+            for a in (0..D).filter(|&a| !scene.space.periodic[a]) {
+                let x = p.position[i][a];
+                deepest = deepest.max(scene.domain_min[a] - x).max(x - scene.domain_max[a]);
+            }
+        }
+        deepest
+    }
+
+    /// Distance from each fluid particle to its nearest neighbour at the last evaluation, m.
+    pub fn nearest_distances(&self) -> Vec<Real> {
+        self.forces.iter().map(|f| f.nearest).collect()
     }
 
     /// Largest speed of a fluid particle, m/s.

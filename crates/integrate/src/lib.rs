@@ -15,7 +15,10 @@
 // Structure-of-arrays loops index several arrays with one particle index.
 #![allow(clippy::needless_range_loop)]
 
+pub mod diagnostics;
 pub mod fluid;
+
+pub use diagnostics::Diagnostics;
 
 use serde::Serialize;
 use sph_core::{ParticleKind, Real, Vector};
@@ -130,7 +133,7 @@ pub enum Status {
         step: u64,
         limiter: Limiter,
     },
-    /// Two particles came closer than [`fluid::COLLAPSE_FRACTION`] of the spacing.
+    /// Two particles came closer than `fluid.collapse_fraction` of the spacing (default 0.1).
     Collapsed {
         particle: usize,
         other: usize,
@@ -225,6 +228,12 @@ pub struct Simulation<const D: usize> {
     pub status: Status,
     /// How many steps each time-step criterion limited, by name.
     pub limiter_steps: std::collections::BTreeMap<&'static str, u64>,
+    /// The last step's size, s, and what limited it.
+    pub last_step: (Real, Limiter),
+    /// One record at t = 0, one per `time.output_interval`, and one at the end.
+    pub diagnostics: Vec<Diagnostics>,
+    /// When the next record is due, s.
+    next_output: Real,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -259,12 +268,27 @@ impl<const D: usize> Simulation<D> {
             wall_heat: 0.0,
             status: Status::Completed,
             limiter_steps: Default::default(),
+            last_step: (0.0, Limiter::EndTime),
+            diagnostics: Vec::new(),
+            next_output: 0.0,
             scene,
         };
         // Material constants only: the diffusion limit never changes during a run.
         sim.limits.diffusion = sim.diffusion_limit();
         sim.update_limits();
+        sim.record_diagnostics();
         sim
+    }
+
+    /// Appends a diagnostics record if one is due (or the run just ended).
+    fn record_diagnostics(&mut self) {
+        let interval = self.scene.output_interval;
+        if self.time >= self.next_output * (1.0 - 1e-12) || self.finished() {
+            self.diagnostics.push(self.diagnostics());
+            while self.next_output <= self.time * (1.0 + 1e-12) {
+                self.next_output += interval;
+            }
+        }
     }
 
     fn assemble_static(scene: &Scene<D>, kernel: &Kernel<D>) -> StaticConduction<D> {
@@ -367,6 +391,14 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
+    /// The assembled conduction operator of a static scene.
+    fn static_operator(&self) -> Option<&ConductionOperator> {
+        match &self.model {
+            Model::Static(st) => Some(&st.operator),
+            Model::Fluid(_) => None,
+        }
+    }
+
     /// Σ m_i c_i T_i over material particles, J (2D: J/m).
     pub fn thermal_energy(&self) -> Real {
         self.scene.particles.thermal_energy(self.scene.material_count)
@@ -411,9 +443,11 @@ impl<const D: usize> Simulation<D> {
                 limiter,
             };
         }
+        self.last_step = (dt, limiter);
         if self.scene.moving() {
             self.update_limits();
         }
+        self.record_diagnostics();
     }
 
     /// Static conduction: rates, temperature update, wall ghosts.
@@ -514,6 +548,41 @@ impl<const D: usize> Simulation<D> {
         let walls = self.scene.particles.kind.iter().filter(|k| **k == ParticleKind::Wall).count();
         (self.scene.material_count, walls)
     }
+}
+
+/// Conduction heat into the material through each fixed-temperature face (indexed
+/// as `sph_setup::FACE_NAMES`), W (2D: W/m): the ghost columns of each row, grouped
+/// by the face whose heat they carry. Rows in parallel, summed in row order.
+pub fn face_heat_rates(
+    operator: &ConductionOperator,
+    temperature: &[Real],
+    first_ghost: usize,
+    ghost_heat_face: &[Option<u8>],
+) -> [Real; 6] {
+    use rayon::prelude::*;
+    let per_row: Vec<[Real; 6]> = (0..operator.rows())
+        .into_par_iter()
+        .with_min_len(256)
+        .map(|i| {
+            let mut faces = [0.0; 6];
+            let range = operator.offsets[i]..operator.offsets[i + 1];
+            for (&j, &c) in operator.neighbours[range.clone()].iter().zip(&operator.coefficient[range]) {
+                let j = j as usize;
+                if j >= first_ghost
+                    && let Some(face) = ghost_heat_face[j - first_ghost]
+                {
+                    faces[face as usize] += c * (temperature[i] - temperature[j]);
+                }
+            }
+            faces
+        })
+        .collect();
+    per_row.iter().fold([0.0; 6], |mut sum, row| {
+        for (s, r) in sum.iter_mut().zip(row) {
+            *s += r;
+        }
+        sum
+    })
 }
 
 /// The exact temperature of `scene`'s reference problem at `point` and time `t`.

@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use serde::Serialize;
-use sph_integrate::{ProbeReading, Status, TimeStepLimits};
+use sph_integrate::{Diagnostics, ProbeReading, Status, TimeStepLimits};
 
 /// The JSON summary of one run (`sph-cli run --summary FILE`).
 #[derive(Clone, Debug, Serialize)]
@@ -47,6 +47,8 @@ pub struct RunSummary {
     /// RMS difference between particle temperatures and the exact field, °C; null without one.
     pub rms_error: Option<f64>,
     pub probes: Vec<ProbeReading>,
+    /// The diagnostics records, one per `time.output_interval` (see `sph_integrate::Diagnostics`).
+    pub diagnostics: Vec<Diagnostics>,
 }
 
 #[derive(Debug, thiserror::Error)]

@@ -2,7 +2,11 @@
 //!
 //! - [`EquationOfState::Linear`]: Morris (2000), paper eq. 8: p = c0² (ρ − ρ0) + p_b;
 //! - [`EquationOfState::Tait`]: Monaghan (1994), paper eq. 9: p = B ((ρ/ρ0)^γ − 1) + p_b,
-//!   B = ρ0 c0²/γ.
+//!   B = ρ0 c0²/γ;
+//! - [`EquationOfState::Temperature`]: Peacock & Holmes, paper eq. 10:
+//!   p = c0² T (ρ/ρ0)^γ with T in °C, as the paper has it (so p → 0 as T → 0 °C;
+//!   the case validation refuses temperatures at or below 0 °C). Here c0² is a
+//!   coefficient in Pa/°C "without direct physical significance" (paper, §3).
 //!
 //! Each reports its sound speed c² = ∂p/∂ρ and inverts p → ρ (for wall ghosts,
 //! Adami et al. 2012). Temperature is an argument of every method so that
@@ -16,30 +20,42 @@ pub enum EquationOfState {
     Linear { sound_speed: Real, reference_density: Real, background_pressure: Real },
     /// p = ρ0 c0²/γ ((ρ/ρ0)^γ − 1) + p_b.
     Tait { sound_speed: Real, reference_density: Real, gamma: Real, background_pressure: Real },
+    /// p = c0² T (ρ/ρ0)^γ, T in °C (paper eq. 10); `coefficient` is c0², Pa/°C.
+    Temperature { coefficient: Real, reference_density: Real, gamma: Real },
 }
+
+/// Temperatures at or below this (°C) are treated as this in eq. 10, so a
+/// mirrored ghost that dips below 0 °C cannot produce a negative or infinite density.
+const SMALLEST_EQ10_TEMPERATURE: Real = 1e-6;
 
 impl EquationOfState {
     /// Pressure, Pa (2D: the same per unit depth), at density ρ (kg/m^D) and temperature T (°C).
     #[inline]
-    pub fn pressure(&self, density: Real, _temperature: Real) -> Real {
+    pub fn pressure(&self, density: Real, temperature: Real) -> Real {
         match *self {
             EquationOfState::Linear { sound_speed, reference_density, background_pressure } => {
                 sound_speed * sound_speed * (density - reference_density) + background_pressure
             }
             EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure } => {
                 let b = reference_density * sound_speed * sound_speed / gamma;
-                b * ((density / reference_density).powf(gamma) - 1.0) + background_pressure
+                b * (power(density / reference_density, gamma) - 1.0) + background_pressure
+            }
+            EquationOfState::Temperature { coefficient, reference_density, gamma } => {
+                coefficient * temperature * power(density / reference_density, gamma)
             }
         }
     }
 
-    /// c² = ∂p/∂ρ at (ρ, T), m²/s².
+    /// c² = ∂p/∂ρ at (ρ, T), m²/s²; for eq. 10, c² = γ c0² T ρ^(γ−1)/ρ0^γ.
     #[inline]
-    pub fn sound_speed_squared(&self, density: Real, _temperature: Real) -> Real {
+    pub fn sound_speed_squared(&self, density: Real, temperature: Real) -> Real {
         match *self {
             EquationOfState::Linear { sound_speed, .. } => sound_speed * sound_speed,
             EquationOfState::Tait { sound_speed, reference_density, gamma, .. } => {
-                sound_speed * sound_speed * (density / reference_density).powf(gamma - 1.0)
+                sound_speed * sound_speed * power(density / reference_density, gamma - 1.0)
+            }
+            EquationOfState::Temperature { coefficient, reference_density, gamma } => {
+                gamma * coefficient * temperature * power(density / reference_density, gamma - 1.0) / reference_density
             }
         }
     }
@@ -47,8 +63,9 @@ impl EquationOfState {
     /// The density at which the pressure is `pressure` (inverse of [`Self::pressure`]).
     /// Tait pressures below −B + p_b have no density; the result is then clamped to a
     /// tiny positive density rather than NaN.
+    /// Eq. 10 inverts to ρ0 (p/(c0² T))^(1/γ), with the same clamp for p ≤ 0.
     #[inline]
-    pub fn density(&self, pressure: Real, _temperature: Real) -> Real {
+    pub fn density(&self, pressure: Real, temperature: Real) -> Real {
         match *self {
             EquationOfState::Linear { sound_speed, reference_density, background_pressure } => {
                 reference_density + (pressure - background_pressure) / (sound_speed * sound_speed)
@@ -58,21 +75,28 @@ impl EquationOfState {
                 let ratio = ((pressure - background_pressure) / b + 1.0).max(1e-12);
                 reference_density * ratio.powf(1.0 / gamma)
             }
+            EquationOfState::Temperature { coefficient, reference_density, gamma } => {
+                let t = temperature.max(SMALLEST_EQ10_TEMPERATURE);
+                let ratio = (pressure / (coefficient * t)).max(1e-12);
+                reference_density * power(ratio, 1.0 / gamma)
+            }
         }
     }
 
     pub fn reference_density(&self) -> Real {
         match *self {
-            EquationOfState::Linear { reference_density, .. } | EquationOfState::Tait { reference_density, .. } => {
-                reference_density
-            }
+            EquationOfState::Linear { reference_density, .. }
+            | EquationOfState::Tait { reference_density, .. }
+            | EquationOfState::Temperature { reference_density, .. } => reference_density,
         }
     }
 
-    /// Elastic (compression) energy per unit mass, e(ρ) = ∫_{ρ0}^{ρ} p/ρ'² dρ', J/kg,
-    /// the background pressure's share p_b (1/ρ0 − 1/ρ) included. With summation
-    /// density, Σ m e(ρ) + kinetic energy is what the pressure force conserves.
-    pub fn elastic_energy(&self, density: Real) -> Real {
+    /// Elastic (compression) energy per unit mass, e(ρ) = ∫_{ρ0}^{ρ} p/ρ'² dρ' at the
+    /// temperature T, J/kg, the background pressure's share p_b (1/ρ0 − 1/ρ) included.
+    /// With summation density, Σ m e(ρ) + kinetic energy is what the pressure force
+    /// conserves (at fixed T: eq. 10 couples no heat to compression, so with
+    /// conduction on it is not a conserved energy).
+    pub fn elastic_energy(&self, density: Real, temperature: Real) -> Real {
         match *self {
             EquationOfState::Linear { sound_speed, reference_density: r0, background_pressure } => {
                 sound_speed * sound_speed * ((density / r0).ln() + r0 / density - 1.0)
@@ -84,16 +108,33 @@ impl EquationOfState {
                 let f = |rho: Real| (rho / r0).powf(gamma) / ((gamma - 1.0) * rho) + 1.0 / rho;
                 b * (f(density) - f(r0)) + background_pressure * (1.0 / r0 - 1.0 / density)
             }
+            EquationOfState::Temperature { coefficient, reference_density: r0, gamma } => {
+                let a = coefficient * temperature / r0;
+                if gamma == 1.0 {
+                    a * (density / r0).ln()
+                } else {
+                    a * ((density / r0).powf(gamma - 1.0) - 1.0) / (gamma - 1.0)
+                }
+            }
         }
     }
+}
+
+/// x^γ, with integer γ (the paper's 1 … 8) by repeated multiplication: powf costs
+/// about ten times as much and this runs once per particle per step.
+#[inline]
+fn power(x: Real, gamma: Real) -> Real {
+    if gamma == gamma.trunc() && (0.0..=16.0).contains(&gamma) { x.powi(gamma as i32) } else { x.powf(gamma) }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn forms() -> [EquationOfState; 3] {
+    fn forms() -> [EquationOfState; 5] {
         [
+            EquationOfState::Temperature { coefficient: 0.01, reference_density: 1000.0, gamma: 1.0 },
+            EquationOfState::Temperature { coefficient: 0.5, reference_density: 1000.0, gamma: 7.0 },
             EquationOfState::Linear { sound_speed: 10.0, reference_density: 1000.0, background_pressure: 0.0 },
             EquationOfState::Tait {
                 sound_speed: 20.0,
@@ -115,6 +156,7 @@ mod tests {
         for eos in forms() {
             let rho0 = eos.reference_density();
             let pb = eos.pressure(rho0, 20.0);
+            assert!(pb.is_finite());
             assert!((eos.density(pb, 20.0) - rho0).abs() < 1e-9 * rho0);
             for rel in [0.9, 0.97, 1.0, 1.01, 1.2] {
                 let rho = rho0 * rel;
@@ -122,7 +164,7 @@ mod tests {
                 assert!((eos.density(p, 20.0) - rho).abs() < 1e-9 * rho, "{eos:?} at {rel}");
             }
         }
-        assert_eq!(forms()[2].pressure(998.0, 0.0), 250.0);
+        assert_eq!(forms()[4].pressure(998.0, 0.0), 250.0);
     }
 
     #[test]
@@ -132,8 +174,8 @@ mod tests {
             for rel in [0.95, 1.0, 1.05] {
                 let rho = rho0 * rel;
                 let d = 1e-4 * rho;
-                let fd = (eos.pressure(rho + d, 0.0) - eos.pressure(rho - d, 0.0)) / (2.0 * d);
-                assert!((fd - eos.sound_speed_squared(rho, 0.0)).abs() < 1e-6 * fd, "{eos:?}");
+                let fd = (eos.pressure(rho + d, 60.0) - eos.pressure(rho - d, 60.0)) / (2.0 * d);
+                assert!((fd - eos.sound_speed_squared(rho, 60.0)).abs() < 1e-6 * fd, "{eos:?}");
             }
         }
     }
@@ -142,12 +184,26 @@ mod tests {
     fn elastic_energy_derivative_is_p_over_rho_squared() {
         for eos in forms() {
             let rho0 = eos.reference_density();
-            assert!(eos.elastic_energy(rho0).abs() < 1e-12);
+            assert!(eos.elastic_energy(rho0, 40.0).abs() < 1e-12);
             let rho = 1.03 * rho0;
             let d = 1e-5 * rho;
-            let fd = (eos.elastic_energy(rho + d) - eos.elastic_energy(rho - d)) / (2.0 * d);
-            let expected = eos.pressure(rho, 0.0) / (rho * rho);
+            let fd = (eos.elastic_energy(rho + d, 40.0) - eos.elastic_energy(rho - d, 40.0)) / (2.0 * d);
+            let expected = eos.pressure(rho, 40.0) / (rho * rho);
             assert!((fd - expected).abs() < 1e-6 * expected.abs(), "{eos:?}: {fd} vs {expected}");
         }
+    }
+
+    /// Eq. 10 against hand values: p = c0² T at ρ0, doubling ρ multiplies p by 2^γ,
+    /// and c² = γ p/ρ.
+    #[test]
+    fn paper_eq10_values() {
+        let eos = EquationOfState::Temperature { coefficient: 0.01, reference_density: 1000.0, gamma: 3.0 };
+        assert!((eos.pressure(1000.0, 60.0) - 0.6).abs() < 1e-15);
+        assert!((eos.pressure(2000.0, 60.0) - 4.8).abs() < 1e-14);
+        assert!((eos.sound_speed_squared(2000.0, 60.0) - 3.0 * 4.8 / 2000.0).abs() < 1e-15);
+        // Hotter at the same pressure means lighter: the buoyancy eq. 10 relies on.
+        assert!(eos.density(0.6, 80.0) < eos.density(0.6, 40.0));
+        assert!(eos.density(0.6, -5.0).is_finite());
+        assert_eq!(power(1.1, 8.0), 1.1f64.powi(8));
     }
 }

@@ -14,8 +14,12 @@
 //!
 //! Optional, off unless a case asks for it: Monaghan's (1992) artificial viscosity
 //! between fluid particles, m_i dv_i/dt −= Σ_j m_i m_j Π_ij ∇_i W_ij with
-//! Π_ij = −α c̄_ij h μ_ij / ρ̄_ij for approaching pairs (v_ij·r_ij < 0),
+//! Π_ij = −ᾱ_ij c̄_ij h μ_ij / ρ̄_ij for approaching pairs (v_ij·r_ij < 0), ᾱ_ij the
+//! mean of the two particles' α (constant, or each particle's own under the switch
+//! of Morris & Monaghan 1997),
 //! μ_ij = h v_ij·r_ij/(|r_ij|² + 0.01 h²); its dissipation heats both particles equally.
+//! Wall ghosts take part as resting particles (the fluid's own α and c), so fluid
+//! running into a wall is damped like fluid running into fluid.
 
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
@@ -44,8 +48,9 @@ pub struct MomentumInputs<'a, const D: usize> {
     pub regularisation: Real,
     /// Particles from this index on are wall ghosts (at rest in the lab frame).
     pub first_ghost: usize,
-    /// Monaghan's artificial viscosity α (0: off), applied between fluid particles.
-    pub artificial_viscosity: Real,
+    /// Monaghan's artificial viscosity α of each fluid particle (empty: off), applied
+    /// between fluid particles with the pair mean.
+    pub artificial_viscosity: &'a [Real],
     /// Sound speed of every fluid particle, m/s (read only when α > 0).
     pub sound_speed: &'a [Real],
     /// ρ of every particle, kg/m^D (read only when α > 0).
@@ -107,6 +112,7 @@ pub fn forces<const D: usize>(
     let h2 = h * h;
     let eta2 = inputs.regularisation * h2;
     let alpha = inputs.artificial_viscosity;
+    let viscous_av = !alpha.is_empty();
     out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, f)| {
         let (pi, ni, mui) = (inputs.pressure[i], inputs.number_density[i], inputs.viscosity[i]);
         let pi_term = pi / (ni * ni);
@@ -137,18 +143,27 @@ pub fn forces<const D: usize>(
                 // the ghost's own p_w/n_w² half comes from no energy and does net work.
                 wall_force -= r_ij * (pj_term * g);
             }
-            if alpha > 0.0 && j < inputs.first_ghost {
-                let v_ij = inputs.velocity[i] - inputs.velocity[j];
+            if viscous_av {
+                // Walls take part at rest (their ghosts' velocities mirror the fluid's for
+                // the viscous term; for compression the wall itself is what the fluid meets),
+                // with the fluid particle's α and sound speed; a resting wall does no work,
+                // so all the dissipation heats the fluid particle.
+                let wall = j >= inputs.first_ghost;
+                let v_ij = if wall { inputs.velocity[i] } else { inputs.velocity[i] - inputs.velocity[j] };
                 let approach = v_ij.dot(r_ij);
                 if approach < 0.0 {
                     let mu_ij = h * approach / (r2 + 0.01 * h2);
-                    let c = 0.5 * (inputs.sound_speed[i] + inputs.sound_speed[j]);
+                    let (c, a) = if wall {
+                        (inputs.sound_speed[i], alpha[i])
+                    } else {
+                        (0.5 * (inputs.sound_speed[i] + inputs.sound_speed[j]), 0.5 * (alpha[i] + alpha[j]))
+                    };
                     let rho = 0.5 * (inputs.density[i] + inputs.density[j]);
-                    let pi_ij = -alpha * c * mu_ij / rho;
+                    let pi_ij = -a * c * mu_ij / rho;
                     let pair = inputs.mass[i] * inputs.mass[j] * pi_ij * g;
                     force -= r_ij * pair;
-                    // Power lost by the pair: m_i m_j Π_ij (v_ij·∇_i W_ij) ≥ 0; half to each side.
-                    heating += 0.5 * pair * approach;
+                    // Power lost: m_i m_j Π_ij (v_ij·∇_i W_ij) ≥ 0; half to each side of a fluid pair.
+                    heating += if wall { pair * approach } else { 0.5 * pair * approach };
                 }
             }
             if inputs.viscous[j] {
@@ -209,7 +224,7 @@ mod tests {
             space,
             regularisation: 0.01,
             first_ghost: n,
-            artificial_viscosity: 0.3,
+            artificial_viscosity: &(0..n).map(|k| 0.1 + 0.001 * k as Real).collect::<Vec<Real>>(),
             sound_speed: &vec![10.0; n],
             density: &nd,
         };

@@ -4,6 +4,11 @@
 //!
 //! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f,
 //! v_w = 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf.
+//!
+//! Fluid that runs into a wall raises the wall pressure by the acoustic impedance
+//! term ρ̃ c̃ max(ũ·n, 0) of a one-sided Riemann problem (Zhang, Hu & Adams 2017,
+//! J. Comput. Phys. 335), with ũ, ρ̃ the Shepard means and n the wall normal:
+//! [`WallSums::impact_pressure`].
 
 use sph_core::{Real, Vector};
 
@@ -15,6 +20,7 @@ pub struct WallSums<const D: usize> {
     pub density_offset: Vector<D>,
     pub velocity: Vector<D>,
     pub temperature: Real,
+    pub density: Real,
 }
 
 impl<const D: usize> Default for WallSums<D> {
@@ -22,6 +28,7 @@ impl<const D: usize> Default for WallSums<D> {
         WallSums {
             weight: 0.0,
             pressure: 0.0,
+            density: 0.0,
             density_offset: Vector::<D>::zeros(),
             velocity: Vector::<D>::zeros(),
             temperature: 0.0,
@@ -44,6 +51,7 @@ impl<const D: usize> WallSums<D> {
     ) {
         self.weight += w;
         self.pressure += pressure * w;
+        self.density += density * w;
         self.density_offset += r_wf * (density * w);
         self.velocity += velocity * w;
         self.temperature += temperature * w;
@@ -55,9 +63,38 @@ impl<const D: usize> WallSums<D> {
             .then(|| (self.pressure + (gravity - wall_acceleration).dot(&self.density_offset)) / self.weight)
     }
 
+    /// Extrapolated wall pressure for a gas-like equation of state (p ∝ ρ^γ, paper
+    /// eq. 10), Pa: the hydrostatic term as a factor, p_w = p̃ exp(Δp/p̃), with p̃ the
+    /// Shepard mean and Δp Adami's term. Exact for an isothermal atmosphere (γ = 1),
+    /// equal to Adami's to first order, and never negative: the additive form does go
+    /// negative several layers into a wall beside rarefied fluid, where p ≈ ρ g d,
+    /// and a ghost of negative pressure pulls the fluid through the wall.
+    pub fn pressure_multiplicative(&self, gravity: &Vector<D>, wall_acceleration: &Vector<D>) -> Option<Real> {
+        (self.weight > 0.0 && self.pressure > 0.0).then(|| {
+            let mean = self.pressure / self.weight;
+            let correction = (gravity - wall_acceleration).dot(&self.density_offset) / self.weight;
+            mean * (correction / mean).exp()
+        })
+    }
+
     /// No-slip ghost velocity 2 v_wall − ṽ_f; `None` without fluid neighbours.
     pub fn no_slip_velocity(&self, wall_velocity: &Vector<D>) -> Option<Vector<D>> {
         (self.weight > 0.0).then(|| wall_velocity * 2.0 - self.velocity / self.weight)
+    }
+
+    /// Shepard mean of the fluid density, kg/m^D.
+    pub fn density(&self) -> Option<Real> {
+        (self.weight > 0.0).then(|| self.density / self.weight)
+    }
+
+    /// The pressure rise ρ̃ c̃ max((ũ − v_wall)·n, 0) of fluid running into the wall at
+    /// sound speed `sound_speed`, Pa; `normal` is the unit normal pointing into the wall.
+    pub fn impact_pressure(&self, normal: &Vector<D>, wall_velocity: &Vector<D>, sound_speed: Real) -> Real {
+        if self.weight <= 0.0 {
+            return 0.0;
+        }
+        let approach = (self.velocity / self.weight - wall_velocity).dot(normal);
+        self.density / self.weight * sound_speed * approach.max(0.0)
     }
 
     /// Shepard mean of the fluid temperature, °C.
@@ -84,9 +121,41 @@ mod tests {
         }
         let p = sums.pressure(&g, &Vector::<2>::zeros()).unwrap();
         assert!((p - rho * 9.81 * depth(-0.01)).abs() < 1e-9, "{p}");
+        // The multiplicative form agrees to first order in ρ g d / p.
+        let q = sums.pressure_multiplicative(&g, &Vector::<2>::zeros()).unwrap();
+        assert!((q - p).abs() < 1e-3 * p, "{q} vs {p}");
         let v = sums.no_slip_velocity(&Vector::<2>::new(0.0, 0.0)).unwrap();
         assert!((v - Vector::<2>::new(-0.2, 0.0)).norm() < 1e-15);
         assert_eq!(sums.temperature(), Some(20.0));
         assert!(WallSums::<2>::default().pressure(&g, &Vector::<2>::zeros()).is_none());
+        // Running into the wall below at 0.2 m/s along x only: no normal approach, no rise.
+        assert_eq!(sums.impact_pressure(&Vector::<2>::new(0.0, -1.0), &Vector::<2>::zeros(), 10.0), 0.0);
+        // Towards it: ρ c u.
+        let mut towards = WallSums::<2>::default();
+        towards.add(2.0, &(wall - Vector::<2>::new(0.0, 0.005)), 0.0, rho, &Vector::<2>::new(0.0, -0.3), 20.0);
+        let rise = towards.impact_pressure(&Vector::<2>::new(0.0, -1.0), &Vector::<2>::zeros(), 10.0);
+        assert!((rise - rho * 10.0 * 0.3).abs() < 1e-9, "{rise}");
+        // Away from it: none (no suction).
+        assert_eq!(towards.impact_pressure(&Vector::<2>::new(0.0, 1.0), &Vector::<2>::zeros(), 10.0), 0.0);
+    }
+
+    /// Above a rarefied gas the additive extrapolation turns negative; the
+    /// multiplicative one stays positive and is exact for an isothermal atmosphere.
+    #[test]
+    fn multiplicative_extrapolation_is_exact_for_an_isothermal_atmosphere() {
+        // p = p0 exp(−y/H), ρ = p/a with a = g H.
+        let (p0, height, g) = (0.05, 0.02, 0.001);
+        let a = g * height;
+        let gravity = Vector::<2>::new(0.0, -g);
+        let wall = Vector::<2>::new(0.0, 1.1);
+        let mut sums = WallSums::<2>::default();
+        // One fluid particle at y = 1: Shepard mean is exactly its pressure.
+        let y = 1.0;
+        let p = p0 * (-y / height).exp();
+        sums.add(1.0, &(wall - Vector::<2>::new(0.0, y)), p, p / a, &Vector::<2>::zeros(), 60.0);
+        let exact = p0 * (-1.1 / height).exp();
+        let q = sums.pressure_multiplicative(&gravity, &Vector::<2>::zeros()).unwrap();
+        assert!((q - exact).abs() < 1e-12 * exact, "{q} vs {exact}");
+        assert!(sums.pressure(&gravity, &Vector::<2>::zeros()).unwrap() < 0.0);
     }
 }

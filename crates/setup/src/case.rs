@@ -234,7 +234,7 @@ fn default_mean() -> ConductivityMean {
     ConductivityMean::Harmonic
 }
 
-/// The equation of state (paper eqs. 8-9); ρ0 is each material's density.
+/// The equation of state (paper eqs. 8-10); ρ0 is each material's density.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EquationOfStateSpec {
@@ -254,10 +254,21 @@ pub enum EquationOfStateSpec {
         #[serde(default)]
         background_pressure: Real,
     },
+    /// Peacock & Holmes, paper eq. 10: p = c0² T (ρ/ρ0)^γ with T in °C; every
+    /// temperature of the case must be above 0 °C.
+    Temperature {
+        /// c0² of eq. 10, Pa/°C (the paper's "constant without direct physical significance").
+        coefficient: Real,
+        #[serde(default = "default_eq10_gamma")]
+        gamma: Real,
+    },
 }
 
 fn default_gamma() -> Real {
     7.0
+}
+fn default_eq10_gamma() -> Real {
+    1.0
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -284,6 +295,16 @@ pub struct Fluid {
     /// Monaghan's (1992) artificial viscosity α between fluid particles (0: off).
     #[serde(default)]
     pub artificial_viscosity: Real,
+    /// With it, α varies per particle between `artificial_viscosity` and this value
+    /// (Morris & Monaghan 1997 switch); without it (or 0) α is constant.
+    pub artificial_viscosity_max: Option<Real>,
+    /// A pair closer than this fraction of dx stops the run as `collapsed` (0: never).
+    #[serde(default = "default_collapse_fraction")]
+    pub collapse_fraction: Real,
+}
+
+fn default_collapse_fraction() -> Real {
+    0.1
 }
 
 /// How the number density is obtained.
@@ -317,6 +338,9 @@ pub struct Time {
     /// Safety factor multiplying the smallest limit (moving scenes).
     #[serde(default = "default_safety")]
     pub safety: Real,
+    /// Simulated time between diagnostics records (and, later, output frames), s;
+    /// default: a hundredth of the end time.
+    pub output_interval: Option<Real>,
 }
 
 fn default_safety() -> Real {
@@ -677,6 +701,16 @@ impl Case {
                 EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => {
                     (sound_speed, gamma, background_pressure)
                 }
+                EquationOfStateSpec::Temperature { coefficient, gamma } => {
+                    if !(coefficient.is_finite() && coefficient > 0.0) {
+                        return err(
+                            "fluid.equation_of_state.coefficient",
+                            format!("c0² of eq. 10 must be positive (Pa/°C), got {coefficient}"),
+                        );
+                    }
+                    self.check_eq10_temperatures(file)?;
+                    (1.0, gamma, 0.0)
+                }
             };
             if !(c0.is_finite() && c0 > 0.0) {
                 return err(
@@ -693,6 +727,21 @@ impl Case {
             let alpha = fluid.artificial_viscosity;
             if !(alpha.is_finite() && (0.0..=10.0).contains(&alpha)) {
                 return err("fluid.artificial_viscosity", format!("α must lie in [0, 10], got {alpha}"));
+            }
+            if let Some(top) = fluid.artificial_viscosity_max
+                && !(top.is_finite() && (top == 0.0 || (top >= alpha && top <= 10.0 && alpha > 0.0)))
+            {
+                return err(
+                    "fluid.artificial_viscosity_max",
+                    format!(
+                        "must be 0 (no switch) or lie in [artificial_viscosity, 10] with artificial_viscosity > 0, \
+                         got {top}"
+                    ),
+                );
+            }
+            let collapse = fluid.collapse_fraction;
+            if !(collapse.is_finite() && (0.0..1.0).contains(&collapse)) {
+                return err("fluid.collapse_fraction", format!("must lie in [0, 1), got {collapse}"));
             }
             let eta = fluid.viscosity_regularisation;
             if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
@@ -724,6 +773,11 @@ impl Case {
         {
             return err("time.dt", format!("must be a positive time in s, got {dt}"));
         }
+        if let Some(every) = t.output_interval
+            && !(every.is_finite() && every > 0.0)
+        {
+            return err("time.output_interval", format!("must be a positive time in s, got {every}"));
+        }
 
         for (k, p) in self.probes.iter().enumerate() {
             check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
@@ -735,6 +789,35 @@ impl Case {
             }
         }
         self.validate_reference(file)
+    }
+
+    /// Eq. 10 takes T in °C: pressure vanishes at 0 °C and turns negative below, so
+    /// every temperature the case sets must be above 0 °C. Conduction keeps the
+    /// fluid within the range of its initial and wall temperatures (maximum
+    /// principle) and viscous heating only warms it, so the run stays above 0 °C too.
+    fn check_eq10_temperatures(&self, file: &str) -> Result<(), CaseError> {
+        let mut set = vec![("initial.temperature".to_string(), self.initial.temperature)];
+        for (k, r) in self.regions.iter().enumerate() {
+            if let Some(t) = r.temperature {
+                set.push((format!("region[{k}].temperature"), t));
+            }
+        }
+        for (axis, side) in (0..self.case.dimension).flat_map(|a| [(a, 0), (a, 1)]) {
+            if let Some(t) = self.walls.face(axis, side).and_then(|f| f.temperature) {
+                set.push((format!("walls.{}.temperature", Walls::FACE_NAMES[2 * axis + side]), t));
+            }
+        }
+        match set.into_iter().find(|(_, t)| *t <= 0.0) {
+            Some((key, t)) => Err(CaseError::new(
+                file,
+                &key,
+                format!(
+                    "the temperature equation of state (paper eq. 10, T in °C) has no pressure at 0 °C and a \
+                     negative one below; every temperature must be above 0 °C, got {t} °C"
+                ),
+            )),
+            None => Ok(()),
+        }
     }
 
     /// The exact solutions hold only for the setups they were derived for.

@@ -14,6 +14,9 @@
 
 pub mod case;
 
+/// Face names in index order 2 × axis + side (side 0: min, 1: max).
+pub const FACE_NAMES: [&str; 6] = case::Walls::FACE_NAMES;
+
 pub use case::{Case, DensityModel, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
 use sph_core::{ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Space, Vector};
 
@@ -126,6 +129,10 @@ pub struct FluidSpec<const D: usize> {
     pub viscous_heating: bool,
     /// Monaghan's artificial viscosity α (0: off).
     pub artificial_viscosity: Real,
+    /// α_max of the Morris & Monaghan (1997) switch; `None`: constant α.
+    pub artificial_viscosity_max: Option<Real>,
+    /// Pairs closer than this fraction of dx stop the run (0: never).
+    pub collapse_fraction: Real,
     /// Safety factor on the time-step limits.
     pub safety: Real,
 }
@@ -147,6 +154,11 @@ pub struct Scene<const D: usize> {
     pub ghost_thermal: Vec<GhostThermal>,
     /// For ghost `material_count + g`: its velocity condition.
     pub ghost_velocity: Vec<GhostVelocity<D>>,
+    /// For ghost `material_count + g`: the fixed-temperature face (index into
+    /// [`case::Walls::FACE_NAMES`]) whose heat it carries, if exactly one.
+    pub ghost_heat_face: Vec<Option<u8>>,
+    /// Temperature of each fixed-temperature face (indexed as [`FACE_NAMES`]), °C.
+    pub face_temperature: [Option<Real>; 6],
     pub materials: Vec<Material>,
     /// Lattice spacing dx, m.
     pub spacing: Real,
@@ -166,6 +178,8 @@ pub struct Scene<const D: usize> {
     pub end_time: Real,
     pub diffusion_number: Real,
     pub fixed_dt: Option<Real>,
+    /// Simulated time between diagnostics records, s.
+    pub output_interval: Real,
     pub probes: Vec<Probe<D>>,
     /// Ghost layers on each walled face.
     pub wall_layers: usize,
@@ -281,6 +295,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
     let mut ghost_mirror = Vec::new();
     let mut ghost_thermal = Vec::new();
     let mut ghost_velocity = Vec::new();
+    let mut ghost_heat_face = Vec::new();
     let pad: Vec<usize> = (0..D).map(|a| if periodic[a] { 0 } else { layers }).collect();
     let extended: Vec<usize> = (0..D).map(|a| cells[a] + 2 * pad[a]).collect();
     let extended_count: usize = extended.iter().product();
@@ -313,8 +328,15 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         let image = particle_of_cell[flat_index(&image_cell)];
         // Corner ghosts take the fixed faces they lie beyond (mean temperature if
         // several); only when all those faces are adiabatic is the ghost adiabatic.
-        let fixed: Vec<Real> =
-            outside.iter().filter_map(|&(a, s)| case.walls.face(a, s).and_then(|f| f.temperature)).collect();
+        let fixed_faces: Vec<(usize, Real)> = outside
+            .iter()
+            .filter_map(|&(a, s)| case.walls.face(a, s).and_then(|f| f.temperature).map(|t| (2 * a + s, t)))
+            .collect();
+        let fixed: Vec<Real> = fixed_faces.iter().map(|&(_, t)| t).collect();
+        let heat_face = match fixed_faces.as_slice() {
+            [(face, _)] => Some(*face as u8),
+            _ => None,
+        };
         let thermal = if fixed.is_empty() {
             GhostThermal::Adiabatic
         } else {
@@ -374,6 +396,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         ghost_mirror.push(lattice_position(&image_cell));
         ghost_thermal.push(thermal);
         ghost_velocity.push(velocity);
+        ghost_heat_face.push(heat_face);
     }
 
     let reference = match case.reference.solution {
@@ -408,6 +431,8 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         viscosity_regularisation: f.viscosity_regularisation,
         viscous_heating: f.viscous_heating,
         artificial_viscosity: f.artificial_viscosity,
+        collapse_fraction: f.collapse_fraction,
+        artificial_viscosity_max: f.artificial_viscosity_max,
         safety: case.time.safety,
     });
     // Static scenes never move, whatever the case says about velocities.
@@ -424,6 +449,10 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         ghost_mirror,
         ghost_thermal,
         ghost_velocity,
+        ghost_heat_face,
+        face_temperature: std::array::from_fn(|f| {
+            (f / 2 < D).then(|| case.walls.face(f / 2, f % 2).and_then(|w| w.temperature)).flatten()
+        }),
         materials,
         spacing: dx,
         smoothing_length: case.smoothing_length(),
@@ -437,6 +466,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         end_time: case.time.end,
         diffusion_number: case.time.diffusion_number,
         fixed_dt: case.time.dt,
+        output_interval: case.time.output_interval.unwrap_or(case.time.end / 100.0),
         probes,
         wall_layers: layers,
         reference,
