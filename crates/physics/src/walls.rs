@@ -5,10 +5,14 @@
 //! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f,
 //! v_w = 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf.
 //!
-//! Fluid that runs into a wall raises the wall pressure by the acoustic impedance
-//! term ρ̃ c̃ max(ũ·n, 0) of a one-sided Riemann problem (Zhang, Hu & Adams 2017,
-//! J. Comput. Phys. 335), with ũ, ρ̃ the Shepard means and n the wall normal:
-//! [`WallSums::impact_pressure`].
+//! Fluid that runs into a wall at u_n = max(ũ·n, 0) raises the wall pressure by
+//! ρ̃ (c̃ + u_n) u_n: the pressure behind a shock of speed c + u_n (the linear shock
+//! Hugoniot U_s = c + s u_p with s = 1) that brings the fluid to rest. At low Mach
+//! number it is the acoustic term ρ c u_n of a one-sided Riemann problem (Zhang, Hu
+//! & Adams 2017, J. Comput. Phys. 335); at Mach 1, as in the rebound of the most
+//! compressible Table 1 run, it doubles that, and without the u_n² part the rebound
+//! carries particles past the first ghost layer. ũ, ρ̃ are Shepard means, n the wall
+//! normal: [`WallSums::impact_pressure`].
 
 use sph_core::{Real, Vector};
 
@@ -87,14 +91,16 @@ impl<const D: usize> WallSums<D> {
         (self.weight > 0.0).then(|| self.density / self.weight)
     }
 
-    /// The pressure rise ρ̃ c̃ max((ũ − v_wall)·n, 0) of fluid running into the wall at
-    /// sound speed `sound_speed`, Pa; `normal` is the unit normal pointing into the wall.
+    /// The pressure rise ρ̃ (c̃ + u_n) u_n, u_n = max((ũ − v_wall)·n, 0), of fluid running
+    /// into the wall at sound speed `sound_speed`, Pa; `normal` is the unit normal
+    /// pointing into the wall (module docs).
     pub fn impact_pressure(&self, normal: &Vector<D>, wall_velocity: &Vector<D>, sound_speed: Real) -> Real {
         if self.weight <= 0.0 {
             return 0.0;
         }
         let approach = (self.velocity / self.weight - wall_velocity).dot(normal);
-        self.density / self.weight * sound_speed * approach.max(0.0)
+        let u = approach.max(0.0);
+        self.density / self.weight * (sound_speed + u) * u
     }
 
     /// Shepard mean of the fluid temperature, °C.
@@ -130,11 +136,11 @@ mod tests {
         assert!(WallSums::<2>::default().pressure(&g, &Vector::<2>::zeros()).is_none());
         // Running into the wall below at 0.2 m/s along x only: no normal approach, no rise.
         assert_eq!(sums.impact_pressure(&Vector::<2>::new(0.0, -1.0), &Vector::<2>::zeros(), 10.0), 0.0);
-        // Towards it: ρ c u.
+        // Towards it: ρ (c + u) u.
         let mut towards = WallSums::<2>::default();
         towards.add(2.0, &(wall - Vector::<2>::new(0.0, 0.005)), 0.0, rho, &Vector::<2>::new(0.0, -0.3), 20.0);
         let rise = towards.impact_pressure(&Vector::<2>::new(0.0, -1.0), &Vector::<2>::zeros(), 10.0);
-        assert!((rise - rho * 10.0 * 0.3).abs() < 1e-9, "{rise}");
+        assert!((rise - rho * (10.0 + 0.3) * 0.3).abs() < 1e-9, "{rise}");
         // Away from it: none (no suction).
         assert_eq!(towards.impact_pressure(&Vector::<2>::new(0.0, 1.0), &Vector::<2>::zeros(), 10.0), 0.0);
     }
