@@ -22,7 +22,13 @@ pub fn palette(i: usize) -> RGBColor {
         RGBColor(148, 103, 189),
         RGBColor(255, 127, 14),
         RGBColor(23, 190, 207),
-    ][i % 6]
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(0, 0, 0),
+        RGBColor(255, 187, 120),
+    ][i % 12]
 }
 
 pub struct Series {

@@ -105,6 +105,8 @@ pub struct Outcome {
     pub wall_penetration: Real,
     /// Hot- and cold-wall Nusselt numbers at the end (heat into the fluid positive).
     pub nusselt_hot: Real,
+    /// The hot-wall Nusselt number of the conduction-only run at the end.
+    pub nusselt_conduction: Real,
     pub nusselt_cold: Real,
     pub verdict: String,
     pub diagnostics: Vec<Diagnostics>,
@@ -201,6 +203,7 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Resul
         sum2 += (p.temperature[i] - reference).powi(2);
     }
     let thermal_departure = (sum2 / mc as Real).sqrt() / spread;
+    let nusselt_conduction = conduction.diagnostics().nusselt.get("x_min").copied().unwrap_or(Real::NAN);
     let nusselt = |face: &str| last.nusselt.get(face).copied().unwrap_or(Real::NAN);
     let mut outcome = Outcome {
         gamma,
@@ -221,6 +224,7 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Resul
         min_spacing_ratio: last.min_spacing_ratio.unwrap_or(Real::NAN),
         wall_penetration: penetration / sim.scene.spacing,
         nusselt_hot: nusselt("x_min"),
+        nusselt_conduction,
         nusselt_cold: nusselt("x_max"),
         verdict: String::new(),
         diagnostics: sim.diagnostics.clone(),
@@ -340,14 +344,14 @@ pub fn sig3(v: Real) -> String {
 pub fn table(outcomes: &[Outcome], paper: &[PaperRow]) -> String {
     let mut t = String::from(
         "| γ | c0² | max ρ dev % (ours / paper) | 500 s ρ dev % | 500 s max speed m/s | mean-flow speed m/s (max / rms) | \
-         circulation m/s | coherence | thermal departure | clumped | closest pair / dx | convection (ours / paper) | \
-         paper figure | steps | wall s |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         circulation m/s | coherence | thermal departure | clumped | closest pair / dx | hot-wall Nu (conduction only) | \
+         convection (ours / paper) | paper figure | steps | wall s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (o, r) in outcomes.iter().zip(paper) {
         let _ = writeln!(
             t,
-            "| {} | {} | {} / {} | {} / {} | {} / {} | {} / {} | {} | {:.2} | {:.3} | {:.1} % | {:.2} | {} / {} | {} | {} | {:.1} |",
+            "| {} | {} | {} / {} | {} / {} | {} / {} | {} / {} | {} | {:.2} | {:.3} | {:.1} % | {:.2} | {:.2} ({:.2}) | {} / {} | {} | {} | {:.1} |",
             o.gamma,
             o.coefficient,
             sig3(o.max_density_deviation),
@@ -363,6 +367,8 @@ pub fn table(outcomes: &[Outcome], paper: &[PaperRow]) -> String {
             o.thermal_departure,
             100.0 * o.clumped_fraction,
             o.min_spacing_ratio,
+            o.nusselt_hot,
+            o.nusselt_conduction,
             o.verdict,
             r.convection,
             r.figure,
