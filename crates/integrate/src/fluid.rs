@@ -326,7 +326,11 @@ impl<const D: usize> FluidModel<D> {
                 })
                 .collect::<Vec<Real>>()
         });
-        self.eos_temperature = smoothed.unwrap_or_else(|| p.temperature[..mc].to_vec());
+        match smoothed {
+            Some(t) => self.eos_temperature = t,
+            // In place: no allocation per step for the EOS that ignore smoothing.
+            None => self.eos_temperature.copy_from_slice(&p.temperature[..mc]),
+        }
         for i in 0..mc {
             self.number_density[i] = fluid_n[i];
             self.density[i] = p.mass[i] * fluid_n[i];
