@@ -94,3 +94,63 @@ fn still_water_with_no_forces_stays_still() {
     let fluid = sim.fluid().unwrap();
     assert!(fluid.max_speed(&sim.scene) < 1e-12, "{}", fluid.max_speed(&sim.scene));
 }
+
+/// A cavity heated from above (T = y, hot lid, cold floor) is stably stratified: with
+/// the Boussinesq body force the conduction profile at rest is an exact steady state
+/// (the reduced pressure balances −g β (T − T0) exactly), so the fluid must stay still
+/// while the same box heated from the side convects at u L/α ≈ 3.6 (de Vahl Davis,
+/// Ra = 1e3). Parameters as in `cargo xtask cavity` at Ra = 1e3 on 20 × 20 particles.
+#[test]
+fn a_stably_stratified_boussinesq_cavity_stays_still() {
+    let overrides = [
+        "fluid.equation_of_state={kind=\"linear\", sound_speed=266.5, background_pressure=710.0}",
+        "fluid.buoyancy.reduced_pressure=true",
+        "walls.x_min={thermal=\"adiabatic\"}",
+        "walls.x_max={thermal=\"adiabatic\"}",
+        "walls.y_min={thermal=\"fixed_temperature\", temperature=0.0}",
+        "walls.y_max={thermal=\"fixed_temperature\", temperature=1.0}",
+        "initial.temperature=0.0",
+        "initial.temperature_gradient=[0.0, 1.0]",
+    ];
+    let sim = small_cavity(&overrides);
+    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
+    // The lattice starts at ρ0 and compresses by g β ΔT L/c0² ≈ 1 % to hold the buoyancy
+    // stratification: the acoustic adjustment stirs it at 0.3 % of the convective speed.
+    assert!(speed < 0.02, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
+    let nusselt = sim.diagnostics.last().unwrap().nusselt["y_max"];
+    assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
+}
+
+/// Under the EOS-driven model at uniform temperature the hydrostatic start (masses on
+/// the column's exact profile for the linear EOS) is a steady state too: gravity on the
+/// true mass, held by a 5 % density gradient, moves nothing.
+#[test]
+fn an_isothermal_eos_driven_column_stays_still() {
+    let overrides = [
+        "fluid.equation_of_state={kind=\"linear\", sound_speed=533.0, background_pressure=7810.0}",
+        "fluid.buoyancy.model=\"equation_of_state\"",
+        "walls.x_min={thermal=\"adiabatic\"}",
+        "walls.x_max={thermal=\"adiabatic\"}",
+        "initial.temperature=0.5",
+        "initial.temperature_gradient=[0.0, 0.0]",
+    ];
+    let sim = small_cavity(&overrides);
+    let fluid = sim.fluid().unwrap();
+    let speed = fluid.max_speed(&sim.scene);
+    assert!(speed < 0.02, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
+    let deviation = sim.diagnostics.last().unwrap();
+    assert!(deviation.density_deviation_max.unwrap() > 0.02, "the column is compressed by g L/c0² = 5 %");
+}
+
+/// The cavity case at Ra = 1e3 (g = 14200 m/s²) on 20 × 20 particles, run 0.02 diffusion times.
+fn small_cavity(extra: &[&str]) -> Simulation<2> {
+    let path = repo_root().join("cases/vahl-davis-cavity.toml");
+    let mut overrides: Vec<String> =
+        ["resolution.spacing=0.05", "fluid.gravity=[0.0, -14200.0]", "time.end=0.02"].map(String::from).to_vec();
+    overrides.extend(extra.iter().map(|s| s.to_string()));
+    let case = Case::load(&path, &overrides).unwrap();
+    let mut sim = Simulation::new(build_scene::<2>(&case, "small cavity").unwrap());
+    sim.run(u64::MAX, |_| {});
+    assert!(sim.status.is_completed(), "{}", sim.status.describe());
+    sim
+}

@@ -100,7 +100,7 @@ fn a_too_large_fixed_step_stops_with_a_clear_status() {
 /// Steady conduction between a hot wall (80 °C) and a cold one (40 °C), run to ten
 /// e-folding times L²/(π² α) of the slowest mode on a coarse lattice: (hot, cold)
 /// Nusselt numbers of the last record, and the number of records.
-fn steady_two_wall_nusselt(spacing: f64, periodic_y: bool) -> (f64, f64, usize) {
+fn steady_two_wall_nusselt(spacing: f64, periodic_y: bool, adiabatic_ghosts: &str) -> (f64, f64, usize) {
     let spacing = format!("resolution.spacing={spacing}");
     let hot_and_cold = "x_min = { thermal = \"fixed_temperature\", temperature = 80.0 }, \
                         x_max = { thermal = \"fixed_temperature\", temperature = 40.0 }";
@@ -108,7 +108,8 @@ fn steady_two_wall_nusselt(spacing: f64, periodic_y: bool) -> (f64, f64, usize) 
         format!("walls={{ {hot_and_cold}, periodic = [\"y\"] }}")
     } else {
         format!(
-            "walls={{ {hot_and_cold}, y_min = {{ thermal = \"adiabatic\" }}, y_max = {{ thermal = \"adiabatic\" }} }}"
+            "walls={{ {hot_and_cold}, y_min = {{ thermal = \"adiabatic\" }}, y_max = {{ thermal = \"adiabatic\" }}, \
+             adiabatic_ghosts = \"{adiabatic_ghosts}\" }}"
         )
     };
     let overrides = [
@@ -133,7 +134,7 @@ fn steady_two_wall_nusselt(spacing: f64, periodic_y: bool) -> (f64, f64, usize) 
 /// at h = 1.5 dx). Periodic along the walls, so nothing else truncates the kernel.
 #[test]
 fn steady_conduction_between_two_walls_has_unit_nusselt_number() {
-    let (hot, cold, records) = steady_two_wall_nusselt(0.02, true);
+    let (hot, cold, records) = steady_two_wall_nusselt(0.02, true, "zero_conductivity");
     assert!(records >= 100, "a record per hundredth of the run: {records}");
     assert!((hot - 1.0).abs() < 1e-3, "hot-wall Nu = {hot}");
     assert!((cold + 1.0).abs() < 1e-3, "cold-wall Nu = {cold}");
@@ -145,9 +146,19 @@ fn steady_conduction_between_two_walls_has_unit_nusselt_number() {
 /// 20 rows, recorded here as at most 0.6 of that deficit with 40).
 #[test]
 fn adiabatic_walls_cost_a_first_order_nusselt_deficit() {
-    let (coarse, _, _) = steady_two_wall_nusselt(0.02, false);
-    let (fine, cold, _) = steady_two_wall_nusselt(0.01, false);
+    let (coarse, _, _) = steady_two_wall_nusselt(0.02, false, "zero_conductivity");
+    let (fine, cold, _) = steady_two_wall_nusselt(0.01, false, "zero_conductivity");
     assert!(coarse < 1.0 && fine < 1.0 && fine > coarse, "Nu {coarse} then {fine}");
     assert!(1.0 - fine < 0.6 * (1.0 - coarse), "deficit {} then {}", 1.0 - coarse, 1.0 - fine);
     assert!((fine + cold).abs() < 1e-6, "steady: what enters leaves ({fine} vs {cold})");
+}
+
+/// Mirrored adiabatic ghosts (T_g = T_image, κ kept: `walls.adiabatic_ghosts =
+/// "mirrored"`) give the particles beside the wall their full support, and the
+/// deficit of the κ = 0 walls above goes: Nu = 1 as between periodic walls.
+#[test]
+fn mirrored_adiabatic_walls_have_no_nusselt_deficit() {
+    let (hot, cold, _) = steady_two_wall_nusselt(0.02, false, "mirrored");
+    assert!((hot - 1.0).abs() < 1e-3, "hot-wall Nu = {hot}");
+    assert!((cold + 1.0).abs() < 1e-3, "cold-wall Nu = {cold}");
 }

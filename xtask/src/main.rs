@@ -2,6 +2,7 @@
 //! Table 1) and `cargo xtask bench`.
 
 mod bench;
+mod cavity;
 mod plot;
 mod table1;
 mod verify;
@@ -15,11 +16,14 @@ use anyhow::Result;
 const USAGE: &str = "usage: cargo xtask <verify | table1 | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
-          hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy)\n\
+          hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy, cavity)\n\
   table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity.toml), write DIR/table1.md and pictures\n\
           (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
           --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
           --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)\n\
+  cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5 at 40² and 80² particles;
+          write DIR/cavity.md and pictures (default target/verify); --cells N,M, --ra A,B and --model\n\
+          boussinesq|equation_of_state pick the runs
   bench   time the 5 mm plate run (median of repeated runs) and write DIR/bench.md (default target/bench)";
 
 fn main() {
@@ -46,6 +50,9 @@ fn real_main() -> Result<i32> {
     let mut configs: Vec<(f64, f64)> = Vec::new();
     let mut check = false;
     let mut convergence = false;
+    let mut cells: Vec<usize> = Vec::new();
+    let mut rayleighs: Vec<f64> = Vec::new();
+    let mut models: Vec<cavity::Model> = Vec::new();
     let mut rest = args.iter().skip(1);
     while let Some(a) = rest.next() {
         match a.as_str() {
@@ -55,6 +62,9 @@ fn real_main() -> Result<i32> {
             "--set" => overrides.extend(rest.next().cloned()),
             "--check" => check = true,
             "--convergence" => convergence = true,
+            "--cells" => cells.extend(rest.next().iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<usize>().ok())),
+            "--model" => models.extend(rest.next().and_then(|m| cavity::Model::parse(m))),
+            "--ra" => rayleighs.extend(rest.next().iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<f64>().ok())),
             "--config" => {
                 let parsed = rest.next().and_then(|c| {
                     let (g, k) = c.split_once(',')?;
@@ -109,6 +119,19 @@ fn real_main() -> Result<i32> {
         "table1" => {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
             if convergence { table1::convergence(&dir) } else { table1::main(&dir, &overrides, &configs, check) }
+        }
+        "cavity" => {
+            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
+            if cells.is_empty() {
+                cells = vec![40, 80];
+            }
+            if rayleighs.is_empty() {
+                rayleighs = vec![1e3, 1e4, 1e5];
+            }
+            if models.is_empty() {
+                models = vec![cavity::Model::Boussinesq, cavity::Model::EquationOfState];
+            }
+            cavity::main(&dir, &cells, &rayleighs, &models)
         }
         "bench" => {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/bench"));

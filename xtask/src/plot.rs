@@ -154,6 +154,24 @@ pub fn draw_field<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
+    draw_field_with_arrows(area, title, positions, values, spacing, unit, range, &[])
+}
+
+/// [`draw_field`] with arrows (x, y, dx, dy) in plot units drawn over it (a velocity field).
+#[allow(clippy::too_many_arguments)]
+pub fn draw_field_with_arrows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    positions: &[(f64, f64)],
+    values: &[f64],
+    spacing: f64,
+    unit: &str,
+    range: Option<(f64, f64)>,
+    arrows: &[(f64, f64, f64, f64)],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let (x0, mut x1) = bounds(positions.iter().map(|p| p.0));
     let (y0, mut y1) = bounds(positions.iter().map(|p| p.1));
     let (width, height) = area.dim_in_pixel();
@@ -186,6 +204,17 @@ where
     chart.draw_series(positions.iter().zip(values).map(|(&(x, y), &v)| {
         Rectangle::new([(x - half, y - half), (x + half, y + half)], colour_map((v - v0) / span).filled())
     }))?;
+    // Arrows: a shaft and a two-stroke head at a quarter of its length.
+    let style = ShapeStyle::from(&RGBColor(40, 200, 255)).stroke_width(2);
+    for &(x, y, dx, dy) in arrows.iter().filter(|a| a.2.is_finite() && a.3.is_finite()) {
+        let tip = (x + dx, y + dy);
+        chart.draw_series(std::iter::once(PathElement::new(vec![(x, y), tip], style)))?;
+        let (hx, hy) = (-0.25 * dx, -0.25 * dy);
+        for (c, s) in [(0.866, 0.5), (0.866, -0.5)] {
+            let head = (tip.0 + c * hx - s * hy, tip.1 + s * hx + c * hy);
+            chart.draw_series(std::iter::once(PathElement::new(vec![tip, head], style)))?;
+        }
+    }
     let mut scale = ChartBuilder::on(&bar)
         .margin_top(font * 2)
         .margin_bottom(font * 3)

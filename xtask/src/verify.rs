@@ -70,7 +70,7 @@ pub fn set(pairs: &[(&str, String)]) -> Vec<String> {
 /// A verification section: its name (for `--only`) and what it runs.
 type Section = (&'static str, fn(&mut Report) -> Result<()>);
 
-const SECTIONS: [Section; 12] = [
+const SECTIONS: [Section; 13] = [
     ("plate", plate_forms),
     ("convergence", convergence),
     ("lattice", lattice_factors),
@@ -83,6 +83,7 @@ const SECTIONS: [Section; 12] = [
     ("dam-break", crate::verify_fluid::dam_break),
     ("momentum", crate::verify_fluid::momentum),
     ("fluid-energy", crate::verify_fluid::energy),
+    ("cavity", crate::cavity::verify),
 ];
 
 /// Runs every section whose name contains `only` (all of them without a filter).

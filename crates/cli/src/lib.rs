@@ -216,6 +216,9 @@ fn run_scene<const D: usize>(
         sim.time,
         steps_per_second
     )?;
+    if let Some(t) = sim.steady_time {
+        writeln!(out, "steady at t = {t} s (time.steady_tolerance), before time.end = {} s", sim.scene.end_time)?;
+    }
     let probes = sim.probe_readings();
     for p in &probes {
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.4} °C"));
@@ -256,6 +259,7 @@ fn run_scene<const D: usize>(
             wall_heat: sim.wall_heat,
             rms_error,
             probes,
+            steady_time: sim.steady_time,
             diagnostics: sim.diagnostics.clone(),
         };
         write_summary(path, &summary)?;

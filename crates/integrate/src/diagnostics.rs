@@ -38,6 +38,34 @@ pub struct Diagnostics {
     pub nusselt: BTreeMap<String, Real>,
 }
 
+/// Whether the records of the last `window` s (at least three, and the run at least
+/// `window` old) show every Nusselt number spread by less than `tolerance` of its
+/// mean: max − min < tolerance |mean|. Scenes without a fixed-temperature face use the
+/// kinetic energy instead; with one, the kinetic energy is left out: weakly compressible
+/// flow carries acoustic noise of a few per cent in it long after the heat flow has
+/// settled.
+pub fn is_steady(records: &[Diagnostics], tolerance: Real, window: Real) -> bool {
+    let Some(last) = records.last() else { return false };
+    if last.time < window {
+        return false;
+    }
+    let recent: Vec<&Diagnostics> = records.iter().filter(|r| r.time >= last.time - window * (1.0 + 1e-9)).collect();
+    if recent.len() < 3 {
+        return false;
+    }
+    let settled = |values: Vec<Real>| {
+        let mean = values.iter().sum::<Real>() / values.len() as Real;
+        let (low, high) = values.iter().fold((Real::INFINITY, Real::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        high - low < tolerance * mean.abs()
+    };
+    if last.nusselt.is_empty() {
+        return recent.iter().map(|r| r.kinetic_energy).collect::<Option<Vec<Real>>>().is_some_and(settled);
+    }
+    last.nusselt
+        .keys()
+        .all(|face| settled(recent.iter().map(|r| r.nusselt.get(face).copied().unwrap_or(Real::NAN)).collect()))
+}
+
 impl<const D: usize> Simulation<D> {
     /// The diagnostics of the current state.
     pub fn diagnostics(&self) -> Diagnostics {
@@ -107,5 +135,46 @@ impl<const D: usize> Simulation<D> {
                 (sph_setup::FACE_NAMES[f].to_string(), nu)
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(time: Real, nusselt: Real, kinetic: Real) -> Diagnostics {
+        Diagnostics {
+            time,
+            dt: 0.0,
+            limiter: "cfl",
+            thermal_energy: 0.0,
+            wall_heat: 0.0,
+            kinetic_energy: Some(kinetic),
+            max_speed: None,
+            density_deviation_min: None,
+            density_deviation_max: None,
+            min_spacing_ratio: None,
+            wall_penetration_ratio: None,
+            nusselt: [("x_min".to_string(), nusselt)].into_iter().collect(),
+        }
+    }
+
+    /// Steady means every Nusselt number settled over the window; noise in the
+    /// kinetic energy does not count when there is a Nusselt number to watch.
+    #[test]
+    fn steady_state_is_judged_on_the_nusselt_numbers_over_the_window() {
+        let approach: Vec<Diagnostics> =
+            (0..=40).map(|k| record(k as Real * 0.01, 2.0 - (-(k as Real) * 0.2).exp(), 1.0 + 0.05 * (k % 2) as Real)).collect();
+        // Nu moves by 0.6 % over the last 0.05 at t = 0.2, by 0.03 % at t = 0.4.
+        assert!(!is_steady(&approach[..=20], 1e-3, 0.05));
+        assert!(is_steady(&approach, 1e-3, 0.05));
+        // Younger than the window: never steady.
+        assert!(!is_steady(&approach[..3], 1.0, 0.05));
+        // Without a Nusselt number the kinetic energy decides.
+        let mut quiet = approach.clone();
+        quiet.iter_mut().for_each(|r| r.nusselt.clear());
+        assert!(!is_steady(&quiet, 1e-3, 0.05));
+        quiet.iter_mut().for_each(|r| r.kinetic_energy = Some(3.0));
+        assert!(is_steady(&quiet, 1e-3, 0.05));
     }
 }

@@ -43,11 +43,12 @@ use sph_neighbours::{CellList, NeighbourLists};
 use sph_physics::Kernel;
 use sph_physics::conduction::{ConductionInputs, ConductionOperator};
 use sph_physics::density::{lattice_number_density, mass_density_in};
-use sph_physics::eos::EquationOfState;
+use sph_physics::eos::{EquationOfState, ThermalExpansion};
 use sph_physics::geometry::PairGeometry;
+use sph_physics::interpolate::LinearFit;
 use sph_physics::momentum::{self, MomentumInputs, ParticleForces};
 use sph_physics::walls::WallSums;
-use sph_setup::{DensityModel, EquationOfStateSpec, GhostThermal, GhostVelocity, Scene};
+use sph_setup::{BuoyancyModel, DensityModel, EquationOfStateSpec, GhostThermal, GhostVelocity, Scene};
 
 use crate::{Limiter, Status};
 
@@ -129,6 +130,9 @@ pub struct FluidModel<const D: usize> {
     pub wall_work: Real,
     /// How many lattice particles each ghost stands for, w = ρ_w/ρ0 (module docs).
     pub ghost_weight: Vec<Real>,
+    /// The density of each ghost at lattice number density, m_w n0 (ρ0 unless the
+    /// masses follow a hydrostatic profile), kg/m^D: w = ρ_w/(m_w n0).
+    ghost_reference_density: Vec<Real>,
     /// The weights this evaluation uses everywhere (the density sum, forces and heat):
     /// `ghost_weight` as the previous evaluation left it, so that the forces are the
     /// exact gradient of the elastic energy the density sum defines.
@@ -142,6 +146,11 @@ pub struct FluidModel<const D: usize> {
     collapse_fraction: Real,
     /// Whether the EOS reads the kernel-smoothed temperature.
     smooth_temperature: bool,
+    /// Whether that smoothing takes in the wall ghosts' temperatures (thermal expansion).
+    smooth_with_ghosts: bool,
+    /// Boussinesq body force g (u − β (T − T0)): (β in 1/°C, T0 in °C, u = 1, or 0 with
+    /// the reduced pressure).
+    boussinesq: Option<(Real, Real, Real)>,
     /// The temperature each fluid particle's EOS read at the last evaluation, °C.
     pub eos_temperature: Vec<Real>,
 }
@@ -156,21 +165,71 @@ impl<const D: usize> FluidModel<D> {
         for i in 0..p.len() {
             p.mass[i] = scene.materials[p.material[i] as usize].density / n0;
         }
+        // The EOS-driven buoyancy model expands the reference density; Boussinesq
+        // scales the body force instead (cases/README.md, "Cavity").
+        let expansion = match spec.buoyancy {
+            Some(b) if b.model == BuoyancyModel::EquationOfState => ThermalExpansion {
+                coefficient: b.expansion_coefficient,
+                reference_temperature: b.reference_temperature,
+            },
+            _ => ThermalExpansion::default(),
+        };
+        let boussinesq = spec
+            .buoyancy
+            .filter(|b| b.model == BuoyancyModel::Boussinesq)
+            .map(|b| (b.expansion_coefficient, b.reference_temperature, if b.reduced_pressure { 0.0 } else { 1.0 }));
         let eos = scene
             .materials
             .iter()
             .map(|m| match spec.equation_of_state {
-                EquationOfStateSpec::Linear { sound_speed, background_pressure } => {
-                    EquationOfState::Linear { sound_speed, reference_density: m.density, background_pressure }
-                }
-                EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => {
-                    EquationOfState::Tait { sound_speed, reference_density: m.density, gamma, background_pressure }
-                }
+                EquationOfStateSpec::Linear { sound_speed, background_pressure } => EquationOfState::Linear {
+                    sound_speed,
+                    reference_density: m.density,
+                    background_pressure,
+                    expansion,
+                },
+                EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => EquationOfState::Tait {
+                    sound_speed,
+                    reference_density: m.density,
+                    gamma,
+                    background_pressure,
+                    expansion,
+                },
                 EquationOfStateSpec::Temperature { coefficient, gamma } => {
                     EquationOfState::Temperature { coefficient, reference_density: m.density, gamma }
                 }
             })
             .collect();
+        // Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
+        // m_i ∝ exp(−g·x_i/c0²) put the lattice in balance, c0² dρ = dp = ρ g·dx (exact
+        // for the linear EOS). Scaled to keep the total mass; ghosts take the profile too.
+        let mut reference_density: Vec<Real> =
+            (scene.material_count..p.len()).map(|i| scene.materials[p.material[i] as usize].density).collect();
+        let reduced = spec.buoyancy.is_some_and(|b| b.reduced_pressure);
+        if spec.hydrostatic_start && !reduced {
+            let c0 = match spec.equation_of_state {
+                EquationOfStateSpec::Linear { sound_speed, .. } | EquationOfStateSpec::Tait { sound_speed, .. } => {
+                    sound_speed
+                }
+                EquationOfStateSpec::Temperature { .. } => unreachable!("refused by the case check"),
+            };
+            let profile = |x: &Vector<D>| (spec.gravity.dot(x) / (c0 * c0)).exp();
+            let mc = scene.material_count;
+            let mean = (0..mc).map(|i| profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
+            // With thermal expansion the fluid starts at ρ_ref(T) too, so that hot and
+            // cold columns start in balance instead of sloshing at 2 % of c0.
+            let expanded: Vec<Real> = (0..mc).map(|i| expansion.reference_density(1.0, p.temperature[i])).collect();
+            let total = (0..mc).map(|i| expanded[i] * profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
+            for i in 0..p.len() {
+                if i < mc {
+                    p.mass[i] *= expanded[i] * profile(&p.position[i]) / total;
+                } else {
+                    let scale = profile(&p.position[i]) / mean;
+                    p.mass[i] *= scale;
+                    reference_density[i - mc] *= scale;
+                }
+            }
+        }
         let n = p.len();
         let mc = scene.material_count;
         let viscosity = (0..n).map(|i| scene.materials[p.material[i] as usize].viscosity).collect();
@@ -209,10 +268,14 @@ impl<const D: usize> FluidModel<D> {
             wall_force: vec![Vector::<D>::zeros(); mc],
             wall_work: 0.0,
             ghost_weight: vec![1.0; n - mc],
+            ghost_reference_density: reference_density,
             weight_in_use: vec![1.0; n - mc],
             face_heat_rate: [0.0; 6],
             lattice_number_density: n0,
-            smooth_temperature: matches!(spec.equation_of_state, EquationOfStateSpec::Temperature { .. }),
+            smooth_temperature: matches!(spec.equation_of_state, EquationOfStateSpec::Temperature { .. })
+                || expansion.coefficient > 0.0,
+            smooth_with_ghosts: expansion.coefficient > 0.0,
+            boussinesq,
             eos_temperature: vec![0.0; mc],
             collapse_fraction: spec.collapse_fraction,
         };
@@ -307,7 +370,10 @@ impl<const D: usize> FluidModel<D> {
         // A temperature EOS (eq. 10) reads the kernel-smoothed temperature Σ T_j W_ij/Σ W_ij
         // over fluid neighbours, as consistent with the kernel-averaged summation density:
         // with the sharp particle temperature a one-particle-thick cold layer has a
-        // pressure 15 % below its neighbours' and is pushed into the cold wall.
+        // pressure 15 % below its neighbours' and is pushed into the cold wall. Thermal
+        // expansion takes the ghosts in too (their temperatures of the last evaluation):
+        // their mirrored values keep the mean unbiased beside a hot wall, where a
+        // one-sided mean would be cooler than the particle by |∇T| h.
         let smoothed = self.smooth_temperature.then(|| {
             (0..mc)
                 .into_par_iter()
@@ -316,7 +382,7 @@ impl<const D: usize> FluidModel<D> {
                     let (mut weight, mut sum) = (0.0, 0.0);
                     let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
                     for (&j, r_ij) in fluid_lists.indices[range.clone()].iter().zip(&geometry.displacement[range]) {
-                        if (j as usize) < mc {
+                        if (j as usize) < mc || self.smooth_with_ghosts {
                             let w = kernel.value(r_ij.norm());
                             weight += w;
                             sum += w * p.temperature[j as usize];
@@ -419,7 +485,7 @@ impl<const D: usize> FluidModel<D> {
             self.number_density[w] = density / p.mass[w];
             self.viscous_velocity[w] = velocity;
             p.temperature[w] = temperature;
-            self.ghost_weight[g] = density / scene.materials[p.material[w] as usize].density;
+            self.ghost_weight[g] = density / self.ghost_reference_density[g];
         }
         // A ghost counts w times in every pair term: scaling its ∇W carries w into the
         // pressure (both halves), viscous and wall-work terms at once.
@@ -454,7 +520,7 @@ impl<const D: usize> FluidModel<D> {
         self.nearest = (Real::INFINITY, 0, 0);
         self.wall_force = self.forces.iter().map(|f| f.wall_force).collect();
         for (i, f) in self.forces.iter().enumerate() {
-            self.acceleration[i] = f.acceleration + self.gravity;
+            self.acceleration[i] = f.acceleration + self.gravity * self.body_force_factor(p.temperature[i]);
             self.heat[i] = if self.viscous_heating { f.viscous_heating } else { 0.0 };
             if f.nearest < self.nearest.0 {
                 self.nearest = (f.nearest, i, f.nearest_index);
@@ -497,6 +563,14 @@ impl<const D: usize> FluidModel<D> {
         }
     }
 
+    /// The body force on a particle at temperature T, as a multiple of gravity:
+    /// 1 − β (T − T0) under the Boussinesq model (−β (T − T0) with the reduced
+    /// pressure), else 1.
+    #[inline]
+    fn body_force_factor(&self, temperature: Real) -> Real {
+        self.boussinesq.map_or(1.0, |(beta, t0, uniform)| uniform - beta * (temperature - t0))
+    }
+
     /// The viscosity switch of Morris & Monaghan (1997): dα_i/dt = −(α_i − α_min)/τ_i +
     /// max(−∇·v_i, 0)(α_max − α_i), τ_i = h/(0.2 c_i), so α rises towards α_max where
     /// the flow compresses (shocks, impacts) and decays to α_min within a few sound
@@ -532,24 +606,46 @@ impl<const D: usize> FluidModel<D> {
             let f = f as usize;
             let r_wf = space.delta(&p.position[w], &p.position[f]);
             let weight = kernel.value(r_wf.norm());
-            sums.add(weight, &r_wf, self.pressure[f], self.density[f], &scene.velocity[f], p.temperature[f]);
+            sums.add(
+                weight,
+                &r_wf,
+                self.pressure[f],
+                self.density[f],
+                &scene.velocity[f],
+                p.temperature[f],
+                self.body_force_factor(p.temperature[f]),
+            );
         }
         let eos = self.eos_of(scene, w);
+        // The fluid temperature and velocity at the ghost's mirror point by a linear fit:
+        // the point lies within h of the wall, where a Shepard mean is biased inwards by
+        // ∇T h (at ∇T = ΔT/L that overstated the cavity's Nu by 32 % at 40 x 40), and
+        // the Shepard mean about the ghost itself (Adami et al. 2012) puts every ghost
+        // layer at about one mean fluid depth instead of its own.
+        let mut fit = LinearFit::<D, 4>::new(kernel.smoothing_length);
+        cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, r, dist| {
+            if f < mc {
+                let v = &scene.velocity[f];
+                fit.add_all(kernel.value(dist), &(-r), [p.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);
+            }
+        });
+        let mirror_temperature = || fit.value_of(0);
+        let mirror_velocity = || -> Option<Vector<D>> {
+            let mut v = Vector::<D>::zeros();
+            for a in 0..D {
+                v[a] = fit.value_of(if a < 2 { 1 + a } else { 3 })?;
+            }
+            Some(v)
+        };
         let temperature = match scene.ghost_thermal[g] {
             GhostThermal::Fixed { wall_temperature } => {
-                // Mirrored: T_w = 2 T_wall − T(mirror point), T by Shepard over the fluid.
-                let (mut weight, mut sum) = (0.0, 0.0);
-                cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, _, r| {
-                    if f < mc {
-                        let w = kernel.value(r);
-                        weight += w;
-                        sum += w * p.temperature[f];
-                    }
-                });
-                if weight > 0.0 { 2.0 * wall_temperature - sum / weight } else { wall_temperature }
+                // Mirrored: T_w = 2 T_wall − T(mirror point).
+                mirror_temperature().map_or(wall_temperature, |t| 2.0 * wall_temperature - t)
             }
             GhostThermal::Held { wall_temperature } => wall_temperature,
             GhostThermal::Adiabatic => sums.temperature().unwrap_or(p.temperature[w]),
+            // T_w = T(mirror point): zero normal gradient at the face.
+            GhostThermal::Mirrored => mirror_temperature().unwrap_or(p.temperature[w]),
         };
         // The ghost continues the fluid's state, so its density comes from the fluid-side
         // temperature: the mirrored T_w (which makes the wall flux right) would, in a
@@ -575,7 +671,10 @@ impl<const D: usize> FluidModel<D> {
         }
         let density = eos.density(pressure, fluid_temperature);
         let velocity = match scene.ghost_velocity[g] {
-            GhostVelocity::NoSlip { wall_velocity } => sums.no_slip_velocity(&wall_velocity).unwrap_or(wall_velocity),
+            // v_g = 2 v_wall − v(mirror point): the no-slip condition on the face itself.
+            GhostVelocity::NoSlip { wall_velocity } => {
+                mirror_velocity().map_or(wall_velocity, |v| wall_velocity * 2.0 - v)
+            }
             GhostVelocity::FreeSlip => Vector::<D>::zeros(),
         };
         (pressure, density, velocity, temperature)
@@ -705,6 +804,12 @@ impl<const D: usize> FluidModel<D> {
     /// Distance from each fluid particle to its nearest neighbour at the last evaluation, m.
     pub fn nearest_distances(&self) -> Vec<Real> {
         self.forces.iter().map(|f| f.nearest).collect()
+    }
+
+    /// The velocity every particle shows the viscous term, m/s: fluid particles their
+    /// own, no-slip ghosts 2 v_wall − ṽ (for sampling a velocity field up to the wall).
+    pub fn viscous_velocity(&self) -> &[Vector<D>] {
+        &self.viscous_velocity
     }
 
     /// Largest speed of a fluid particle, m/s.

@@ -234,6 +234,8 @@ pub struct Simulation<const D: usize> {
     pub diagnostics: Vec<Diagnostics>,
     /// When the next record is due, s.
     next_output: Real,
+    /// When the run was found steady (`time.steady_tolerance`), s.
+    pub steady_time: Option<Real>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -271,6 +273,7 @@ impl<const D: usize> Simulation<D> {
             last_step: (0.0, Limiter::EndTime),
             diagnostics: Vec::new(),
             next_output: 0.0,
+            steady_time: None,
             scene,
         };
         // Material constants only: the diffusion limit never changes during a run.
@@ -285,6 +288,12 @@ impl<const D: usize> Simulation<D> {
         let interval = self.scene.output_interval;
         if self.time >= self.next_output * (1.0 - 1e-12) || self.finished() {
             self.diagnostics.push(self.diagnostics());
+            if self.steady_time.is_none()
+                && let Some((tolerance, window)) = self.scene.steady
+                && diagnostics::is_steady(&self.diagnostics, tolerance, window)
+            {
+                self.steady_time = Some(self.time);
+            }
             while self.next_output <= self.time * (1.0 + 1e-12) {
                 self.next_output += interval;
             }
@@ -350,7 +359,7 @@ impl<const D: usize> Simulation<D> {
                 limits.stability = st.operator.gershgorin_time_step(&self.heat_capacity_mass, |j| {
                     (j >= first_ghost).then(|| match scene.ghost_thermal[j - first_ghost] {
                         GhostThermal::Fixed { .. } => scene.ghost_image[j - first_ghost],
-                        GhostThermal::Held { .. } | GhostThermal::Adiabatic => None,
+                        GhostThermal::Held { .. } | GhostThermal::Adiabatic | GhostThermal::Mirrored => None,
                     })?
                 });
             }
@@ -405,7 +414,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     pub fn finished(&self) -> bool {
-        !self.status.is_completed() || self.time >= self.scene.end_time * (1.0 - 1e-12)
+        !self.status.is_completed() || self.steady_time.is_some() || self.time >= self.scene.end_time * (1.0 - 1e-12)
     }
 
     /// One step of the scene's model.
@@ -476,7 +485,7 @@ impl<const D: usize> Simulation<D> {
                 (GhostThermal::Fixed { wall_temperature }, None) | (GhostThermal::Held { wall_temperature }, _) => {
                     wall_temperature
                 }
-                (GhostThermal::Adiabatic, _) => image_temperature,
+                (GhostThermal::Adiabatic | GhostThermal::Mirrored, _) => image_temperature,
             };
         }
     }

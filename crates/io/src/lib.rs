@@ -47,6 +47,8 @@ pub struct RunSummary {
     /// RMS difference between particle temperatures and the exact field, °C; null without one.
     pub rms_error: Option<f64>,
     pub probes: Vec<ProbeReading>,
+    /// When the run was found steady and stopped (`time.steady_tolerance`), s; null otherwise.
+    pub steady_time: Option<f64>,
     /// The diagnostics records, one per `time.output_interval` (see `sph_integrate::Diagnostics`).
     pub diagnostics: Vec<Diagnostics>,
 }

@@ -8,18 +8,46 @@
 //!   the case validation refuses temperatures at or below 0 °C). Here c0² is a
 //!   coefficient in Pa/°C "without direct physical significance" (paper, §3).
 //!
+//! Linear and Tait take an optional [`ThermalExpansion`]: their reference density
+//! becomes ρ_ref(T) = ρ0 (1 − β (T − T0)), so that at equal pressure hot fluid is
+//! lighter by ρ0 β ΔT and gravity acting on the true particle mass makes buoyancy
+//! through the pressure alone (the EOS-driven model of cases/README.md, "Cavity").
+//!
 //! Each reports its sound speed c² = ∂p/∂ρ and inverts p → ρ (for wall ghosts,
 //! Adami et al. 2012). Temperature is an argument of every method so that
 //! temperature-dependent forms (paper eq. 10) fit the same interface.
 
 use sph_core::Real;
 
+/// Linear thermal expansion of the reference density: ρ_ref(T) = ρ0 (1 − β (T − T0)).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ThermalExpansion {
+    /// β, 1/°C (0: none).
+    pub coefficient: Real,
+    /// T0, °C, where ρ_ref = ρ0.
+    pub reference_temperature: Real,
+}
+
+impl ThermalExpansion {
+    /// ρ_ref(T) = ρ0 (1 − β (T − T0)), kg/m^D.
+    #[inline]
+    pub fn reference_density(&self, rho0: Real, temperature: Real) -> Real {
+        rho0 * (1.0 - self.coefficient * (temperature - self.reference_temperature))
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum EquationOfState {
-    /// p = c0² (ρ − ρ0) + p_b.
-    Linear { sound_speed: Real, reference_density: Real, background_pressure: Real },
-    /// p = ρ0 c0²/γ ((ρ/ρ0)^γ − 1) + p_b.
-    Tait { sound_speed: Real, reference_density: Real, gamma: Real, background_pressure: Real },
+    /// p = c0² (ρ − ρ_ref(T)) + p_b (eq. 8 with a thermally expanding reference).
+    Linear { sound_speed: Real, reference_density: Real, background_pressure: Real, expansion: ThermalExpansion },
+    /// p = ρ0 c0²/γ ((ρ/ρ_ref(T))^γ − 1) + p_b (eq. 9, likewise).
+    Tait {
+        sound_speed: Real,
+        reference_density: Real,
+        gamma: Real,
+        background_pressure: Real,
+        expansion: ThermalExpansion,
+    },
     /// p = c0² T (ρ/ρ0)^γ, T in °C (paper eq. 10); `coefficient` is c0², Pa/°C.
     Temperature { coefficient: Real, reference_density: Real, gamma: Real },
 }
@@ -33,12 +61,14 @@ impl EquationOfState {
     #[inline]
     pub fn pressure(&self, density: Real, temperature: Real) -> Real {
         match *self {
-            EquationOfState::Linear { sound_speed, reference_density, background_pressure } => {
-                sound_speed * sound_speed * (density - reference_density) + background_pressure
+            EquationOfState::Linear { sound_speed, reference_density, background_pressure, expansion } => {
+                let r = expansion.reference_density(reference_density, temperature);
+                sound_speed * sound_speed * (density - r) + background_pressure
             }
-            EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure } => {
+            EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure, expansion } => {
                 let b = reference_density * sound_speed * sound_speed / gamma;
-                b * (power(density / reference_density, gamma) - 1.0) + background_pressure
+                let r = expansion.reference_density(reference_density, temperature);
+                b * (power(density / r, gamma) - 1.0) + background_pressure
             }
             EquationOfState::Temperature { coefficient, reference_density, gamma } => {
                 coefficient * temperature * power(density / reference_density, gamma)
@@ -46,13 +76,15 @@ impl EquationOfState {
         }
     }
 
-    /// c² = ∂p/∂ρ at (ρ, T), m²/s²; for eq. 10, c² = γ c0² T ρ^(γ−1)/ρ0^γ.
+    /// c² = ∂p/∂ρ at (ρ, T), m²/s²; for eq. 10, c² = γ c0² T ρ^(γ−1)/ρ0^γ; for Tait,
+    /// c0² ρ0 ρ^(γ−1)/ρ_ref^γ.
     #[inline]
     pub fn sound_speed_squared(&self, density: Real, temperature: Real) -> Real {
         match *self {
             EquationOfState::Linear { sound_speed, .. } => sound_speed * sound_speed,
-            EquationOfState::Tait { sound_speed, reference_density, gamma, .. } => {
-                sound_speed * sound_speed * power(density / reference_density, gamma - 1.0)
+            EquationOfState::Tait { sound_speed, reference_density, gamma, expansion, .. } => {
+                let r = expansion.reference_density(reference_density, temperature);
+                sound_speed * sound_speed * power(density / r, gamma - 1.0) * reference_density / r
             }
             EquationOfState::Temperature { coefficient, reference_density, gamma } => {
                 gamma * coefficient * temperature * power(density / reference_density, gamma - 1.0) / reference_density
@@ -67,13 +99,14 @@ impl EquationOfState {
     #[inline]
     pub fn density(&self, pressure: Real, temperature: Real) -> Real {
         match *self {
-            EquationOfState::Linear { sound_speed, reference_density, background_pressure } => {
-                reference_density + (pressure - background_pressure) / (sound_speed * sound_speed)
+            EquationOfState::Linear { sound_speed, reference_density, background_pressure, expansion } => {
+                expansion.reference_density(reference_density, temperature)
+                    + (pressure - background_pressure) / (sound_speed * sound_speed)
             }
-            EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure } => {
+            EquationOfState::Tait { sound_speed, reference_density, gamma, background_pressure, expansion } => {
                 let b = reference_density * sound_speed * sound_speed / gamma;
                 let ratio = ((pressure - background_pressure) / b + 1.0).max(1e-12);
-                reference_density * ratio.powf(1.0 / gamma)
+                expansion.reference_density(reference_density, temperature) * ratio.powf(1.0 / gamma)
             }
             EquationOfState::Temperature { coefficient, reference_density, gamma } => {
                 let t = temperature.max(SMALLEST_EQ10_TEMPERATURE);
@@ -98,14 +131,17 @@ impl EquationOfState {
     /// conduction on it is not a conserved energy).
     pub fn elastic_energy(&self, density: Real, temperature: Real) -> Real {
         match *self {
-            EquationOfState::Linear { sound_speed, reference_density: r0, background_pressure } => {
-                sound_speed * sound_speed * ((density / r0).ln() + r0 / density - 1.0)
+            EquationOfState::Linear { sound_speed, reference_density: r0, background_pressure, expansion } => {
+                // ∫ c0² (ρ − ρ_r)/ρ² dρ = c0² [ln ρ + ρ_r/ρ] from ρ0 to ρ.
+                let r = expansion.reference_density(r0, temperature);
+                sound_speed * sound_speed * ((density / r0).ln() + r / density - r / r0)
                     + background_pressure * (1.0 / r0 - 1.0 / density)
             }
-            EquationOfState::Tait { sound_speed, reference_density: r0, gamma, background_pressure } => {
+            EquationOfState::Tait { sound_speed, reference_density: r0, gamma, background_pressure, expansion } => {
                 let b = r0 * sound_speed * sound_speed / gamma;
-                // ∫ B((ρ/ρ0)^γ − 1)/ρ² dρ = B [ρ^(γ−1)/((γ−1) ρ0^γ) + 1/ρ] from ρ0 to ρ.
-                let f = |rho: Real| (rho / r0).powf(gamma) / ((gamma - 1.0) * rho) + 1.0 / rho;
+                let r = expansion.reference_density(r0, temperature);
+                // ∫ B((ρ/ρ_r)^γ − 1)/ρ² dρ = B [ρ^(γ−1)/((γ−1) ρ_r^γ) + 1/ρ] from ρ0 to ρ.
+                let f = |rho: Real| (rho / r).powf(gamma) / ((gamma - 1.0) * rho) + 1.0 / rho;
                 b * (f(density) - f(r0)) + background_pressure * (1.0 / r0 - 1.0 / density)
             }
             EquationOfState::Temperature { coefficient, reference_density: r0, gamma } => {
@@ -131,22 +167,45 @@ fn power(x: Real, gamma: Real) -> Real {
 mod tests {
     use super::*;
 
-    fn forms() -> [EquationOfState; 5] {
+    const EXPANDING: ThermalExpansion = ThermalExpansion { coefficient: 2e-3, reference_temperature: 30.0 };
+    const NONE: ThermalExpansion = ThermalExpansion { coefficient: 0.0, reference_temperature: 0.0 };
+
+    fn forms() -> [EquationOfState; 7] {
         [
             EquationOfState::Temperature { coefficient: 0.01, reference_density: 1000.0, gamma: 1.0 },
             EquationOfState::Temperature { coefficient: 0.5, reference_density: 1000.0, gamma: 7.0 },
-            EquationOfState::Linear { sound_speed: 10.0, reference_density: 1000.0, background_pressure: 0.0 },
+            EquationOfState::Linear {
+                sound_speed: 10.0,
+                reference_density: 1000.0,
+                background_pressure: 0.0,
+                expansion: NONE,
+            },
+            EquationOfState::Linear {
+                sound_speed: 10.0,
+                reference_density: 1000.0,
+                background_pressure: 30.0,
+                expansion: EXPANDING,
+            },
             EquationOfState::Tait {
                 sound_speed: 20.0,
                 reference_density: 1000.0,
                 gamma: 7.0,
                 background_pressure: 0.0,
+                expansion: NONE,
             },
             EquationOfState::Tait {
                 sound_speed: 5.0,
                 reference_density: 998.0,
                 gamma: 1.5,
                 background_pressure: 250.0,
+                expansion: NONE,
+            },
+            EquationOfState::Tait {
+                sound_speed: 5.0,
+                reference_density: 998.0,
+                gamma: 7.0,
+                background_pressure: 0.0,
+                expansion: EXPANDING,
             },
         ]
     }
@@ -164,7 +223,22 @@ mod tests {
                 assert!((eos.density(p, 20.0) - rho).abs() < 1e-9 * rho, "{eos:?} at {rel}");
             }
         }
-        assert_eq!(forms()[4].pressure(998.0, 0.0), 250.0);
+        assert_eq!(forms()[5].pressure(998.0, 0.0), 250.0);
+    }
+
+    /// With thermal expansion the density at a given pressure is ρ_ref(T): hot
+    /// fluid lighter by exactly ρ0 β ΔT (linear form), T0 the unexpanded state.
+    #[test]
+    fn thermal_expansion_shifts_the_reference_density() {
+        let linear = forms()[3];
+        let pb = 30.0;
+        assert!((linear.density(pb, 30.0) - 1000.0).abs() < 1e-12);
+        let (hot, cold) = (linear.density(pb + 5.0, 40.0), linear.density(pb + 5.0, 20.0));
+        assert!((cold - hot - 1000.0 * 2e-3 * 20.0).abs() < 1e-9, "{cold} − {hot}");
+        let tait = forms()[6];
+        let r = 998.0 * (1.0 - 2e-3 * 10.0);
+        assert!(tait.pressure(r, 40.0).abs() < 1e-9);
+        assert!(tait.density(0.0, 40.0) < tait.density(0.0, 20.0));
     }
 
     #[test]

@@ -68,10 +68,116 @@ pub fn sample<const D: usize>(
     }
 }
 
+/// Kernel-weighted linear least squares about a point (linear MLS): exact for
+/// linear fields, so unlike the Shepard mean it is unbiased where the support is cut
+/// by a wall (a Shepard mean there leans towards the interior by about ∇T h).
+/// Sums are kept in a fixed (D+1)² array: this runs once per wall ghost per step.
+/// `F` fields are fitted at once over the same samples (temperature and the velocity
+/// components of a wall ghost's mirror point).
+#[derive(Clone, Copy, Debug)]
+pub struct LinearFit<const D: usize, const F: usize = 1> {
+    /// Σ w b bᵀ and, per field, Σ w b f with b = (1, r/scale), r = x_j − point.
+    moment: [[Real; 4]; 4],
+    rhs: [[Real; 4]; F],
+    scale: Real,
+}
+
+impl<const D: usize, const F: usize> LinearFit<D, F> {
+    /// `scale` (e.g. h) keeps the moment matrix well conditioned.
+    pub fn new(scale: Real) -> Self {
+        LinearFit { moment: [[0.0; 4]; 4], rhs: [[0.0; 4]; F], scale }
+    }
+
+    /// Adds a sample of the fields' `values` at offset `r` = x_j − point with weight `w`.
+    #[inline]
+    pub fn add_all(&mut self, w: Real, r: &Vector<D>, values: [Real; F]) {
+        let mut b = [1.0; 4];
+        for a in 0..D {
+            b[a + 1] = r[a] / self.scale;
+        }
+        for a in 0..=D {
+            for (rhs, &value) in self.rhs.iter_mut().zip(&values) {
+                rhs[a] += w * b[a] * value;
+            }
+            for c in 0..=D {
+                self.moment[a][c] += w * b[a] * b[c];
+            }
+        }
+    }
+
+    /// The fitted value of field `k` at the point; the Shepard mean where the fit is
+    /// singular (samples on a line), `None` without samples.
+    pub fn value_of(&self, k: usize) -> Option<Real> {
+        let n = D + 1;
+        if self.moment[0][0] <= 0.0 {
+            return None;
+        }
+        let shepard = self.rhs[k][0] / self.moment[0][0];
+        let (mut m, mut v) = (self.moment, self.rhs[k]);
+        // Gaussian elimination with partial pivoting on the small symmetric system.
+        for col in 0..n {
+            let pivot = (col..n).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs())).unwrap_or(col);
+            if m[pivot][col].abs() < 1e-12 * self.moment[0][0] {
+                return Some(shepard);
+            }
+            m.swap(col, pivot);
+            v.swap(col, pivot);
+            for row in col + 1..n {
+                let f = m[row][col] / m[col][col];
+                for c in col..n {
+                    m[row][c] -= f * m[col][c];
+                }
+                v[row] -= f * v[col];
+            }
+        }
+        let mut x = [0.0; 4];
+        for row in (0..n).rev() {
+            let tail: Real = (row + 1..n).map(|c| m[row][c] * x[c]).sum();
+            x[row] = (v[row] - tail) / m[row][row];
+        }
+        Some(if x[0].is_finite() { x[0] } else { shepard })
+    }
+}
+
+impl<const D: usize> LinearFit<D, 1> {
+    /// Adds a sample of one field.
+    #[inline]
+    pub fn add(&mut self, w: Real, r: &Vector<D>, value: Real) {
+        self.add_all(w, r, [value]);
+    }
+
+    /// The fitted value at the point (see [`Self::value_of`]).
+    pub fn value(&self) -> Option<Real> {
+        self.value_of(0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use sph_core::KernelChoice;
+
+    /// A linear field sampled on one side of a point only (a wall's mirror point):
+    /// the fit is exact where the Shepard mean is off by about the gradient times h.
+    #[test]
+    fn linear_fit_is_exact_beside_a_wall() {
+        let f = |p: &Vector<2>| 1.0 - 3.0 * p.x + 0.5 * p.y;
+        let point = Vector::<2>::new(0.005, 0.3);
+        let mut fit = LinearFit::<2>::new(0.02);
+        let (mut sw, mut sf) = (0.0, 0.0);
+        for i in 0..5 {
+            for j in 0..11 {
+                let x = Vector::<2>::new(0.005 + 0.01 * i as Real, 0.25 + 0.01 * j as Real);
+                let w = 1.0 / (1.0 + (x - point).norm_squared() * 1e4);
+                fit.add(w, &(x - point), f(&x));
+                sw += w;
+                sf += w * f(&x);
+            }
+        }
+        assert!((fit.value().unwrap() - f(&point)).abs() < 1e-12);
+        assert!((sf / sw - f(&point)).abs() > 1e-2);
+        assert!(LinearFit::<2>::new(1.0).value().is_none());
+    }
 
     #[test]
     fn quadratic_fields_are_reproduced_exactly() {

@@ -4,6 +4,8 @@
 //!
 //! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f,
 //! v_w = 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf.
+//! Under a Boussinesq body force g (1 − β (T_f − T0)) each fluid density in the
+//! hydrostatic sum carries its factor (1 − β (T_f − T0)) (`body_force_factor`).
 //!
 //! Fluid that runs into a wall at u_n = max(ũ·n, 0) raises the wall pressure by
 //! ρ̃ (c̃ + u_n) u_n: the pressure behind a shock of speed c + u_n (the linear shock
@@ -41,7 +43,8 @@ impl<const D: usize> Default for WallSums<D> {
 }
 
 impl<const D: usize> WallSums<D> {
-    /// Adds fluid particle f at r_wf = r_w − r_f with kernel weight `w`.
+    /// Adds fluid particle f at r_wf = r_w − r_f with kernel weight `w`; the body
+    /// force on f is `body_force_factor` times gravity (1 without a Boussinesq term).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn add(
@@ -52,11 +55,12 @@ impl<const D: usize> WallSums<D> {
         density: Real,
         velocity: &Vector<D>,
         temperature: Real,
+        body_force_factor: Real,
     ) {
         self.weight += w;
         self.pressure += pressure * w;
         self.density += density * w;
-        self.density_offset += r_wf * (density * w);
+        self.density_offset += r_wf * (density * body_force_factor * w);
         self.velocity += velocity * w;
         self.temperature += temperature * w;
     }
@@ -123,7 +127,7 @@ mod tests {
         for (k, y) in [0.005, 0.015, 0.025].into_iter().enumerate() {
             let f = Vector::<2>::new(0.0, y);
             let w = [3.0, 2.0, 1.0][k];
-            sums.add(w, &(wall - f), rho * 9.81 * depth(y), rho, &Vector::<2>::new(0.2, 0.0), 20.0);
+            sums.add(w, &(wall - f), rho * 9.81 * depth(y), rho, &Vector::<2>::new(0.2, 0.0), 20.0, 1.0);
         }
         let p = sums.pressure(&g, &Vector::<2>::zeros()).unwrap();
         assert!((p - rho * 9.81 * depth(-0.01)).abs() < 1e-9, "{p}");
@@ -138,7 +142,7 @@ mod tests {
         assert_eq!(sums.impact_pressure(&Vector::<2>::new(0.0, -1.0), &Vector::<2>::zeros(), 10.0), 0.0);
         // Towards it: ρ (c + u) u.
         let mut towards = WallSums::<2>::default();
-        towards.add(2.0, &(wall - Vector::<2>::new(0.0, 0.005)), 0.0, rho, &Vector::<2>::new(0.0, -0.3), 20.0);
+        towards.add(2.0, &(wall - Vector::<2>::new(0.0, 0.005)), 0.0, rho, &Vector::<2>::new(0.0, -0.3), 20.0, 1.0);
         let rise = towards.impact_pressure(&Vector::<2>::new(0.0, -1.0), &Vector::<2>::zeros(), 10.0);
         assert!((rise - rho * (10.0 + 0.3) * 0.3).abs() < 1e-9, "{rise}");
         // Away from it: none (no suction).
@@ -158,7 +162,7 @@ mod tests {
         // One fluid particle at y = 1: Shepard mean is exactly its pressure.
         let y = 1.0;
         let p = p0 * (-y / height).exp();
-        sums.add(1.0, &(wall - Vector::<2>::new(0.0, y)), p, p / a, &Vector::<2>::zeros(), 60.0);
+        sums.add(1.0, &(wall - Vector::<2>::new(0.0, y)), p, p / a, &Vector::<2>::zeros(), 60.0, 1.0);
         let exact = p0 * (-1.1 / height).exp();
         let q = sums.pressure_multiplicative(&gravity, &Vector::<2>::zeros()).unwrap();
         assert!((q - exact).abs() < 1e-12 * exact, "{q} vs {exact}");

@@ -110,8 +110,13 @@ pub struct MaterialSpec {
 pub struct Initial {
     /// Material of every particle not inside a region.
     pub material: String,
-    /// Initial temperature, °C, of every particle not inside a region.
+    /// Initial temperature, °C, of every particle not inside a region (at `domain.min`
+    /// when a gradient is given).
     pub temperature: Real,
+    /// Initial temperature gradient, °C/m: T = temperature + gradient · (x − domain.min)
+    /// outside regions (default: uniform). A linear conduction profile shortens the
+    /// approach to a steady convective state.
+    pub temperature_gradient: Option<Vec<Real>>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -174,6 +179,21 @@ pub enum GhostTemperature {
     Held,
 }
 
+/// How ghosts of an adiabatic face stop the heat flux.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum AdiabaticGhosts {
+    /// κ_g = 0, so the harmonic mean (paper eq. 5) of every wall pair vanishes. Simple
+    /// and exactly adiabatic, but particles beside the wall lose the ghost part of their
+    /// support for heat flowing along it: a first-order deficit (Nu 2 % low at 40 rows).
+    #[default]
+    ZeroConductivity,
+    /// T_g = T(mirror point), κ_g = κ: zero normal gradient to second order with the full
+    /// support for heat flowing along the wall (adiabatic to discretisation error; the
+    /// small net flux is booked as wall heat).
+    Mirrored,
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Walls {
@@ -182,6 +202,10 @@ pub struct Walls {
     /// Mirrored (default) or held ghost temperatures on fixed-temperature faces.
     #[serde(default)]
     pub ghost_temperature: GhostTemperature,
+    /// How adiabatic faces cut the heat flux: κ = 0 ghosts (default, paper eq. 5) or
+    /// mirrored temperatures.
+    #[serde(default)]
+    pub adiabatic_ghosts: AdiabaticGhosts,
     /// Periodic axes ("x", "y", "z"): no walls there, particles wrap around.
     #[serde(default)]
     pub periodic: Vec<String>,
@@ -301,6 +325,41 @@ pub struct Fluid {
     /// A pair closer than this fraction of dx stops the run as `collapsed` (0: never).
     #[serde(default = "default_collapse_fraction")]
     pub collapse_fraction: Real,
+    /// Thermal buoyancy (default: none beyond what the EOS itself implies).
+    pub buoyancy: Option<Buoyancy>,
+    /// Start in hydrostatic balance: particle masses m = (ρ0/n0) exp(−g·x/c0²), scaled
+    /// to the same total mass, so the lattice's summation density already carries the
+    /// column's weight (linear or Tait EOS; default false: the lattice starts at ρ0
+    /// and settles through acoustic waves).
+    #[serde(default)]
+    pub hydrostatic_start: bool,
+}
+
+/// Which term turns temperature into buoyancy (cases/README.md, "Cavity").
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BuoyancyModel {
+    /// Body force g (1 − β (T − T0)) per unit mass; the EOS keeps ρ near ρ0.
+    Boussinesq,
+    /// Gravity on the true mass; the EOS reference density is ρ0 (1 − β (T − T0)).
+    EquationOfState,
+}
+
+/// `[fluid.buoyancy]`: thermal expansion ρ(T) = ρ0 (1 − β (T − T0)).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Buoyancy {
+    pub model: BuoyancyModel,
+    /// β, 1/°C.
+    pub expansion_coefficient: Real,
+    /// T0, °C: the temperature at which ρ = ρ0 (the body force is g).
+    pub reference_temperature: Real,
+    /// Boussinesq only: drop the uniform part g of the body force, leaving −g β (T − T0),
+    /// i.e. solve for the reduced pressure p − ρ0 g·x. The column's weight is then
+    /// carried by no density gradient, so the sound speed needs only to hold the buoyancy
+    /// pressures ρ0 g β ΔT L, not ρ0 g L (default false: the full g (1 − β (T − T0))).
+    #[serde(default)]
+    pub reduced_pressure: bool,
 }
 
 fn default_collapse_fraction() -> Real {
@@ -341,6 +400,13 @@ pub struct Time {
     /// Simulated time between diagnostics records (and, later, output frames), s;
     /// default: a hundredth of the end time.
     pub output_interval: Option<Real>,
+    /// Stop before `end` once the run is steady: over the last `steady_window` s of
+    /// diagnostics records, every fixed-temperature face's Nusselt number (without such
+    /// a face: the kinetic energy) spreads by less than this fraction of its mean
+    /// (default: run to `end`).
+    pub steady_tolerance: Option<Real>,
+    /// The window of that test, s (default: a tenth of `end`).
+    pub steady_window: Option<Real>,
 }
 
 fn default_safety() -> Real {
@@ -614,6 +680,12 @@ impl Case {
             return err("initial.material", format!("no [[material]] is named `{}`", self.initial.material));
         }
         check_temperature(file, "initial.temperature", self.initial.temperature)?;
+        if let Some(g) = &self.initial.temperature_gradient {
+            check_point(file, "initial.temperature_gradient", g, d)?;
+            for (key, t) in self.case_temperatures() {
+                check_temperature(file, &key, t)?;
+            }
+        }
         for (k, r) in self.regions.iter().enumerate() {
             check_point(file, &format!("region[{k}].min"), &r.min, d)?;
             check_point(file, &format!("region[{k}].max"), &r.max, d)?;
@@ -747,6 +819,15 @@ impl Case {
             if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {
                 return err("fluid.viscosity_regularisation", format!("η²/h² must lie in [0, 1], got {eta}"));
             }
+            if let Some(b) = &fluid.buoyancy {
+                self.check_buoyancy(file, b)?;
+            }
+            if fluid.hydrostatic_start && matches!(fluid.equation_of_state, EquationOfStateSpec::Temperature { .. }) {
+                return err(
+                    "fluid.hydrostatic_start",
+                    "needs the linear or Tait equation of state (its profile uses their sound speed c0)".into(),
+                );
+            }
             if self.reference.solution != ReferenceSolution::None {
                 return err(
                     "reference.solution",
@@ -778,6 +859,22 @@ impl Case {
         {
             return err("time.output_interval", format!("must be a positive time in s, got {every}"));
         }
+        if let Some(tol) = t.steady_tolerance
+            && !(tol.is_finite() && tol > 0.0 && tol < 1.0)
+        {
+            return err("time.steady_tolerance", format!("must be a fraction in (0, 1), got {tol}"));
+        }
+        if let Some(window) = t.steady_window {
+            let every = t.output_interval.unwrap_or(t.end / 100.0);
+            if !(window.is_finite() && window >= 2.0 * every && window <= t.end) {
+                return err(
+                    "time.steady_window",
+                    format!(
+                        "must span at least two output intervals ({every} s) and at most time.end, got {window} s"
+                    ),
+                );
+            }
+        }
 
         for (k, p) in self.probes.iter().enumerate() {
             check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
@@ -796,18 +893,7 @@ impl Case {
     /// fluid within the range of its initial and wall temperatures (maximum
     /// principle) and viscous heating only warms it, so the run stays above 0 °C too.
     fn check_eq10_temperatures(&self, file: &str) -> Result<(), CaseError> {
-        let mut set = vec![("initial.temperature".to_string(), self.initial.temperature)];
-        for (k, r) in self.regions.iter().enumerate() {
-            if let Some(t) = r.temperature {
-                set.push((format!("region[{k}].temperature"), t));
-            }
-        }
-        for (axis, side) in (0..self.case.dimension).flat_map(|a| [(a, 0), (a, 1)]) {
-            if let Some(t) = self.walls.face(axis, side).and_then(|f| f.temperature) {
-                set.push((format!("walls.{}.temperature", Walls::FACE_NAMES[2 * axis + side]), t));
-            }
-        }
-        match set.into_iter().find(|(_, t)| *t <= 0.0) {
+        match self.case_temperatures().into_iter().find(|(_, t)| *t <= 0.0) {
             Some((key, t)) => Err(CaseError::new(
                 file,
                 &key,
@@ -818,6 +904,89 @@ impl Case {
             )),
             None => Ok(()),
         }
+    }
+
+    /// Every temperature the case sets, by key: the initial value (with a gradient, its
+    /// extremes over the domain), regions and walls, °C. By the maximum principle the
+    /// run stays within their range (viscous heating aside).
+    pub fn case_temperatures(&self) -> Vec<(String, Real)> {
+        let mut set = vec![("initial.temperature".to_string(), self.initial.temperature)];
+        if let Some(g) = &self.initial.temperature_gradient {
+            let d = self.case.dimension.min(g.len());
+            let (mut low, mut high) = (self.initial.temperature, self.initial.temperature);
+            for a in 0..d {
+                let rise = g[a] * (self.domain.max[a] - self.domain.min[a]);
+                low += rise.min(0.0);
+                high += rise.max(0.0);
+            }
+            set.push(("initial.temperature_gradient".to_string(), low));
+            set.push(("initial.temperature_gradient".to_string(), high));
+        }
+        for (k, r) in self.regions.iter().enumerate() {
+            if let Some(t) = r.temperature {
+                set.push((format!("region[{k}].temperature"), t));
+            }
+        }
+        for (axis, side) in (0..self.case.dimension).flat_map(|a| [(a, 0), (a, 1)]) {
+            if let Some(t) = self.walls.face(axis, side).and_then(|f| f.temperature) {
+                set.push((format!("walls.{}.temperature", Walls::FACE_NAMES[2 * axis + side]), t));
+            }
+        }
+        set
+    }
+
+    /// β must be finite and non-negative, and ρ0 (1 − β (T − T0)) positive at every
+    /// temperature of the case; eq. 10 carries its own temperature dependence.
+    fn check_buoyancy(&self, file: &str, b: &Buoyancy) -> Result<(), CaseError> {
+        let beta = b.expansion_coefficient;
+        if !(beta.is_finite() && beta >= 0.0) {
+            return Err(CaseError::new(
+                file,
+                "fluid.buoyancy.expansion_coefficient",
+                format!("β must be zero or positive (1/°C), got {beta}"),
+            ));
+        }
+        if b.reduced_pressure && b.model != BuoyancyModel::Boussinesq {
+            return Err(CaseError::new(
+                file,
+                "fluid.buoyancy.reduced_pressure",
+                "only the Boussinesq model can drop the uniform body force: the EOS-driven model's buoyancy is \
+                 gravity acting on the true mass"
+                    .into(),
+            ));
+        }
+        if !b.reference_temperature.is_finite() {
+            return Err(CaseError::new(
+                file,
+                "fluid.buoyancy.reference_temperature",
+                format!("must be a finite temperature in °C, got {}", b.reference_temperature),
+            ));
+        }
+        if let Some(fluid) = &self.fluid
+            && matches!(fluid.equation_of_state, EquationOfStateSpec::Temperature { .. })
+        {
+            return Err(CaseError::new(
+                file,
+                "fluid.buoyancy",
+                "the temperature equation of state (paper eq. 10) already makes hot fluid lighter; use the \
+                 linear or Tait form with [fluid.buoyancy]"
+                    .into(),
+            ));
+        }
+        if let Some((key, t)) =
+            self.case_temperatures().into_iter().find(|(_, t)| 1.0 - beta * (t - b.reference_temperature) <= 0.0)
+        {
+            return Err(CaseError::new(
+                file,
+                &key,
+                format!(
+                    "at {t} °C the expanded density ρ0 (1 − β (T − T0)) with β = {beta} 1/°C and T0 = {} °C is not \
+                     positive",
+                    b.reference_temperature
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The exact solutions hold only for the setups they were derived for.

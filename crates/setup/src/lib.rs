@@ -17,7 +17,7 @@ pub mod case;
 /// Face names in index order 2 × axis + side (side 0: min, 1: max).
 pub const FACE_NAMES: [&str; 6] = case::Walls::FACE_NAMES;
 
-pub use case::{Case, DensityModel, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
+pub use case::{AdiabaticGhosts, Buoyancy, BuoyancyModel, Case, DensityModel, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
 use sph_core::{ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Space, Vector};
 
 /// A case-file problem: which file, which key, and why.
@@ -57,6 +57,8 @@ pub enum GhostThermal {
     Held { wall_temperature: Real },
     /// κ_g = 0, so the harmonic mean (eq. 5) cuts the flux.
     Adiabatic,
+    /// Adiabatic by symmetry: T_g = T_image, κ_g = κ (`walls.adiabatic_ghosts = "mirrored"`).
+    Mirrored,
 }
 
 /// The exact solution a scene can be compared with, with its parameters resolved.
@@ -133,6 +135,10 @@ pub struct FluidSpec<const D: usize> {
     pub artificial_viscosity_max: Option<Real>,
     /// Pairs closer than this fraction of dx stop the run (0: never).
     pub collapse_fraction: Real,
+    /// Thermal buoyancy, if any (`[fluid.buoyancy]`).
+    pub buoyancy: Option<case::Buoyancy>,
+    /// Masses set for hydrostatic balance at t = 0 (`fluid.hydrostatic_start`).
+    pub hydrostatic_start: bool,
     /// Safety factor on the time-step limits.
     pub safety: Real,
 }
@@ -180,6 +186,8 @@ pub struct Scene<const D: usize> {
     pub fixed_dt: Option<Real>,
     /// Simulated time between diagnostics records, s.
     pub output_interval: Real,
+    /// Stop when steady: (relative tolerance, window in s), `time.steady_*`.
+    pub steady: Option<(Real, Real)>,
     pub probes: Vec<Probe<D>>,
     /// Ghost layers on each walled face.
     pub wall_layers: usize,
@@ -254,7 +262,9 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         if (0..D).any(|a| x[a] < fill_min[a] || x[a] > fill_max[a]) {
             continue;
         }
-        let (mut material, mut temperature, mut v) = (default_material, case.initial.temperature, initial_velocity);
+        let background = case.initial.temperature
+            + case.initial.temperature_gradient.as_ref().map_or(0.0, |g| (0..D).map(|a| g[a] * (x[a] - min[a])).sum());
+        let (mut material, mut temperature, mut v) = (default_material, background, initial_velocity);
         for region in &case.regions {
             if (0..D).all(|a| x[a] >= region.min[a] && x[a] <= region.max[a]) {
                 if let Some(name) = &region.material {
@@ -338,7 +348,10 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             _ => None,
         };
         let thermal = if fixed.is_empty() {
-            GhostThermal::Adiabatic
+            match case.walls.adiabatic_ghosts {
+                case::AdiabaticGhosts::ZeroConductivity => GhostThermal::Adiabatic,
+                case::AdiabaticGhosts::Mirrored => GhostThermal::Mirrored,
+            }
         } else {
             let wall_temperature = fixed.iter().sum::<Real>() / fixed.len() as Real;
             match case.walls.ghost_temperature {
@@ -382,6 +395,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             GhostThermal::Fixed { wall_temperature } => (2.0 * wall_temperature - image_temperature, kappa),
             GhostThermal::Held { wall_temperature } => (wall_temperature, kappa),
             GhostThermal::Adiabatic => (image_temperature, 0.0),
+            GhostThermal::Mirrored => (image_temperature, kappa),
         };
         particles.push(
             lattice_position(&k),
@@ -433,6 +447,8 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         artificial_viscosity: f.artificial_viscosity,
         collapse_fraction: f.collapse_fraction,
         artificial_viscosity_max: f.artificial_viscosity_max,
+        buoyancy: f.buoyancy,
+        hydrostatic_start: f.hydrostatic_start,
         safety: case.time.safety,
     });
     // Static scenes never move, whatever the case says about velocities.
@@ -467,6 +483,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         diffusion_number: case.time.diffusion_number,
         fixed_dt: case.time.dt,
         output_interval: case.time.output_interval.unwrap_or(case.time.end / 100.0),
+        steady: case.time.steady_tolerance.map(|tol| (tol, case.time.steady_window.unwrap_or(case.time.end / 10.0))),
         probes,
         wall_layers: layers,
         reference,

@@ -147,3 +147,60 @@ fn regions_set_material_and_adiabatic_ghosts_do_not_conduct() {
         }
     }
 }
+
+const CAVITY: &str = include_str!("../../../cases/vahl-davis-cavity.toml");
+
+fn cavity_with(overrides: &[&str]) -> Result<Case, CaseError> {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Case::from_toml(CAVITY, "cavity.toml", &overrides)
+}
+
+#[track_caller]
+fn cavity_refused(overrides: &[&str], key: &str, reason: &str) {
+    let e = cavity_with(overrides).expect_err("the case should be refused");
+    assert_eq!(e.key, key, "{e}");
+    assert!(e.reason.contains(reason), "reason `{}` lacks `{reason}`", e.reason);
+}
+
+/// The buoyancy, hydrostatic-start, steady-state and initial-gradient keys of the
+/// cavity case, and what each refuses.
+#[test]
+fn cavity_keys_are_checked() {
+    let scene = build_scene::<2>(&cavity_with(&[]).unwrap(), "cavity.toml").unwrap();
+    // T = 1 − x on the lattice: the conduction profile the runs start from.
+    for i in 0..scene.material_count {
+        let x = scene.particles.position[i].x;
+        assert!((scene.particles.temperature[i] - (1.0 - x)).abs() < 1e-12);
+    }
+    assert_eq!(scene.steady, None);
+    let fluid = scene.fluid.as_ref().unwrap();
+    assert!(fluid.hydrostatic_start && fluid.buoyancy.is_some());
+    // Mirrored adiabatic ghosts conduct and copy their image.
+    let g = (0..scene.ghost_count()).find(|&g| scene.ghost_thermal[g] == GhostThermal::Mirrored).unwrap();
+    assert!(scene.particles.thermal_conductivity[scene.material_count + g] > 0.0);
+
+    let steady = cavity_with(&["time.steady_tolerance=0.001", "time.steady_window=0.05"]).unwrap();
+    assert_eq!(build_scene::<2>(&steady, "cavity.toml").unwrap().steady, Some((0.001, 0.05)));
+    cavity_refused(&["time.steady_tolerance=2.0"], "time.steady_tolerance", "(0, 1)");
+    cavity_refused(&["time.steady_tolerance=0.001", "time.steady_window=0.001"], "time.steady_window", "two output");
+    cavity_refused(&["fluid.buoyancy.expansion_coefficient=-1.0"], "fluid.buoyancy.expansion_coefficient", "zero or positive");
+    // β ΔT ≥ 1 would make the hot fluid's density vanish.
+    cavity_refused(&["fluid.buoyancy.expansion_coefficient=2.5"], "initial.temperature", "not positive");
+    cavity_refused(
+        &["fluid.buoyancy.model=\"equation_of_state\"", "fluid.buoyancy.reduced_pressure=true"],
+        "fluid.buoyancy.reduced_pressure",
+        "only the Boussinesq",
+    );
+    cavity_refused(
+        &[
+            "fluid.equation_of_state={kind=\"temperature\", coefficient=0.01}",
+            "walls.x_max.temperature=0.5",
+            "initial.temperature_gradient=[0.0, 0.0]",
+        ],
+        "fluid.buoyancy",
+        "already makes hot fluid lighter",
+    );
+    cavity_refused(&["initial.temperature_gradient=[-1.0]"], "initial.temperature_gradient", "2 coordinates");
+    cavity_refused(&["initial.temperature_gradient=[-400.0, 0.0]"], "initial.temperature_gradient", "−273.15");
+    cavity_refused(&["walls.adiabatic_ghosts=\"cold\""], "walls.adiabatic_ghosts", "");
+}

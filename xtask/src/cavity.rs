@@ -1,0 +1,594 @@
+//! `cargo xtask cavity`: the differentially heated square cavity of de Vahl Davis
+//! (1983) with both buoyancy models, against `cases/reference/de_vahl_davis_1983.tsv`.
+//!
+//! Each run is `cases/vahl-davis-cavity.toml` with Ra, the buoyancy model and the
+//! resolution set through `--set` overrides ([`overrides`]). In the case's units
+//! (L = 1 m, ΔT = 1 °C, α = 1 m²/s) a speed in m/s is de Vahl Davis' u L/α, so the
+//! measurements below compare directly with his table:
+//! - Nu: the hot wall's conduction heat rate Q L/(A κ ΔT), averaged over the steady window;
+//! - u_max and its height on the vertical centreline x = 0.5, v_max and its position
+//!   on the horizontal centreline y = 0.5: quadratic MLS samples of the velocity (wall
+//!   ghosts carrying their no-slip velocity) every L/400, refined by a parabola
+//!   through the largest sample and its neighbours;
+//! - ψ at the centre: ∫_0^½ u(½, y) dy (ψ = 0 on the walls).
+//!
+//! Steady state: the run stops once, over the last 0.05 diffusion times, the Nusselt
+//! numbers of both walls each spread by less than 0.1 % of their means
+//! (`time.steady_tolerance`); a run that reaches its end time first is reported as
+//! not steady. The report also gives the hot/cold imbalance, which vanishes at a true
+//! steady state (what enters leaves).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use sph_core::{Real, Vector};
+use sph_integrate::{Diagnostics, Simulation};
+use sph_neighbours::CellList;
+use sph_physics::Kernel;
+use sph_physics::interpolate;
+use sph_setup::build_scene;
+
+use crate::plot;
+use crate::verify::{case_path, load};
+
+/// Prandtl number of the benchmark (air).
+pub const PRANDTL: Real = 0.71;
+/// β ΔT: small, so the EOS-driven fluid is nearly Boussinesq (density swings of 5 %).
+pub const EXPANSION: Real = 0.05;
+/// The compression δ the largest pressure difference makes, which sets c0: for the
+/// EOS-driven model the hydrostatic column, δ = g L/c0² (5 %, so the column weighs
+/// 20 × the buoyancy and c0² ≫ g L is what it costs)…
+pub const EOS_COMPRESSION: Real = 0.05;
+/// …for the Boussinesq model (reduced pressure) only the buoyancy pressures,
+/// δ = g β ΔT L/c0² (1 %).
+pub const BOUSSINESQ_COMPRESSION: Real = 0.01;
+/// Steady when the Nusselt numbers and kinetic energy spread by less than this…
+pub const STEADY_TOLERANCE: Real = 1e-3;
+/// …over this window, diffusion times.
+pub const STEADY_WINDOW: Real = 0.05;
+
+/// Particles per side in `cargo xtask verify` (CI).
+pub const VERIFY_CELLS: usize = 40;
+
+/// Which term makes the buoyancy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Model {
+    Boussinesq,
+    EquationOfState,
+}
+
+impl Model {
+    pub fn parse(name: &str) -> Option<Model> {
+        [Model::Boussinesq, Model::EquationOfState].into_iter().find(|m| m.key() == name)
+    }
+
+    pub fn key(self) -> &'static str {
+        match self {
+            Model::Boussinesq => "boussinesq",
+            Model::EquationOfState => "equation_of_state",
+        }
+    }
+    pub fn label(self) -> &'static str {
+        match self {
+            Model::Boussinesq => "Boussinesq",
+            Model::EquationOfState => "EOS-driven",
+        }
+    }
+}
+
+/// One row of de Vahl Davis' table, in his scaling.
+#[derive(Clone, Copy, Debug)]
+pub struct Reference {
+    pub rayleigh: Real,
+    pub psi_mid: Real,
+    pub u_max: Real,
+    pub y_umax: Real,
+    pub v_max: Real,
+    pub x_vmax: Real,
+    pub nusselt: Real,
+}
+
+pub fn references() -> Result<Vec<Reference>> {
+    let path = case_path("reference/de_vahl_davis_1983.tsv");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let mut rows = Vec::new();
+    for line in text.lines().filter(|l| !l.starts_with('#') && !l.starts_with("Ra")) {
+        let v: Vec<Real> = line.split('\t').map(|c| c.trim().parse::<Real>()).collect::<Result<_, _>>()?;
+        anyhow::ensure!(v.len() == 7, "{}: expected 7 columns in `{line}`", path.display());
+        rows.push(Reference {
+            rayleigh: v[0],
+            psi_mid: v[1],
+            u_max: v[2],
+            y_umax: v[3],
+            v_max: v[4],
+            x_vmax: v[5],
+            nusselt: v[6],
+        });
+    }
+    Ok(rows)
+}
+
+pub fn reference(rayleigh: Real) -> Result<Reference> {
+    references()?
+        .into_iter()
+        .find(|r| (r.rayleigh / rayleigh - 1.0).abs() < 1e-9)
+        .with_context(|| format!("no de Vahl Davis row for Ra = {rayleigh}"))
+}
+
+/// Simulated time allowed to reach steady state, diffusion times: the conduction
+/// profile the runs start from is closest to the Ra = 1e3 state.
+pub fn end_time(rayleigh: Real) -> Real {
+    if rayleigh <= 1e3 {
+        0.4
+    } else if rayleigh <= 1e4 {
+        0.4
+    } else {
+        0.3
+    }
+}
+
+/// g = Ra ν α/(β ΔT L³), m/s².
+pub fn gravity(rayleigh: Real) -> Real {
+    rayleigh * PRANDTL / EXPANSION
+}
+
+/// The pressure scale c0 must hold, Pa (ρ0 = 1, L = 1): the column's weight ρ0 g L for
+/// the EOS-driven model, the buoyancy ρ0 g β ΔT L for Boussinesq with reduced pressure.
+pub fn pressure_scale(rayleigh: Real, model: Model) -> Real {
+    match model {
+        Model::EquationOfState => gravity(rayleigh),
+        Model::Boussinesq => gravity(rayleigh) * EXPANSION,
+    }
+}
+
+/// The background pressure p_b, Pa: enough to keep every pressure positive (no
+/// tensile instability) and no more, since the error of the discrete pressure gradient
+/// grows with the pressure level (cases/README.md, "Cavity"). The EOS-driven column
+/// spans p_b ± ρ0 g L/2: p_b = 0.55 ρ0 g L leaves 0.05 ρ0 g L at the top. The
+/// Boussinesq reduced pressure spans about ± ρ0 g β ΔT L/2: p_b = ρ0 g β ΔT L.
+pub fn background_pressure(rayleigh: Real, model: Model) -> Real {
+    match model {
+        Model::EquationOfState => 0.55 * pressure_scale(rayleigh, model),
+        Model::Boussinesq => pressure_scale(rayleigh, model),
+    }
+}
+
+/// c0 = sqrt(pressure scale/(ρ0 δ)), m/s.
+pub fn sound_speed(rayleigh: Real, model: Model, compression: Real) -> Real {
+    (pressure_scale(rayleigh, model) / compression).sqrt()
+}
+
+pub fn default_compression(model: Model) -> Real {
+    match model {
+        Model::EquationOfState => EOS_COMPRESSION,
+        Model::Boussinesq => BOUSSINESQ_COMPRESSION,
+    }
+}
+
+/// The case overrides for Ra, the model and `cells` particles per side: g from Ra,
+/// c0 from the compression δ ([`sound_speed`]), p_b from [`background_pressure`].
+pub fn overrides(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Vec<String> {
+    let gravity = gravity(rayleigh);
+    let sound_speed = sound_speed(rayleigh, model, compression);
+    let background = background_pressure(rayleigh, model);
+    vec![
+        format!("resolution.spacing={}", 1.0 / cells as Real),
+        format!("fluid.gravity=[0.0, {}]", -gravity),
+        format!(
+            "fluid.equation_of_state={{kind=\"linear\", sound_speed={sound_speed}, background_pressure={background}}}"
+        ),
+        format!("fluid.buoyancy.model=\"{}\"", model.key()),
+        format!("fluid.buoyancy.reduced_pressure={}", model == Model::Boussinesq),
+        format!("fluid.buoyancy.expansion_coefficient={EXPANSION}"),
+        format!("time.end={}", end_time(rayleigh)),
+        "time.output_interval=0.005".into(),
+        format!("time.steady_tolerance={STEADY_TOLERANCE}"),
+        format!("time.steady_window={STEADY_WINDOW}"),
+    ]
+}
+
+/// What one run measured.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub rayleigh: Real,
+    pub model: Model,
+    pub cells: usize,
+    /// δ of [`sound_speed`].
+    pub compression: Real,
+    /// Why the run stopped early, if it did.
+    pub failure: Option<String>,
+    pub steady_time: Option<Real>,
+    pub time: Real,
+    pub steps: u64,
+    pub wall_seconds: Real,
+    /// Hot- and cold-wall Nusselt numbers, mean over the steady window.
+    pub nusselt_hot: Real,
+    pub nusselt_cold: Real,
+    pub u_max: Real,
+    pub y_umax: Real,
+    pub v_max: Real,
+    pub x_vmax: Real,
+    pub psi_mid: Real,
+    /// Largest speed / c0 at the end.
+    pub mach: Real,
+    /// Largest |ρ − ρ0|/ρ0 at the end.
+    pub density_deviation: Real,
+    pub positions: Vec<(Real, Real)>,
+    pub temperature: Vec<Real>,
+    /// Sampled (x, y, u, v) on a grid, for arrows.
+    pub arrows: Vec<(Real, Real, Real, Real)>,
+    pub diagnostics: Vec<Diagnostics>,
+}
+
+impl Outcome {
+    /// Relative errors of Nu, u_max, v_max (fractions) and absolute errors of the
+    /// positions (in L), against `r`.
+    pub fn errors(&self, r: &Reference) -> [Real; 5] {
+        [
+            self.nusselt_hot / r.nusselt - 1.0,
+            self.u_max / r.u_max - 1.0,
+            self.v_max / r.v_max - 1.0,
+            self.y_umax - r.y_umax,
+            self.x_vmax - r.x_vmax,
+        ]
+    }
+
+    /// Whether every error is inside the issue's tolerances (2 %, 3 %, 0.02 L) and the run steady.
+    pub fn passes(&self, r: &Reference) -> bool {
+        let e = self.errors(r);
+        self.failure.is_none()
+            && self.steady_time.is_some()
+            && e[0].abs() <= 0.02
+            && e[1].abs() <= 0.03
+            && e[2].abs() <= 0.03
+            && e[3].abs() <= 0.02
+            && e[4].abs() <= 0.02
+    }
+}
+
+/// Largest of samples f(s_k) at s_k = k/n, refined by the parabola through it and its
+/// neighbours: (position, value).
+fn refined_maximum(samples: &[Real]) -> (Real, Real) {
+    let n = samples.len() - 1;
+    let k = (0..=n).max_by(|&a, &b| samples[a].total_cmp(&samples[b])).unwrap_or(0);
+    let step = 1.0 / n as Real;
+    if k == 0 || k == n {
+        return (k as Real * step, samples[k]);
+    }
+    let (a, b, c) = (samples[k - 1], samples[k], samples[k + 1]);
+    let curvature = a - 2.0 * b + c;
+    if curvature >= 0.0 {
+        return (k as Real * step, b);
+    }
+    let shift = 0.5 * (a - c) / curvature;
+    (((k as Real) + shift) * step, b - 0.25 * (a - c) * shift)
+}
+
+/// Runs one cavity and measures it.
+pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Result<Outcome> {
+    let case = load("vahl-davis-cavity.toml", &overrides(rayleigh, model, cells, compression))?;
+    let scene = build_scene::<2>(&case, "cases/vahl-davis-cavity.toml")?;
+    let mut sim = Simulation::<2>::new(scene);
+    let started = Instant::now();
+    sim.run(u64::MAX, |_| {});
+    // A failed run is a result (reported, with NaN measurements), not an error.
+    let failure = (!sim.status.is_completed()).then(|| sim.status.describe());
+    let wall_seconds = started.elapsed().as_secs_f64();
+    let fluid = sim.fluid().context("the cavity is a fluid case")?;
+    let mc = sim.scene.material_count;
+    let p = &sim.scene.particles;
+    let kernel = Kernel::<2>::new(sim.scene.kernel, sim.scene.smoothing_length);
+    let cells_all = CellList::build_in(&p.position, kernel.support_radius(), sim.scene.space);
+    let velocity = fluid.viscous_velocity();
+    let u: Vec<Real> = velocity.iter().map(|v| v.x).collect();
+    let v: Vec<Real> = velocity.iter().map(|v| v.y).collect();
+    let at = |field: &[Real], x: Real, y: Real| {
+        interpolate::sample(&p.position, field, &cells_all, &kernel, &Vector::<2>::new(x, y)).unwrap_or(Real::NAN)
+    };
+    let n = 400;
+    let u_line: Vec<Real> = (0..=n).map(|k| at(&u, 0.5, k as Real / n as Real)).collect();
+    let v_line: Vec<Real> = (0..=n).map(|k| at(&v, k as Real / n as Real, 0.5)).collect();
+    let (y_umax, u_max) = refined_maximum(&u_line);
+    let (x_vmax, v_max) = refined_maximum(&v_line);
+    // ψ(½, ½) = ∫_0^½ u dy by the trapezoidal rule; |ψ| as de Vahl Davis tabulates it.
+    let half = n / 2;
+    let psi_mid =
+        ((0..half).map(|k| 0.5 * (u_line[k] + u_line[k + 1])).sum::<Real>() / n as Real).abs();
+    // Means over the steady window (the last records when not steady).
+    let window_start = sim.time - STEADY_WINDOW;
+    let recent: Vec<&Diagnostics> = sim.diagnostics.iter().filter(|d| d.time >= window_start).collect();
+    let mean = |face: &str| {
+        recent.iter().filter_map(|d| d.nusselt.get(face)).sum::<Real>() / recent.len().max(1) as Real
+    };
+    let rho0 = sim.scene.materials[0].density;
+    let sound_speed = sound_speed(rayleigh, model, compression);
+    let grid = 16;
+    let arrows = (0..grid * grid)
+        .map(|k| {
+            let (x, y) = (((k % grid) as Real + 0.5) / grid as Real, ((k / grid) as Real + 0.5) / grid as Real);
+            (x, y, at(&u, x, y), at(&v, x, y))
+        })
+        .collect();
+    Ok(Outcome {
+        rayleigh,
+        model,
+        cells,
+        compression,
+        failure,
+        steady_time: sim.steady_time,
+        time: sim.time,
+        steps: sim.step_count,
+        wall_seconds,
+        nusselt_hot: mean("x_min"),
+        nusselt_cold: -mean("x_max"),
+        u_max,
+        y_umax,
+        v_max,
+        x_vmax,
+        psi_mid,
+        mach: fluid.max_speed(&sim.scene) / sound_speed,
+        density_deviation: (0..mc).map(|i| (fluid.density[i] / rho0 - 1.0).abs()).fold(0.0, Real::max),
+        positions: (0..mc).map(|i| (p.position[i].x, p.position[i].y)).collect(),
+        temperature: p.temperature[..mc].to_vec(),
+        arrows,
+        diagnostics: sim.diagnostics.clone(),
+    })
+}
+
+fn percent(e: Real) -> String {
+    format!("{:+.2} %", 100.0 * e)
+}
+
+/// Our rows beside de Vahl Davis' for each Ra.
+pub fn table(outcomes: &[Outcome]) -> Result<String> {
+    let mut s = String::new();
+    writeln!(
+        s,
+        "| Ra | model | particles | Nu (hot / cold) | u_max | y(u_max) | v_max | x(v_max) | ψ_mid | steady at | steps | wall s | Mach | max \\|ρ/ρ0 − 1\\| |"
+    )?;
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    let mut last_ra = 0.0;
+    for o in outcomes {
+        let r = reference(o.rayleigh)?;
+        if o.rayleigh != last_ra {
+            writeln!(
+                s,
+                "| {:.0e} | **de Vahl Davis** | | **{}** | **{}** | **{}** | **{}** | **{}** | **{}** | | | | | |",
+                r.rayleigh, r.nusselt, r.u_max, r.y_umax, r.v_max, r.x_vmax, r.psi_mid
+            )?;
+            last_ra = o.rayleigh;
+        }
+        let e = o.errors(&r);
+        writeln!(
+            s,
+            "| {:.0e} | {} | {}² | {:.4} / {:.4} ({}) | {:.3} ({}) | {:.3} ({:+.3}) | {:.3} ({}) | {:.3} ({:+.3}) | {:.3} ({}) | {} | {} | {:.0} | {:.3} | {:.3} |",
+            o.rayleigh,
+            o.model.label(),
+            o.cells,
+            o.nusselt_hot,
+            o.nusselt_cold,
+            percent(e[0]),
+            o.u_max,
+            percent(e[1]),
+            o.y_umax,
+            e[3],
+            o.v_max,
+            percent(e[2]),
+            o.x_vmax,
+            e[4],
+            o.psi_mid,
+            percent(o.psi_mid / r.psi_mid - 1.0),
+            match (&o.failure, o.steady_time) {
+                (Some(f), _) => format!("**failed**: {f}"),
+                (None, Some(t)) => format!("{t:.3}"),
+                (None, None) => format!("not steady by {:.2}", o.time),
+            },
+            o.steps,
+            o.wall_seconds,
+            o.mach,
+            o.density_deviation,
+        )?;
+    }
+    Ok(s)
+}
+
+/// The temperature field with velocity arrows.
+pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
+    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let title = format!("Ra = {:.0e}, {}, {}², steady T and velocity", o.rayleigh, o.model.label(), o.cells);
+    let longest = o.arrows.iter().map(|a| a.2.hypot(a.3)).fold(0.0, Real::max).max(1e-300);
+    let scale = 0.9 / 16.0 / longest;
+    let arrows: Vec<(Real, Real, Real, Real)> =
+        o.arrows.iter().map(|&(x, y, u, v)| (x, y, u * scale, v * scale)).collect();
+    plot::draw_field_with_arrows(&root, &title, &o.positions, &o.temperature, 1.0 / o.cells as Real, "T (°C)", Some((0.0, 1.0)), &arrows)?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// Error against particles per side and against wall time, both models, for each Ra.
+pub fn error_charts(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    let mut series_cells = Vec::new();
+    let mut series_time = Vec::new();
+    let mut ras: Vec<Real> = outcomes.iter().map(|o| o.rayleigh).collect();
+    ras.dedup();
+    for &ra in &ras {
+        let r = reference(ra)?;
+        for model in [Model::Boussinesq, Model::EquationOfState] {
+            let runs: Vec<&Outcome> = outcomes.iter().filter(|o| o.rayleigh == ra && o.model == model).collect();
+            if runs.is_empty() {
+                continue;
+            }
+            let label = format!("Ra = {ra:.0e}, {}", model.label());
+            let error = |o: &Outcome| o.errors(&r)[0].abs().max(1e-5);
+            series_cells.push(plot::Series {
+                label: label.clone(),
+                points: runs.iter().map(|o| (o.cells as Real, error(o))).collect(),
+                dashed: model == Model::EquationOfState,
+            });
+            series_time.push(plot::Series {
+                label,
+                points: runs.iter().map(|o| (o.wall_seconds, error(o))).collect(),
+                dashed: model == Model::EquationOfState,
+            });
+        }
+    }
+    let path = dir.join("cavity-error-vs-resolution.png");
+    plot::line_chart(&path, "Hot-wall Nusselt error against de Vahl Davis", "particles per side", "|Nu / Nu_ref − 1|", &series_cells, true, true)?;
+    files.push(path);
+    let path = dir.join("cavity-error-vs-time.png");
+    plot::line_chart(&path, "Nusselt error against wall time (2 threads)", "wall time (s)", "|Nu / Nu_ref − 1|", &series_time, true, true)?;
+    files.push(path);
+    Ok(files)
+}
+
+/// The Nusselt history of each run, to show how steady state is reached.
+pub fn history_chart(outcomes: &[Outcome], path: &Path) -> Result<()> {
+    let series: Vec<plot::Series> = outcomes
+        .iter()
+        .map(|o| plot::Series {
+            label: format!("Ra = {:.0e}, {}, {}²", o.rayleigh, o.model.label(), o.cells),
+            points: o.diagnostics.iter().filter_map(|d| d.nusselt.get("x_min").map(|&n| (d.time, n))).collect(),
+            dashed: o.model == Model::EquationOfState,
+        })
+        .collect();
+    plot::line_chart(path, "Hot-wall Nusselt number on the way to steady state", "t (diffusion times)", "Nu (hot wall)", &series, false, true)
+}
+
+/// The full study: Ra = 1e3, 1e4, 1e5 × both models × `resolutions`, plus the
+/// compression study at Ra = 1e4, 40². Writes DIR/cavity.md and pictures.
+pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Model]) -> Result<i32> {
+    std::fs::create_dir_all(dir)?;
+    plot::register_font()?;
+    let mut outcomes = Vec::new();
+    for &ra in rayleighs {
+        for &cells in resolutions {
+            for &model in models {
+                eprintln!("cavity: Ra = {ra:.0e}, {}, {cells}² ...", model.label());
+                let o = run(ra, model, cells, default_compression(model))?;
+                if let Some(f) = &o.failure {
+                    eprintln!("  failed: {f}");
+                }
+                eprintln!(
+                    "  Nu = {:.4}, u_max = {:.3} at {:.3}, v_max = {:.3} at {:.3}, {}, {:.0} s",
+                    o.nusselt_hot,
+                    o.u_max,
+                    o.y_umax,
+                    o.v_max,
+                    o.x_vmax,
+                    o.steady_time.map_or("not steady".to_string(), |t| format!("steady at {t:.3}")),
+                    o.wall_seconds
+                );
+                outcomes.push(o);
+            }
+        }
+    }
+    let mut report = String::new();
+    writeln!(report, "# The differentially heated cavity against de Vahl Davis (1983)\n")?;
+    writeln!(
+        report,
+        "`cargo xtask cavity`: cases/vahl-davis-cavity.toml, Pr = {PRANDTL}, β ΔT = {EXPANSION}, c0 from the \
+         compression δ = g L/c0² = {EOS_COMPRESSION} (EOS-driven) and δ = g β ΔT L/c0² = {BOUSSINESQ_COMPRESSION} \
+         (Boussinesq, reduced pressure), Wendland C2 at h = 2 dx, {} rayon threads. In brackets: the error \
+         against de Vahl Davis (relative for Nu, u_max, v_max, ψ; in L for the positions). Steady: Nu of both walls \
+         within {} % over {} diffusion times. Targets: Nu 2 %, velocity maxima 3 %, \
+         positions 0.02 L.\n",
+        rayon::current_num_threads(),
+        100.0 * STEADY_TOLERANCE,
+        STEADY_WINDOW
+    )?;
+    report.push_str(&table(&outcomes)?);
+    let mut failed = 0;
+    for o in &outcomes {
+        if !o.passes(&reference(o.rayleigh)?) {
+            failed += 1;
+        }
+    }
+    writeln!(report, "\n{} of {} runs inside every tolerance.\n", outcomes.len() - failed, outcomes.len())?;
+    for o in &outcomes {
+        let path = dir.join(format!("cavity-ra{:.0e}-{}-{}.png", o.rayleigh, o.model.key(), o.cells));
+        picture(o, &path)?;
+        writeln!(report, "![{}]({})", path.display(), path.file_name().unwrap_or_default().to_string_lossy())?;
+    }
+    for path in error_charts(&outcomes, dir)? {
+        writeln!(report, "\n![chart]({})", path.file_name().unwrap_or_default().to_string_lossy())?;
+    }
+    let history = dir.join("cavity-nusselt-history.png");
+    history_chart(&outcomes, &history)?;
+    writeln!(report, "\n![history]({})", history.file_name().unwrap_or_default().to_string_lossy())?;
+    // Every run's diagnostics records, for a closer look at the approach to steady state.
+    let records: Vec<serde_json::Value> = outcomes
+        .iter()
+        .map(|o| {
+            serde_json::json!({
+                "rayleigh": o.rayleigh, "model": o.model.key(), "cells": o.cells, "compression": o.compression,
+                "steady_time": o.steady_time, "wall_seconds": o.wall_seconds, "nusselt_hot": o.nusselt_hot,
+                "u_max": o.u_max, "y_umax": o.y_umax, "v_max": o.v_max, "x_vmax": o.x_vmax, "psi_mid": o.psi_mid,
+                "diagnostics": o.diagnostics,
+            })
+        })
+        .collect();
+    std::fs::write(dir.join("cavity-runs.json"), serde_json::to_string_pretty(&records)?)?;
+    let path = dir.join("cavity.md");
+    std::fs::write(&path, report)?;
+    println!("cavity report written to {}", path.display());
+    Ok(0)
+}
+
+/// The `cargo xtask verify` section: Ra = 1e3 and 1e4, both models, at the CI
+/// resolution `VERIFY_CELLS`², each measured quantity against de Vahl Davis with the
+/// issue's tolerances (Nu 2 %, velocity maxima 3 %, positions 0.02 L).
+pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
+    println!("cavity: de Vahl Davis (1983), Ra = 1e3 and 1e4, both buoyancy models, {VERIFY_CELLS}²");
+    let mut outcomes = Vec::new();
+    for ra in [1e3, 1e4] {
+        let r = reference(ra)?;
+        for model in [Model::Boussinesq, Model::EquationOfState] {
+            let o = run(ra, model, VERIFY_CELLS, default_compression(model))?;
+            let e = o.errors(&r);
+            let name = format!("cavity Ra = {ra:.0e}, {}, {VERIFY_CELLS}²", model.label());
+            report.check(
+                &format!("{name}: hot-wall Nu"),
+                format!("{:.4} vs {} ({})", o.nusselt_hot, r.nusselt, percent(e[0])),
+                "2 %",
+                e[0].abs() <= 0.02,
+            );
+            report.check(
+                &format!("{name}: u_max on x = ½"),
+                format!("{:.3} vs {} ({}) at y = {:.3} vs {}", o.u_max, r.u_max, percent(e[1]), o.y_umax, r.y_umax),
+                "3 %, 0.02 L",
+                e[1].abs() <= 0.03 && e[3].abs() <= 0.02,
+            );
+            report.check(
+                &format!("{name}: v_max on y = ½"),
+                format!("{:.3} vs {} ({}) at x = {:.3} vs {}", o.v_max, r.v_max, percent(e[2]), o.x_vmax, r.x_vmax),
+                "3 %, 0.02 L",
+                e[2].abs() <= 0.03 && e[4].abs() <= 0.02,
+            );
+            report.check(
+                &format!("{name}: completes and reaches steady state"),
+                match (&o.failure, o.steady_time) {
+                    (Some(f), _) => f.clone(),
+                    (None, Some(t)) => format!("steady at t = {t:.3}"),
+                    (None, None) => format!("not steady by t = {:.2}", o.time),
+                },
+                "Nu within 0.1 % over 0.05",
+                o.failure.is_none() && o.steady_time.is_some(),
+            );
+            outcomes.push(o);
+        }
+    }
+    let mut body = String::from("\n## The de Vahl Davis cavity (Ra = 1e3, 1e4)\n\n");
+    body.push_str(&table(&outcomes)?);
+    for o in &outcomes {
+        let name = format!("cavity-ra{:.0e}-{}-{}.png", o.rayleigh, o.model.key(), o.cells);
+        picture(o, &report.dir.join(&name))?;
+        writeln!(body, "\n![{name}]({name})")?;
+    }
+    report.body.push_str(&body);
+    Ok(())
+}
