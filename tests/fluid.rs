@@ -115,8 +115,9 @@ fn a_stably_stratified_boussinesq_cavity_stays_still() {
     let sim = small_cavity(&overrides);
     let speed = sim.fluid().unwrap().max_speed(&sim.scene);
     // The lattice starts at ρ0 and compresses by g β ΔT L/c0² ≈ 1 % to hold the buoyancy
-    // stratification: the acoustic adjustment stirs it at 0.3 % of the convective speed.
-    assert!(speed < 0.02, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
+    // stratification: the acoustic adjustment stirs it at 1.5 % of the convective speed
+    // (0.054 m/s at 20², h = 3 dx); a convecting cell would reach 3.6.
+    assert!(speed < 0.02 * 3.6, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
     let nusselt = sim.diagnostics.last().unwrap().nusselt["y_max"];
     assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
 }
@@ -129,6 +130,7 @@ fn an_isothermal_eos_driven_column_stays_still() {
     let overrides = [
         "fluid.equation_of_state={kind=\"linear\", sound_speed=533.0, background_pressure=7810.0}",
         "fluid.buoyancy.model=\"equation_of_state\"",
+        "fluid.buoyancy.reduced_pressure=false",
         "walls.x_min={thermal=\"adiabatic\"}",
         "walls.x_max={thermal=\"adiabatic\"}",
         "initial.temperature=0.5",
@@ -142,11 +144,18 @@ fn an_isothermal_eos_driven_column_stays_still() {
     assert!(deviation.density_deviation_max.unwrap() > 0.02, "the column is compressed by g L/c0² = 5 %");
 }
 
-/// The cavity case at Ra = 1e3 (g = 14200 m/s²) on 20 × 20 particles, run 0.02 diffusion times.
+/// The cavity case at Ra = 1e3 (g = 14200 m/s², β ΔT = 0.05) on 20 × 20 particles, run
+/// 0.02 diffusion times.
 fn small_cavity(extra: &[&str]) -> Simulation<2> {
     let path = repo_root().join("cases/vahl-davis-cavity.toml");
-    let mut overrides: Vec<String> =
-        ["resolution.spacing=0.05", "fluid.gravity=[0.0, -14200.0]", "time.end=0.02"].map(String::from).to_vec();
+    let mut overrides: Vec<String> = [
+        "resolution.spacing=0.05",
+        "fluid.gravity=[0.0, -14200.0]",
+        "fluid.buoyancy.expansion_coefficient=0.05",
+        "time.end=0.02",
+    ]
+    .map(String::from)
+    .to_vec();
     overrides.extend(extra.iter().map(|s| s.to_string()));
     let case = Case::load(&path, &overrides).unwrap();
     let mut sim = Simulation::new(build_scene::<2>(&case, "small cavity").unwrap());

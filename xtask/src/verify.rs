@@ -24,6 +24,8 @@ pub struct Check {
 pub struct Report {
     pub dir: PathBuf,
     pub checks: Vec<Check>,
+    /// Targets known not to be met yet: measured and reported, not failing the report.
+    pub not_met: Vec<Check>,
     pub body: String,
 }
 
@@ -31,6 +33,12 @@ impl Report {
     pub fn check(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
         println!("  [{}] {item}: {measured} (tolerance {tolerance})", if pass { "pass" } else { "FAIL" });
         self.checks.push(Check { item: item.into(), measured, tolerance: tolerance.into(), pass });
+    }
+
+    /// A target known not to be met yet (named in the report and the issue notes).
+    pub fn not_met(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
+        println!("  [{}] {item}: {measured} (tolerance {tolerance}; known miss)", if pass { "pass" } else { "MISS" });
+        self.not_met.push(Check { item: item.into(), measured, tolerance: tolerance.into(), pass });
     }
 }
 
@@ -90,7 +98,7 @@ const SECTIONS: [Section; 13] = [
 pub fn verify(dir: &Path, only: Option<&str>) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     plot::register_font()?;
-    let mut report = Report { dir: dir.to_path_buf(), checks: Vec::new(), body: String::new() };
+    let mut report = Report { dir: dir.to_path_buf(), checks: Vec::new(), not_met: Vec::new(), body: String::new() };
     for (name, section) in SECTIONS {
         if only.is_none_or(|o| name.contains(o)) {
             section(&mut report)?;

@@ -163,8 +163,9 @@ mod tests {
     /// kinetic energy does not count when there is a Nusselt number to watch.
     #[test]
     fn steady_state_is_judged_on_the_nusselt_numbers_over_the_window() {
-        let approach: Vec<Diagnostics> =
-            (0..=40).map(|k| record(k as Real * 0.01, 2.0 - (-(k as Real) * 0.2).exp(), 1.0 + 0.05 * (k % 2) as Real)).collect();
+        let approach: Vec<Diagnostics> = (0..=40)
+            .map(|k| record(k as Real * 0.01, 2.0 - (-(k as Real) * 0.2).exp(), 1.0 + 0.05 * (k % 2) as Real))
+            .collect();
         // Nu moves by 0.6 % over the last 0.05 at t = 0.2, by 0.03 % at t = 0.4.
         assert!(!is_steady(&approach[..=20], 1e-3, 0.05));
         assert!(is_steady(&approach, 1e-3, 0.05));

@@ -8,8 +8,11 @@
 //! 4. walls (Adami et al. 2012): p_w extrapolated with the hydrostatic term,
 //!    ρ_w from the inverted EOS, no-slip ghost velocity, mirrored wall temperature,
 //!    and each ghost's particle weight w = ρ_w/ρ0 (see below);
-//! 5. forces (Hu & Adams 2006 pressure, Morris et al. 1997 viscosity, gravity) and
-//!    heat (paper eq. 6 or 7, plus viscous dissipation);
+//! 5. forces (Hu & Adams 2006 pressure, Morris et al. 1997 viscosity, gravity: the
+//!    Boussinesq model scales it by 1 − β (T − T0), or with the reduced pressure
+//!    applies only −g β (T − T0); the EOS-driven model leaves it on the true mass and
+//!    expands the EOS reference density instead) and heat (paper eq. 6 or 7, plus
+//!    viscous dissipation);
 //! 6. v ← v + ½ dt a;  T ← T + dt q/(m c).
 //!
 //! Free surfaces: summation density is deficient where a particle's support
@@ -77,6 +80,38 @@ fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize) 
         }
     }
     NeighbourLists { offsets: counts, indices }
+}
+
+/// Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
+/// m_i ∝ exp(g·x_i/c0²) put the lattice in balance, c0² dρ = dp = ρ g·dx (exact for the
+/// linear EOS), scaled to keep the total mass. Under thermal expansion the fluid starts
+/// at ρ_ref(T) too, so hot and cold columns start in balance instead of sloshing at
+/// 2 % of c0. Ghosts take the column profile; `ghost_reference` (their ρ at lattice
+/// number density, m_w n0) follows their masses.
+fn hydrostatic_masses<const D: usize>(
+    p: &mut sph_core::Particles<D>,
+    mc: usize,
+    spec: &sph_setup::FluidSpec<D>,
+    expansion: &ThermalExpansion,
+    ghost_reference: &mut [Real],
+) {
+    let c0 = match spec.equation_of_state {
+        EquationOfStateSpec::Linear { sound_speed, .. } | EquationOfStateSpec::Tait { sound_speed, .. } => sound_speed,
+        EquationOfStateSpec::Temperature { .. } => unreachable!("refused by the case check"),
+    };
+    let profile = |x: &Vector<D>| (spec.gravity.dot(x) / (c0 * c0)).exp();
+    let mean = (0..mc).map(|i| profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
+    let expanded: Vec<Real> = (0..mc).map(|i| expansion.reference_density(1.0, p.temperature[i])).collect();
+    let total = (0..mc).map(|i| expanded[i] * profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
+    for i in 0..p.len() {
+        if i < mc {
+            p.mass[i] *= expanded[i] * profile(&p.position[i]) / total;
+        } else {
+            let scale = profile(&p.position[i]) / mean;
+            p.mass[i] *= scale;
+            ghost_reference[i - mc] *= scale;
+        }
+    }
 }
 
 /// The state of a moving scene beyond the particle store.
@@ -157,7 +192,8 @@ pub struct FluidModel<const D: usize> {
 
 impl<const D: usize> FluidModel<D> {
     /// Sets fluid masses to m = ρ0/n0 (n0: the lattice's number density), so the
-    /// initial lattice is at ρ0 exactly, and evaluates the forces at t = 0.
+    /// initial lattice is at ρ0 exactly (or on the hydrostatic profile, with
+    /// `fluid.hydrostatic_start`), and evaluates the forces at t = 0.
     pub fn new(scene: &mut Scene<D>, kernel: &Kernel<D>) -> Self {
         let spec = scene.fluid.clone().expect("a fluid scene");
         let n0 = lattice_number_density(kernel, scene.spacing);
@@ -166,7 +202,7 @@ impl<const D: usize> FluidModel<D> {
             p.mass[i] = scene.materials[p.material[i] as usize].density / n0;
         }
         // The EOS-driven buoyancy model expands the reference density; Boussinesq
-        // scales the body force instead (cases/README.md, "Cavity").
+        // scales the body force instead (cases/README.md, "The de Vahl Davis cavity").
         let expansion = match spec.buoyancy {
             Some(b) if b.model == BuoyancyModel::EquationOfState => ThermalExpansion {
                 coefficient: b.expansion_coefficient,
@@ -200,35 +236,10 @@ impl<const D: usize> FluidModel<D> {
                 }
             })
             .collect();
-        // Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
-        // m_i ∝ exp(−g·x_i/c0²) put the lattice in balance, c0² dρ = dp = ρ g·dx (exact
-        // for the linear EOS). Scaled to keep the total mass; ghosts take the profile too.
         let mut reference_density: Vec<Real> =
             (scene.material_count..p.len()).map(|i| scene.materials[p.material[i] as usize].density).collect();
-        let reduced = spec.buoyancy.is_some_and(|b| b.reduced_pressure);
-        if spec.hydrostatic_start && !reduced {
-            let c0 = match spec.equation_of_state {
-                EquationOfStateSpec::Linear { sound_speed, .. } | EquationOfStateSpec::Tait { sound_speed, .. } => {
-                    sound_speed
-                }
-                EquationOfStateSpec::Temperature { .. } => unreachable!("refused by the case check"),
-            };
-            let profile = |x: &Vector<D>| (spec.gravity.dot(x) / (c0 * c0)).exp();
-            let mc = scene.material_count;
-            let mean = (0..mc).map(|i| profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
-            // With thermal expansion the fluid starts at ρ_ref(T) too, so that hot and
-            // cold columns start in balance instead of sloshing at 2 % of c0.
-            let expanded: Vec<Real> = (0..mc).map(|i| expansion.reference_density(1.0, p.temperature[i])).collect();
-            let total = (0..mc).map(|i| expanded[i] * profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
-            for i in 0..p.len() {
-                if i < mc {
-                    p.mass[i] *= expanded[i] * profile(&p.position[i]) / total;
-                } else {
-                    let scale = profile(&p.position[i]) / mean;
-                    p.mass[i] *= scale;
-                    reference_density[i - mc] *= scale;
-                }
-            }
+        if spec.hydrostatic_start && !spec.buoyancy.is_some_and(|b| b.reduced_pressure) {
+            hydrostatic_masses(p, scene.material_count, &spec, &expansion, &mut reference_density);
         }
         let n = p.len();
         let mc = scene.material_count;

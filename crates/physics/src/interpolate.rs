@@ -122,12 +122,13 @@ impl<const D: usize, const F: usize> LinearFit<D, F> {
             }
             m.swap(col, pivot);
             v.swap(col, pivot);
+            let (pivot_row, pivot_value) = (m[col], v[col]);
             for row in col + 1..n {
-                let f = m[row][col] / m[col][col];
-                for c in col..n {
-                    m[row][c] -= f * m[col][c];
+                let f = m[row][col] / pivot_row[col];
+                for (entry, &p) in m[row][col..n].iter_mut().zip(&pivot_row[col..n]) {
+                    *entry -= f * p;
                 }
-                v[row] -= f * v[col];
+                v[row] -= f * pivot_value;
             }
         }
         let mut x = [0.0; 4];

@@ -866,12 +866,10 @@ impl Case {
         }
         if let Some(window) = t.steady_window {
             let every = t.output_interval.unwrap_or(t.end / 100.0);
-            if !(window.is_finite() && window >= 2.0 * every && window <= t.end) {
+            if !(window.is_finite() && window >= 2.0 * every) {
                 return err(
                     "time.steady_window",
-                    format!(
-                        "must span at least two output intervals ({every} s) and at most time.end, got {window} s"
-                    ),
+                    format!("must span at least two output intervals ({every} s), got {window} s"),
                 );
             }
         }
@@ -912,10 +910,9 @@ impl Case {
     pub fn case_temperatures(&self) -> Vec<(String, Real)> {
         let mut set = vec![("initial.temperature".to_string(), self.initial.temperature)];
         if let Some(g) = &self.initial.temperature_gradient {
-            let d = self.case.dimension.min(g.len());
             let (mut low, mut high) = (self.initial.temperature, self.initial.temperature);
-            for a in 0..d {
-                let rise = g[a] * (self.domain.max[a] - self.domain.min[a]);
+            for (a, slope) in g.iter().enumerate().take(self.case.dimension) {
+                let rise = slope * (self.domain.max[a] - self.domain.min[a]);
                 low += rise.min(0.0);
                 high += rise.max(0.0);
             }

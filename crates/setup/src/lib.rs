@@ -17,7 +17,10 @@ pub mod case;
 /// Face names in index order 2 × axis + side (side 0: min, 1: max).
 pub const FACE_NAMES: [&str; 6] = case::Walls::FACE_NAMES;
 
-pub use case::{AdiabaticGhosts, Buoyancy, BuoyancyModel, Case, DensityModel, EquationOfStateSpec, GhostTemperature, ReferenceSolution, Slip, Thermal};
+pub use case::{
+    AdiabaticGhosts, Buoyancy, BuoyancyModel, Case, DensityModel, EquationOfStateSpec, GhostTemperature,
+    ReferenceSolution, Slip, Thermal,
+};
 use sph_core::{ConductionForm, ConductivityMean, KernelChoice, ParticleKind, Particles, Real, Space, Vector};
 
 /// A case-file problem: which file, which key, and why.

@@ -7,9 +7,13 @@ use sph_setup::{Case, CaseError, GhostThermal, build_scene};
 const PLATE: &str = include_str!("../../../cases/plate-conduction.toml");
 const BAR: &str = include_str!("../../../cases/two-material-bar.toml");
 
-fn plate_with(overrides: &[&str]) -> Result<Case, CaseError> {
+fn case_with(text: &str, file: &str, overrides: &[&str]) -> Result<Case, CaseError> {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    Case::from_toml(PLATE, "plate.toml", &overrides)
+    Case::from_toml(text, file, &overrides)
+}
+
+fn plate_with(overrides: &[&str]) -> Result<Case, CaseError> {
+    case_with(PLATE, "plate.toml", overrides)
 }
 
 #[track_caller]
@@ -151,8 +155,7 @@ fn regions_set_material_and_adiabatic_ghosts_do_not_conduct() {
 const CAVITY: &str = include_str!("../../../cases/vahl-davis-cavity.toml");
 
 fn cavity_with(overrides: &[&str]) -> Result<Case, CaseError> {
-    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-    Case::from_toml(CAVITY, "cavity.toml", &overrides)
+    case_with(CAVITY, "cavity.toml", overrides)
 }
 
 #[track_caller]
@@ -172,18 +175,22 @@ fn cavity_keys_are_checked() {
         let x = scene.particles.position[i].x;
         assert!((scene.particles.temperature[i] - (1.0 - x)).abs() < 1e-12);
     }
-    assert_eq!(scene.steady, None);
+    assert_eq!(scene.steady, Some((0.001, 0.05)));
     let fluid = scene.fluid.as_ref().unwrap();
     assert!(fluid.hydrostatic_start && fluid.buoyancy.is_some());
     // Mirrored adiabatic ghosts conduct and copy their image.
     let g = (0..scene.ghost_count()).find(|&g| scene.ghost_thermal[g] == GhostThermal::Mirrored).unwrap();
     assert!(scene.particles.thermal_conductivity[scene.material_count + g] > 0.0);
 
-    let steady = cavity_with(&["time.steady_tolerance=0.001", "time.steady_window=0.05"]).unwrap();
-    assert_eq!(build_scene::<2>(&steady, "cavity.toml").unwrap().steady, Some((0.001, 0.05)));
+    let steady = cavity_with(&["time.steady_tolerance=0.002", "time.steady_window=0.1"]).unwrap();
+    assert_eq!(build_scene::<2>(&steady, "cavity.toml").unwrap().steady, Some((0.002, 0.1)));
     cavity_refused(&["time.steady_tolerance=2.0"], "time.steady_tolerance", "(0, 1)");
     cavity_refused(&["time.steady_tolerance=0.001", "time.steady_window=0.001"], "time.steady_window", "two output");
-    cavity_refused(&["fluid.buoyancy.expansion_coefficient=-1.0"], "fluid.buoyancy.expansion_coefficient", "zero or positive");
+    cavity_refused(
+        &["fluid.buoyancy.expansion_coefficient=-1.0"],
+        "fluid.buoyancy.expansion_coefficient",
+        "zero or positive",
+    );
     // β ΔT ≥ 1 would make the hot fluid's density vanish.
     cavity_refused(&["fluid.buoyancy.expansion_coefficient=2.5"], "initial.temperature", "not positive");
     cavity_refused(
