@@ -562,7 +562,8 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
     for o in &outcomes {
         let path = dir.join(format!("cavity-ra{:.0e}-{}-{}.png", o.rayleigh, o.model.key(), o.cells));
         picture(o, &path)?;
-        writeln!(report, "![{}]({})", path.display(), path.file_name().unwrap_or_default().to_string_lossy())?;
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        writeln!(report, "![{name}]({name})")?;
     }
     for path in error_charts(&outcomes, dir)? {
         writeln!(report, "\n![chart]({})", path.file_name().unwrap_or_default().to_string_lossy())?;

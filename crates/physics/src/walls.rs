@@ -3,7 +3,9 @@
 //! ghost velocity.
 //!
 //! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f,
-//! v_w = 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf.
+//! v_w = 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf ([`WallSums::no_slip_velocity`]; the fluid
+//! model takes the fluid velocity at the ghost's mirror point by a linear fit instead,
+//! `sph_physics::interpolate::LinearFit`, which puts each ghost layer at its own depth).
 //! Under a Boussinesq body force g (1 − β (T_f − T0)) each fluid density in the
 //! hydrostatic sum carries its factor (1 − β (T_f − T0)) (`body_force_factor`).
 //!
