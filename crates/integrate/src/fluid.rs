@@ -633,13 +633,18 @@ impl<const D: usize> FluidModel<D> {
         // ∇T h (at ∇T = ΔT/L that overstated the cavity's Nu by 32 % at 40 x 40), and
         // the Shepard mean about the ghost itself (Adami et al. 2012) puts every ghost
         // layer at about one mean fluid depth instead of its own.
+        // Only ghosts that mirror a temperature or a no-slip velocity need it.
         let mut fit = LinearFit::<D, 4>::new(kernel.smoothing_length);
-        cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, r, dist| {
-            if f < mc {
-                let v = &scene.velocity[f];
-                fit.add_all(kernel.value(dist), &(-r), [p.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);
-            }
-        });
+        let needs_fit = matches!(scene.ghost_thermal[g], GhostThermal::Fixed { .. } | GhostThermal::Mirrored)
+            || matches!(scene.ghost_velocity[g], GhostVelocity::NoSlip { .. });
+        if needs_fit {
+            cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, r, dist| {
+                if f < mc {
+                    let v = &scene.velocity[f];
+                    fit.add_all(kernel.value(dist), &(-r), [p.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);
+                }
+            });
+        }
         let mirror_temperature = || fit.value_of(0);
         let mirror_velocity = || -> Option<Vector<D>> {
             let mut v = Vector::<D>::zeros();
