@@ -31,7 +31,7 @@ fn fluid_picture(
 ) -> Result<()> {
     let n = sim.scene.material_count;
     let positions: Vec<(Real, Real)> = sim.scene.particles.position[..n].iter().map(|p| (p.x, p.y)).collect();
-    plot::field_picture(&report.dir.join(file), title, &positions, &field[..n], sim.scene.spacing, unit)
+    Ok(plot::field_picture(&report.dir.join(file), title, &positions, &field[..n], sim.scene.spacing, unit)?)
 }
 
 /// Item 1: a still column settles to hydrostatic pressure.

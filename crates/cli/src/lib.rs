@@ -1,18 +1,38 @@
-//! The `sph-cli` command line: `run` and `check` a case.
+//! The `sph-cli` command line: `run` and `check` a case; `inspect`, `replay` and
+//! `export` a run's MCAP file.
 //!
 //! [`execute`] is the whole program behind `main`, with its output streams
 //! passed in, so the end-to-end tests drive exactly what users run.
-//! Exit codes: 0 success, 1 the run stopped early (unstable), 2 bad input.
+//! Exit codes: 0 success, 1 the run stopped early (unstable), 2 bad input,
+//! 130 interrupted (Ctrl-C; the output is closed and can be resumed).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use sph_integrate::Simulation;
-use sph_io::{RunSummary, write_summary};
+use sph_integrate::{Simulation, Status};
+use sph_io::picture::{FrameStyle, frame_picture};
+use sph_io::{RunFile, RunMetadata, RunSummary, RunWriter, write_summary};
 use sph_setup::{Case, build_scene};
+
+mod commands;
+
+/// Set by the Ctrl-C handler; the time loop stops after the step in progress.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Makes Ctrl-C (SIGINT, and SIGTERM) stop a run cleanly after the current step:
+/// the MCAP file gets a last frame and its summary section, the summary JSON says
+/// `interrupted`. A second Ctrl-C exits at once.
+pub fn install_interrupt_handler() {
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+}
 
 #[derive(Parser, Debug)]
 #[command(name = "sph-cli", version, about = "SPH heat transfer: conduction in the particle-number-density form")]
@@ -33,12 +53,85 @@ enum Command {
         /// Rayon worker threads (default: one per core).
         #[arg(long, value_name = "N")]
         threads: Option<usize>,
+        #[command(flatten)]
+        output: OutputArgs,
+    },
+    /// Print a run file's channels, schemas, message counts, time range and stored case.
+    Inspect {
+        /// MCAP file written by `sph-cli run`.
+        file: PathBuf,
+    },
+    /// Render one frame of a run file to PNG, coloured by a field, with a colour bar.
+    Replay {
+        /// MCAP file written by `sph-cli run`.
+        file: PathBuf,
+        /// Frame index (0 = first; default: the last frame).
+        #[arg(long, value_name = "K", conflicts_with = "time")]
+        frame: Option<usize>,
+        /// The frame nearest to this simulated time, s.
+        #[arg(long, value_name = "T")]
+        time: Option<f64>,
+        /// Where to write the picture.
+        #[arg(long, value_name = "OUT.png")]
+        png: PathBuf,
+        /// Field to colour by: temperature, density, pressure or speed.
+        #[arg(long, default_value = "temperature")]
+        field: String,
+        /// Colour range LOW,HIGH (default: the case's temperatures for temperature, else the frame's range).
+        #[arg(long, value_name = "LOW,HIGH", value_parser = parse_range)]
+        range: Option<(f64, f64)>,
+        /// Draw the wall ghost particles too.
+        #[arg(long)]
+        walls: bool,
+        /// Picture size in pixels, WIDTHxHEIGHT.
+        #[arg(long, default_value = "900x720", value_parser = parse_size)]
+        size: (u32, u32),
+    },
+    /// Export a run file's frames as VTK PolyData (.vtp) with a .pvd time index for ParaView.
+    Export {
+        /// MCAP file written by `sph-cli run`.
+        file: PathBuf,
+        /// Folder for the .vtp files and the .pvd index.
+        #[arg(long, value_name = "DIR")]
+        vtk: PathBuf,
     },
     /// Validate a case and print particle counts, time-step limits and the step estimate.
     Check {
         #[command(flatten)]
         case: CaseArgs,
     },
+}
+
+#[derive(Args, Debug)]
+struct OutputArgs {
+    /// The run's MCAP file (default: beside the summary, else runs/<case>.mcap).
+    #[arg(long, value_name = "FILE.mcap")]
+    out: Option<PathBuf>,
+    /// Write no MCAP file (and no summary unless --summary is given).
+    #[arg(long, conflicts_with = "out")]
+    no_output: bool,
+    /// Continue from the last complete frame of this run file (same case and overrides).
+    #[arg(long, value_name = "FILE.mcap")]
+    resume: Option<PathBuf>,
+}
+
+fn parse_range(text: &str) -> Result<(f64, f64), String> {
+    let (a, b) = text.split_once(',').ok_or("expected LOW,HIGH")?;
+    let (a, b): (f64, f64) =
+        (a.trim().parse().map_err(|e| format!("{e}"))?, b.trim().parse().map_err(|e| format!("{e}"))?);
+    if !(a.is_finite() && b.is_finite() && b > a) {
+        return Err("expected finite LOW < HIGH".into());
+    }
+    Ok((a, b))
+}
+
+fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text.split_once('x').ok_or("expected WIDTHxHEIGHT, e.g. 900x720")?;
+    let (w, h): (u32, u32) = (w.parse().map_err(|e| format!("{e}"))?, h.parse().map_err(|e| format!("{e}"))?);
+    if !(64..=8192).contains(&w) || !(64..=8192).contains(&h) {
+        return Err("each side must be 64 to 8192 pixels".into());
+    }
+    Ok((w, h))
 }
 
 #[derive(Args, Debug)]
@@ -66,8 +159,13 @@ where
         }
     };
     let result = match cli.command {
-        Command::Run { case, summary, threads } => run(&case, summary.as_deref(), threads, out),
+        Command::Run { case, summary, threads, output } => run(&case, summary.as_deref(), threads, &output, out),
         Command::Check { case } => check(&case, out),
+        Command::Inspect { file } => commands::inspect(&file, out),
+        Command::Replay { file, frame, time, png, field, range, walls, size } => {
+            commands::replay(&file, frame, time, &png, &field, range, walls, size, out)
+        }
+        Command::Export { file, vtk } => commands::export(&file, &vtk, out),
     };
     match result {
         Ok(code) => code,
@@ -157,7 +255,23 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
     Ok(())
 }
 
-fn run(args: &CaseArgs, summary: Option<&Path>, threads: Option<usize>, out: &mut dyn Write) -> anyhow::Result<i32> {
+/// Where a run writes, resolved from the command line.
+struct RunPlan {
+    case_file: String,
+    case_toml: String,
+    summary: Option<PathBuf>,
+    mcap: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    temperature_range: (f64, f64),
+}
+
+fn run(
+    args: &CaseArgs,
+    summary: Option<&Path>,
+    threads: Option<usize>,
+    output: &OutputArgs,
+    out: &mut dyn Write,
+) -> anyhow::Result<i32> {
     let case = load(args)?;
     let file = args.case.display().to_string();
     let mut builder = rayon::ThreadPoolBuilder::new();
@@ -166,19 +280,107 @@ fn run(args: &CaseArgs, summary: Option<&Path>, threads: Option<usize>, out: &mu
         builder = builder.num_threads(n);
     }
     let pool = builder.build()?;
-    with_dimension!(case, &file, |scene| run_scene(scene, &file, summary, &pool, out))
+    // Defaults: the MCAP file beside the summary, both under runs/ unless named.
+    let stem = args.case.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
+    let mcap = (!output.no_output).then(|| {
+        output.out.clone().unwrap_or_else(|| match summary {
+            Some(s) => s.with_extension("mcap"),
+            None => Path::new("runs").join(format!("{stem}.mcap")),
+        })
+    });
+    let summary = summary.map(Path::to_path_buf).or_else(|| mcap.as_ref().map(|m| m.with_extension("json")));
+    let temperatures: Vec<f64> = case.case_temperatures().into_iter().map(|t| t.1).collect();
+    let plan = RunPlan {
+        case_file: file.clone(),
+        case_toml: case.resolved_toml.clone(),
+        summary,
+        mcap,
+        resume: output.resume.clone(),
+        temperature_range: (
+            temperatures.iter().copied().fold(f64::INFINITY, f64::min),
+            temperatures.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ),
+    };
+    with_dimension!(case, &file, |scene| run_scene(scene, &plan, &pool, out))
+}
+
+/// Loads the file to resume from and checks that it was run with this very case.
+fn resume_source(path: &Path, plan: &RunPlan) -> anyhow::Result<(RunFile, sph_integrate::Checkpoint)> {
+    let file = RunFile::open(path)?;
+    let stored = file.metadata.get("case_toml").map(String::as_str).unwrap_or("");
+    if stored != plan.case_toml {
+        anyhow::bail!(
+            "{}: cannot resume: it was run with a different case (or different --set overrides) than {}; \
+             `sph-cli inspect {}` shows the stored case",
+            path.display(),
+            plan.case_file,
+            path.display()
+        );
+    }
+    let saved = file.last_complete_state()?;
+    Ok((file, saved))
 }
 
 fn run_scene<const D: usize>(
     scene: sph_setup::Scene<D>,
-    file: &str,
-    summary_path: Option<&Path>,
+    plan: &RunPlan,
     pool: &rayon::ThreadPool,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
     let threads = pool.current_num_threads();
+    let resume = plan.resume.as_deref().map(|p| resume_source(p, plan)).transpose()?;
     let mut sim = pool.install(|| Simulation::new(scene));
     let (material, walls) = sim.counts();
+    let mut writer = match &plan.mcap {
+        Some(path) => {
+            // Resuming into the file being read: write beside it and rename at the end.
+            let same = plan.resume.as_deref().is_some_and(|r| same_file(r, path));
+            let target = if same { path.with_extension("mcap.partial") } else { path.clone() };
+            let meta = RunMetadata {
+                case_name: sim.scene.name.clone(),
+                case_file: plan.case_file.clone(),
+                case_toml: plan.case_toml.clone(),
+                threads,
+                dimension: D,
+                spacing: sim.scene.spacing,
+                temperature_range: plan.temperature_range,
+                resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
+            };
+            Some((RunWriter::create(&target, &meta)?, path.clone()))
+        }
+        None => None,
+    };
+    if let Some((file, saved)) = &resume {
+        sim.restore(saved)?;
+        if let Some((w, _)) = writer.as_mut() {
+            // Keep the frames the run continues from.
+            let until = sph_io::stream::log_time(saved.time);
+            for m in file.messages.iter().filter(|m| m.log_time <= until) {
+                w.copy_message(&file.channels[m.channel].topic, m.log_time, &m.data)?;
+            }
+        }
+        writeln!(
+            out,
+            "resuming from {} at t = {} s (step {}, frame {} of the file)",
+            file.path.display(),
+            sim.time,
+            sim.step_count,
+            file.frame_times().iter().filter(|&&t| t <= sph_io::stream::log_time(saved.time)).count()
+        )?;
+    } else if let Some((w, _)) = writer.as_mut() {
+        w.write_diagnostics(&sim, sim.diagnostics.last().expect("a record at t = 0"))?;
+        w.write_frame(&sim)?;
+    }
+    // Frames fall on diagnostics records once `time.frame_interval` has passed; the
+    // schedule is the same whether or not the run was resumed.
+    let frame_interval = sim.scene.frame_interval;
+    let mut next_frame = 0.0;
+    let advance = |next: &mut f64, t: f64| {
+        while *next <= t * (1.0 + 1e-12) {
+            *next += frame_interval;
+        }
+    };
+    advance(&mut next_frame, sim.time);
     let limits = sim.time_step_limits();
     writeln!(
         out,
@@ -189,7 +391,15 @@ fn run_scene<const D: usize>(
         limits.limiter.name(),
         sim.estimated_steps()
     )?;
-    let energy_initial = sim.thermal_energy();
+    if let Some((w, _)) = &writer {
+        writeln!(
+            out,
+            "writing {} (a frame every {} s, time.frame_interval; diagnostics every {} s)",
+            w.path().display(),
+            sim.scene.frame_interval,
+            sim.scene.output_interval
+        )?;
+    }
     let bar = ProgressBar::with_draw_target(Some(sim.estimated_steps()), ProgressDrawTarget::stderr());
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps  t = {msg}  eta {eta}")
@@ -197,17 +407,59 @@ fn run_scene<const D: usize>(
             .progress_chars("=> "),
     );
     let started = Instant::now();
+    let first_step = sim.step_count;
     let every = (sim.estimated_steps() / 200).max(1);
-    pool.install(|| {
-        sim.run(every, |s| {
-            bar.set_position(s.step_count);
-            bar.set_message(format!("{:.3} s", s.time));
-        })
-    });
+    let mut recorded = sim.diagnostics.len();
+    let mut interrupted = false;
+    pool.install(|| -> anyhow::Result<()> {
+        while !sim.finished() {
+            if INTERRUPTED.load(Ordering::SeqCst) {
+                interrupted = true;
+                break;
+            }
+            sim.step();
+            if sim.diagnostics.len() > recorded {
+                recorded = sim.diagnostics.len();
+                if let Some((w, _)) = writer.as_mut() {
+                    w.write_diagnostics(&sim, sim.diagnostics.last().expect("just recorded"))?;
+                    if sim.time >= next_frame * (1.0 - 1e-12) || sim.finished() {
+                        w.write_frame(&sim)?;
+                        advance(&mut next_frame, sim.time);
+                    }
+                }
+            }
+            if sim.step_count.is_multiple_of(every) {
+                bar.set_position(sim.step_count);
+                bar.set_message(format!("{:.3} s", sim.time));
+            }
+        }
+        if interrupted && let Some((w, _)) = writer.as_mut() {
+            // The state after the last complete step, off the output schedule, so a
+            // resumed run loses no work.
+            w.write_diagnostics(&sim, &sim.diagnostics())?;
+            w.write_frame(&sim)?;
+        }
+        Ok(())
+    })?;
     let wall_seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
+    if interrupted {
+        sim.status = Status::Interrupted { time: sim.time, step: sim.step_count };
+    }
+    let output = match writer {
+        Some((w, path)) => {
+            let written = w.finish()?;
+            if written != path {
+                std::fs::rename(&written, &path)
+                    .map_err(|e| anyhow::anyhow!("cannot rename {} to {}: {e}", written.display(), path.display()))?;
+            }
+            Some(path)
+        }
+        None => None,
+    };
 
-    let steps_per_second = material as f64 * sim.step_count as f64 / wall_seconds.max(1e-9);
+    let steps_taken = sim.step_count - first_step;
+    let steps_per_second = material as f64 * steps_taken as f64 / wall_seconds.max(1e-9);
     writeln!(
         out,
         "{}: {} steps to t = {} s in {wall_seconds:.3} s on {threads} thread(s), {:.3e} particle-steps/s",
@@ -237,10 +489,13 @@ fn run_scene<const D: usize>(
     if let Some(rms) = rms_error {
         writeln!(out, "RMS error over the material against the exact field: {rms:.4} °C")?;
     }
-    if let Some(path) = summary_path {
+    if let Some(path) = &output {
+        writeln!(out, "run written to {} (sph-cli inspect / replay / export read it)", path.display())?;
+    }
+    if let Some(path) = &plan.summary {
         let summary = RunSummary {
             case: sim.scene.name.clone(),
-            case_file: file.to_string(),
+            case_file: plan.case_file.clone(),
             dimension: D,
             particles: material,
             wall_particles: walls,
@@ -254,16 +509,29 @@ fn run_scene<const D: usize>(
             failure: (!sim.status.is_completed()).then(|| sim.status.clone()),
             time_step: limits,
             limiter_steps: sim.limiter_steps.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            thermal_energy_initial: energy_initial,
+            thermal_energy_initial: sim.diagnostics.first().map_or(sim.thermal_energy(), |d| d.thermal_energy),
             thermal_energy_final: sim.thermal_energy(),
             wall_heat: sim.wall_heat,
             rms_error,
             probes,
             steady_time: sim.steady_time,
+            output: output.as_ref().map(|p| p.display().to_string()),
+            resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
             diagnostics: sim.diagnostics.clone(),
         };
         write_summary(path, &summary)?;
         writeln!(out, "summary written to {}", path.display())?;
     }
-    Ok(if sim.status.is_completed() { 0 } else { 1 })
+    Ok(match sim.status {
+        Status::Completed => 0,
+        Status::Interrupted { .. } => 130,
+        _ => 1,
+    })
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
 }

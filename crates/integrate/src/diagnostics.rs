@@ -3,19 +3,19 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sph_core::Real;
 
-use crate::Simulation;
+use crate::{Limiter, Simulation};
 
 /// One record of a run's scalar state.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Diagnostics {
     /// s.
     pub time: Real,
     /// The step that led here, s, and what limited it.
     pub dt: Real,
-    pub limiter: &'static str,
+    pub limiter: Limiter,
     /// Σ m c T over material particles, J (2D: J/m).
     pub thermal_energy: Real,
     /// Heat into the material through the walls since t = 0, J (2D: J/m).
@@ -73,7 +73,7 @@ impl<const D: usize> Simulation<D> {
         let mut record = Diagnostics {
             time: self.time,
             dt: self.last_step.0,
-            limiter: self.last_step.1.name(),
+            limiter: self.last_step.1,
             thermal_energy: self.thermal_energy(),
             wall_heat: self.wall_heat,
             kinetic_energy: None,
@@ -146,7 +146,7 @@ mod tests {
         Diagnostics {
             time,
             dt: 0.0,
-            limiter: "cfl",
+            limiter: Limiter::Cfl,
             thermal_energy: 0.0,
             wall_heat: 0.0,
             kinetic_energy: Some(kinetic),

@@ -40,6 +40,7 @@
 //! the whole evaluation, so the pressure force stays the gradient of the elastic
 //! energy; the energy a change of weight adds is booked in `wall_work`.
 
+use crate::checkpoint::{FluidState, MismatchError, copy_into, flatten, unflatten_into};
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
 use sph_neighbours::{CellList, NeighbourLists};
@@ -296,6 +297,42 @@ impl<const D: usize> FluidModel<D> {
 
     pub fn pair_count(&self) -> usize {
         self.pairs
+    }
+
+    /// The arrays a step carries over (see [`crate::checkpoint`]).
+    pub fn save_state(&self) -> FluidState {
+        FluidState {
+            acceleration: flatten(&self.acceleration),
+            number_density: self.number_density.clone(),
+            density: self.density.clone(),
+            pressure: self.pressure.clone(),
+            sound_speed: self.sound_speed.clone(),
+            eos_temperature: self.eos_temperature.clone(),
+            alpha: self.alpha.clone(),
+            ghost_weight: self.ghost_weight.clone(),
+            weight_in_use: self.weight_in_use.clone(),
+            wall_force: flatten(&self.wall_force),
+            wall_work: self.wall_work,
+        }
+    }
+
+    /// Puts back what [`FluidModel::save_state`] saved, checking every length.
+    pub fn restore_state(&mut self, s: &FluidState) -> Result<(), MismatchError> {
+        unflatten_into("acceleration", &s.acceleration, &mut self.acceleration)?;
+        copy_into("number_density", &s.number_density, &mut self.number_density)?;
+        copy_into("density", &s.density, &mut self.density)?;
+        copy_into("pressure", &s.pressure, &mut self.pressure)?;
+        copy_into("sound_speed", &s.sound_speed, &mut self.sound_speed)?;
+        copy_into("eos_temperature", &s.eos_temperature, &mut self.eos_temperature)?;
+        copy_into("alpha", &s.alpha, &mut self.alpha)?;
+        copy_into("ghost_weight", &s.ghost_weight, &mut self.ghost_weight)?;
+        copy_into("weight_in_use", &s.weight_in_use, &mut self.weight_in_use)?;
+        if self.wall_force.len() != self.acceleration.len() {
+            self.wall_force = vec![Vector::<D>::zeros(); self.acceleration.len()];
+        }
+        unflatten_into("wall_force", &s.wall_force, &mut self.wall_force)?;
+        self.wall_work = s.wall_work;
+        Ok(())
     }
 
     /// The EOS of particle i's material.

@@ -15,12 +15,14 @@
 // Structure-of-arrays loops index several arrays with one particle index.
 #![allow(clippy::needless_range_loop)]
 
+pub mod checkpoint;
 pub mod diagnostics;
 pub mod fluid;
 
+pub use checkpoint::{Checkpoint, FluidState, MismatchError};
 pub use diagnostics::Diagnostics;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sph_core::{ParticleKind, Real, Vector};
 use sph_neighbours::{CellList, neighbour_lists_in};
 use sph_physics::conduction::{ConductionInputs, ConductionOperator};
@@ -29,7 +31,7 @@ use sph_physics::{Kernel, exact, interpolate};
 use sph_setup::{GhostThermal, Reference, Scene};
 
 /// What limited the time step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Limiter {
     /// dt = C h² ρ c / κ (diffusion number C).
@@ -63,7 +65,7 @@ impl Limiter {
 }
 
 /// Every time-step limit of a scene, s (infinite where a term is absent).
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeStepLimits {
     /// Diffusion limit C min_i h² ρ_i c_i / κ_i: the viscous-diffusion limit of Morris,
     /// Fox & Zhu (1997), Δt ≤ 0.125 h²/ν, with ν replaced by the thermal diffusivity
@@ -111,10 +113,15 @@ impl TimeStepLimits {
 }
 
 /// Why a run stopped.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum Status {
     Completed,
+    /// Stopped on request (Ctrl-C) after a complete step; the run can be resumed.
+    Interrupted {
+        time: Real,
+        step: u64,
+    },
     /// A temperature, position or velocity became NaN or infinite.
     NonFinite {
         quantity: String,
@@ -154,6 +161,9 @@ impl Status {
     pub fn describe(&self) -> String {
         match self {
             Status::Completed => "completed".into(),
+            Status::Interrupted { time, step } => {
+                format!("interrupted at t = {time} s (step {step}); continue with `sph-cli run CASE --resume FILE`")
+            }
             Status::NonFinite { quantity, particle, position, time, step, limiter } => format!(
                 "{quantity} of particle {particle} at {position:?} m became non-finite at t = {time} s (step {step}, \
                  time step limited by {}); reduce time.dt, time.safety or time.diffusion_number",
@@ -176,6 +186,7 @@ impl Status {
     pub fn word(&self) -> &'static str {
         match self {
             Status::Completed => "completed",
+            Status::Interrupted { .. } => "interrupted",
             Status::NonFinite { .. } => "non_finite",
             Status::LeftDomain { .. } => "left_domain",
             Status::Collapsed { .. } => "collapsed",
@@ -395,6 +406,13 @@ impl<const D: usize> Simulation<D> {
     /// The fluid model's state (pressure, densities, energies), if the scene moves.
     pub fn fluid(&self) -> Option<&fluid::FluidModel<D>> {
         match &self.model {
+            Model::Fluid(f) => Some(f),
+            Model::Static(_) => None,
+        }
+    }
+
+    fn fluid_mut(&mut self) -> Option<&mut fluid::FluidModel<D>> {
+        match &mut self.model {
             Model::Fluid(f) => Some(f),
             Model::Static(_) => None,
         }

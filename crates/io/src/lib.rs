@@ -1,9 +1,22 @@
-//! Io: what a run leaves behind.
+//! Io: what a run leaves behind, and reading it back.
 //!
-//! For now the JSON run summary ([`RunSummary`]). Streams of frames (MCAP) will
-//! sit beside it: the time loop hands out read-only views of the simulation
-//! after each output interval, and a writer here turns them into messages, so
-//! no physics code learns about file formats.
+//! - [`stream`]: the MCAP file of a run (Foxglove and Rerun replay it; its full
+//!   state lets a run resume bitwise);
+//! - [`read`]: reading such a file back, damaged or not;
+//! - [`picture`]: PNG pictures of a frame (`sph-cli replay`, the reports);
+//! - [`vtk`]: VTK PolyData per frame and a `.pvd` index for ParaView;
+//! - [`RunSummary`]: the JSON summary of a run.
+//!
+//! The time loop hands read-only views of the simulation to these writers, so no
+//! physics code learns about file formats.
+
+pub mod picture;
+pub mod read;
+pub mod stream;
+pub mod vtk;
+
+pub use read::{ChannelInfo, ParticleFrame, ReadError, RunFile};
+pub use stream::{RunMetadata, RunWriter};
 
 use std::path::Path;
 
@@ -30,7 +43,8 @@ pub struct RunSummary {
     /// Material particles × steps / wall_seconds.
     pub particle_steps_per_second: f64,
     pub threads: usize,
-    /// `"completed"`, or what stopped the run: `non_finite`, `left_domain`, `collapsed`.
+    /// `"completed"`, `"interrupted"` (Ctrl-C), or what stopped the run: `non_finite`,
+    /// `left_domain`, `collapsed`.
     pub status: String,
     /// What stopped the run, in words; null when completed.
     pub message: Option<String>,
@@ -49,6 +63,10 @@ pub struct RunSummary {
     pub probes: Vec<ProbeReading>,
     /// When the run was found steady and stopped (`time.steady_tolerance`), s; null otherwise.
     pub steady_time: Option<f64>,
+    /// The MCAP file of the run; null with `--no-output`.
+    pub output: Option<String>,
+    /// The file this run resumed from (`--resume`), if any.
+    pub resumed_from: Option<String>,
     /// The diagnostics records, one per `time.output_interval` (see `sph_integrate::Diagnostics`).
     pub diagnostics: Vec<Diagnostics>,
 }
@@ -57,6 +75,8 @@ pub struct RunSummary {
 pub enum OutputError {
     #[error("cannot write {path}: {source}")]
     Write { path: String, source: std::io::Error },
+    #[error("cannot write the MCAP file {path}: {message}")]
+    Mcap { path: String, message: String },
 }
 
 /// Writes the summary as pretty JSON. Written to a temporary file and renamed,

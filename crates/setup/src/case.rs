@@ -397,9 +397,14 @@ pub struct Time {
     /// Safety factor multiplying the smallest limit (moving scenes).
     #[serde(default = "default_safety")]
     pub safety: Real,
-    /// Simulated time between diagnostics records (and, later, output frames), s;
-    /// default: a hundredth of the end time.
+    /// Simulated time between diagnostics records, s; default: a hundredth of the end time.
     pub output_interval: Option<Real>,
+    /// Simulated time between frames of the MCAP output (particles and full state), s;
+    /// frames are written at diagnostics records once this much time has passed.
+    /// Default: every record for moving scenes; a twentieth of the end time for static
+    /// (conduction-only) scenes, whose steps are so cheap that a frame per record would
+    /// cost more than the run.
+    pub frame_interval: Option<Real>,
     /// Stop before `end` once the run is steady: over the last `steady_window` s of
     /// diagnostics records, every fixed-temperature face's Nusselt number (without such
     /// a face: the kinetic energy) spreads by less than this fraction of its mean
@@ -858,6 +863,11 @@ impl Case {
             && !(every.is_finite() && every > 0.0)
         {
             return err("time.output_interval", format!("must be a positive time in s, got {every}"));
+        }
+        if let Some(every) = t.frame_interval
+            && !(every.is_finite() && every > 0.0)
+        {
+            return err("time.frame_interval", format!("must be a positive time in s, got {every}"));
         }
         if let Some(tol) = t.steady_tolerance
             && !(tol.is_finite() && tol > 0.0 && tol < 1.0)

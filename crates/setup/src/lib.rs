@@ -189,6 +189,8 @@ pub struct Scene<const D: usize> {
     pub fixed_dt: Option<Real>,
     /// Simulated time between diagnostics records, s.
     pub output_interval: Real,
+    /// Simulated time between output frames, s (`time.frame_interval`).
+    pub frame_interval: Real,
     /// Stop when steady: (relative tolerance, window in s), `time.steady_*`.
     pub steady: Option<(Real, Real)>,
     pub probes: Vec<Probe<D>>,
@@ -486,6 +488,10 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         diffusion_number: case.time.diffusion_number,
         fixed_dt: case.time.dt,
         output_interval: case.time.output_interval.unwrap_or(case.time.end / 100.0),
+        frame_interval: case.time.frame_interval.unwrap_or_else(|| {
+            let every = case.time.output_interval.unwrap_or(case.time.end / 100.0);
+            if case.fluid.is_some() { every } else { every.max(case.time.end / 20.0) }
+        }),
         steady: case.time.steady_tolerance.map(|tol| (tol, case.time.steady_window.unwrap_or(case.time.end / 10.0))),
         probes,
         wall_layers: layers,

@@ -1,0 +1,123 @@
+//! `inspect`, `replay` and `export`: reading a run's MCAP file back.
+
+use std::io::Write;
+use std::path::Path;
+
+use super::{FrameStyle, RunFile, frame_picture};
+
+/// Prints what a run file holds. A damaged file still lists the frames before the
+/// damage, and the command exits 0: reporting damage is its job.
+pub fn inspect(path: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
+    let file = RunFile::open(path)?;
+    let m = &file.metadata;
+    let get = |k: &str| m.get(k).map_or("unknown", String::as_str);
+    writeln!(out, "{}: {} bytes", path.display(), file.size)?;
+    match &file.damage {
+        None => writeln!(out, "  closed cleanly (summary section and footer present)")?,
+        Some(d) => writeln!(out, "  DAMAGED: {d}; what comes before it is listed below")?,
+    }
+    writeln!(
+        out,
+        "  run: case `{}` ({}D) from {}, {} {} (git {}), {} thread(s){}",
+        get("case_name"),
+        get("dimension"),
+        get("case_file"),
+        get("program"),
+        get("version"),
+        get("git_revision"),
+        get("threads"),
+        m.get("resumed_from").map(|r| format!(", resumed from {r}")).unwrap_or_default()
+    )?;
+    let frames = file.frame_times();
+    match file.time_range() {
+        Some((a, b)) => writeln!(out, "  time range: {a} s to {b} s (simulated), {} frames", frames.len())?,
+        None => writeln!(out, "  no messages, 0 frames")?,
+    }
+    let complete = file.last_complete_state().ok();
+    match &complete {
+        Some(c) => writeln!(out, "  last complete frame (resumable): t = {} s, step {}", c.time, c.step_count)?,
+        None => writeln!(out, "  no complete frame to resume from")?,
+    }
+    writeln!(out, "  channels:")?;
+    writeln!(
+        out,
+        "    {:<14} {:<22} {:<16} {:<28} {:>8}",
+        "topic", "schema", "schema encoding", "message encoding", "messages"
+    )?;
+    for c in &file.channels {
+        let or_none = |s: &str| if s.is_empty() { "(none)".to_string() } else { s.to_string() };
+        writeln!(
+            out,
+            "    {:<14} {:<22} {:<16} {:<28} {:>8}",
+            c.topic,
+            or_none(&c.schema_name),
+            or_none(&c.schema_encoding),
+            c.message_encoding,
+            c.messages
+        )?;
+    }
+    if let Some(toml) = m.get("case_toml") {
+        writeln!(out, "  stored case (resolved, TOML):")?;
+        for line in toml.lines() {
+            writeln!(out, "    {line}")?;
+        }
+    }
+    Ok(0)
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn replay(
+    path: &Path,
+    frame: Option<usize>,
+    time: Option<f64>,
+    png: &Path,
+    field: &str,
+    range: Option<(f64, f64)>,
+    walls: bool,
+    size: (u32, u32),
+    out: &mut dyn Write,
+) -> anyhow::Result<i32> {
+    let file = RunFile::open(path)?;
+    let count = file.frame_times().len();
+    anyhow::ensure!(
+        count > 0,
+        "{}: no frames to replay{}",
+        path.display(),
+        file.damage.as_ref().map(|d| format!(" ({d})")).unwrap_or_default()
+    );
+    let k = match (frame, time) {
+        (Some(k), _) => k,
+        (None, Some(t)) => file.frame_at_time(t).unwrap_or(0),
+        (None, None) => count - 1,
+    };
+    let particles = file.particle_frame(k)?;
+    let range = range.or_else(|| (field == "temperature").then(|| file.temperature_range()).flatten());
+    let spacing = file.metadata_number("spacing").unwrap_or(0.01);
+    let style = FrameStyle {
+        field: field.to_string(),
+        range,
+        walls,
+        spacing,
+        title: format!(
+            "{}: {field}, t = {:.6} s (frame {k})",
+            file.metadata.get("case_name").map_or("run", String::as_str),
+            particles.time
+        ),
+    };
+    frame_picture(png, &particles, &style, size)?;
+    writeln!(out, "frame {k} of {count} (t = {} s) written to {}", particles.time, png.display())?;
+    if let Some(d) = &file.damage {
+        writeln!(out, "note: {} is damaged: {d}", path.display())?;
+    }
+    Ok(0)
+}
+
+pub fn export(path: &Path, dir: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
+    let file = RunFile::open(path)?;
+    let (index, frames) = sph_io::vtk::export_vtk(&file, dir)?;
+    writeln!(out, "{frames} frames written to {} (open {} in ParaView)", dir.display(), index.display())?;
+    if let Some(d) = &file.damage {
+        writeln!(out, "note: {} is damaged: {d}; the frames before the damage were exported", path.display())?;
+    }
+    Ok(0)
+}

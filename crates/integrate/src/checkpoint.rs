@@ -1,0 +1,199 @@
+//! The full state of a run between two steps, so that a run can stop and continue
+//! bitwise as if it never stopped (`sph-cli run CASE --resume FILE`).
+//!
+//! A [`Checkpoint`] holds everything a step reads that the previous step left
+//! behind: positions, velocities, temperatures and masses of every particle (wall
+//! ghosts included: their temperatures and velocities carry over), the time-step
+//! controller, the diagnostics history (steady-state detection reads it), and the
+//! fluid model's carried arrays (the half-step acceleration, the continuity number
+//! density, the ghost weights, the artificial-viscosity switch). Whatever the next
+//! evaluation recomputes from those is left out. Restoring one onto a
+//! `Simulation::new` of the same case gives exactly the simulation that saved it.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use sph_core::{Real, Vector};
+
+use crate::{Diagnostics, Limiter, Simulation, Status, TimeStepLimits};
+
+/// A run's state after a complete step. Vectors are flattened, `D` values a particle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    pub dimension: usize,
+    /// Material particles; wall ghosts follow them in every array.
+    pub material_count: usize,
+    /// s.
+    pub time: Real,
+    pub step_count: u64,
+    /// J (2D: J/m).
+    pub wall_heat: Real,
+    /// The run's [`Status`] as JSON (postcard cannot carry its internally tagged form).
+    pub status: String,
+    pub limiter_steps: BTreeMap<String, u64>,
+    /// The last step, s, and what limited it.
+    pub last_step: (Real, Limiter),
+    pub limits: TimeStepLimits,
+    /// When the next diagnostics record is due, s.
+    pub next_output: Real,
+    pub steady_time: Option<Real>,
+    pub diagnostics: Vec<Diagnostics>,
+    /// m (empty for static scenes: their particles never move).
+    pub position: Vec<Real>,
+    /// m/s (empty for static scenes).
+    pub velocity: Vec<Real>,
+    /// °C.
+    pub temperature: Vec<Real>,
+    /// kg, 2D: kg/m (empty for static scenes).
+    pub mass: Vec<Real>,
+    /// The fluid model's carried arrays (moving scenes only).
+    pub fluid: Option<FluidState>,
+}
+
+/// What the fluid model carries from one step to the next, plus the fields the
+/// outputs show (density, pressure), so a restored simulation reports the same.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FluidState {
+    /// Acceleration of each fluid particle, m/s² (the first half-kick reads it).
+    pub acceleration: Vec<Real>,
+    /// n of every particle, 1/m^D (the continuity density integrates it).
+    pub number_density: Vec<Real>,
+    /// ρ of every particle, kg/m^D.
+    pub density: Vec<Real>,
+    /// p of every particle, Pa.
+    pub pressure: Vec<Real>,
+    /// Sound speed of each fluid particle, m/s (artificial viscosity only).
+    pub sound_speed: Vec<Real>,
+    /// The temperature each fluid particle's EOS read, °C.
+    pub eos_temperature: Vec<Real>,
+    /// Artificial-viscosity α of each fluid particle.
+    pub alpha: Vec<Real>,
+    /// Ghost weights w = ρ_w/(m_w n0), as updated and as in use.
+    pub ghost_weight: Vec<Real>,
+    pub weight_in_use: Vec<Real>,
+    /// The walls' non-conservative pressure force on each fluid particle, N (2D: N/m).
+    pub wall_force: Vec<Real>,
+    /// J (2D: J/m).
+    pub wall_work: Real,
+}
+
+/// Why a checkpoint does not fit a simulation.
+#[derive(Debug, thiserror::Error)]
+#[error("the saved state does not fit this case: {0}")]
+pub struct MismatchError(pub String);
+
+pub(crate) fn flatten<const D: usize>(values: &[Vector<D>]) -> Vec<Real> {
+    values.iter().flat_map(|v| v.iter().copied()).collect()
+}
+
+/// Copies `saved` (flattened) into `target`, checking the length.
+pub(crate) fn unflatten_into<const D: usize>(
+    name: &str,
+    saved: &[Real],
+    target: &mut [Vector<D>],
+) -> Result<(), MismatchError> {
+    if saved.len() != D * target.len() {
+        return Err(MismatchError(format!("{name}: {} values saved, {} expected", saved.len(), D * target.len())));
+    }
+    for (v, chunk) in target.iter_mut().zip(saved.chunks_exact(D)) {
+        *v = Vector::<D>::from_column_slice(chunk);
+    }
+    Ok(())
+}
+
+pub(crate) fn copy_into(name: &str, saved: &[Real], target: &mut [Real]) -> Result<(), MismatchError> {
+    if saved.len() != target.len() {
+        return Err(MismatchError(format!("{name}: {} values saved, {} expected", saved.len(), target.len())));
+    }
+    target.copy_from_slice(saved);
+    Ok(())
+}
+
+impl<const D: usize> Simulation<D> {
+    /// The state after the last complete step.
+    pub fn checkpoint(&self) -> Checkpoint {
+        let p = &self.scene.particles;
+        let moving = self.scene.moving();
+        Checkpoint {
+            dimension: D,
+            material_count: self.scene.material_count,
+            time: self.time,
+            step_count: self.step_count,
+            wall_heat: self.wall_heat,
+            status: serde_json::to_string(&self.status).expect("statuses serialise"),
+            limiter_steps: self.limiter_steps.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+            last_step: self.last_step,
+            limits: self.limits,
+            next_output: self.next_output,
+            steady_time: self.steady_time,
+            diagnostics: self.diagnostics.clone(),
+            // Static scenes never move: their state is the temperatures alone.
+            position: if moving { flatten(&p.position) } else { Vec::new() },
+            velocity: if moving { flatten(&self.scene.velocity) } else { Vec::new() },
+            temperature: p.temperature.clone(),
+            mass: if moving { p.mass.clone() } else { Vec::new() },
+            fluid: self.fluid().map(|f| f.save_state()),
+        }
+    }
+
+    /// Puts a saved state onto a simulation built from the same case (and so the same
+    /// particle layout); the next [`Simulation::step`] continues exactly where the
+    /// saving run would have.
+    pub fn restore(&mut self, saved: &Checkpoint) -> Result<(), MismatchError> {
+        let s = &mut self.scene;
+        if saved.dimension != D || saved.material_count != s.material_count {
+            return Err(MismatchError(format!(
+                "{}D with {} material particles saved, the case has {D}D with {}",
+                saved.dimension, saved.material_count, s.material_count
+            )));
+        }
+        let moving = s.moving();
+        let p = &mut s.particles;
+        if moving {
+            unflatten_into("position", &saved.position, &mut p.position)?;
+            unflatten_into("velocity", &saved.velocity, &mut s.velocity)?;
+            copy_into("mass", &saved.mass, &mut p.mass)?;
+        }
+        copy_into("temperature", &saved.temperature, &mut p.temperature)?;
+        let mc = s.material_count;
+        for (hm, (m, c)) in self.heat_capacity_mass.iter_mut().zip(p.mass.iter().zip(&p.heat_capacity).take(mc)) {
+            *hm = m * c;
+        }
+        match (self.fluid_mut(), &saved.fluid) {
+            (Some(f), Some(state)) => f.restore_state(state)?,
+            (None, None) => {}
+            (Some(_), None) => return Err(MismatchError("the case moves, the saved state is static".into())),
+            (None, Some(_)) => return Err(MismatchError("the case is static, the saved state moves".into())),
+        }
+        self.time = saved.time;
+        self.step_count = saved.step_count;
+        self.wall_heat = saved.wall_heat;
+        // An interrupted run continues; any other status stands.
+        self.status = match serde_json::from_str(&saved.status) {
+            Ok(Status::Interrupted { .. }) => Status::Completed,
+            Ok(status) => status,
+            Err(e) => return Err(MismatchError(format!("status `{}`: {e}", saved.status))),
+        };
+        self.limiter_steps = saved.limiter_steps.iter().map(|(k, v)| (limiter_name(k), *v)).collect();
+        self.last_step = saved.last_step;
+        self.limits = saved.limits;
+        self.next_output = saved.next_output;
+        self.steady_time = saved.steady_time;
+        self.diagnostics = saved.diagnostics.clone();
+        Ok(())
+    }
+}
+
+/// The static name of a limiter written by [`Limiter::name`].
+fn limiter_name(name: &str) -> &'static str {
+    const ALL: [Limiter; 7] = [
+        Limiter::Diffusion,
+        Limiter::Stability,
+        Limiter::Cfl,
+        Limiter::Viscous,
+        Limiter::Force,
+        Limiter::Fixed,
+        Limiter::EndTime,
+    ];
+    ALL.iter().map(|l| l.name()).find(|n| *n == name).unwrap_or("unknown")
+}

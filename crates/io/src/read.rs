@@ -1,0 +1,350 @@
+//! Reading a run's MCAP file back: for `inspect`, `replay`, `export` and `--resume`.
+//!
+//! The records are walked one by one from the start, so a truncated or corrupted
+//! file still yields every frame before the damage, and the damage is reported
+//! with its byte offset instead of failing the whole read.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use foxglove::Decode;
+use foxglove::messages::PointCloud;
+use sph_integrate::Checkpoint;
+
+use crate::stream::{
+    DIAGNOSTICS_TOPIC, KIND_WALL, METADATA_NAME, PARTICLES_TOPIC, POINT_FIELDS, POINT_STRIDE, STATE_TOPIC,
+};
+
+const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("cannot read {path}: {source}")]
+    Io { path: String, source: std::io::Error },
+    #[error("{path} is not an MCAP file (it does not start with the MCAP magic bytes)")]
+    NotMcap { path: String },
+    #[error("{path}: {message}")]
+    Content { path: String, message: String },
+}
+
+/// One channel as the file declares it, with its message count.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChannelInfo {
+    pub topic: String,
+    /// Empty when the channel has no schema.
+    pub schema_name: String,
+    pub schema_encoding: String,
+    pub message_encoding: String,
+    pub messages: u64,
+}
+
+/// One message: its channel (index into [`RunFile::channels`]), log time (ns) and bytes.
+#[derive(Clone, Debug)]
+pub struct StoredMessage {
+    pub channel: usize,
+    pub log_time: u64,
+    pub data: Vec<u8>,
+}
+
+/// A run's file as read: its channels, metadata and messages, and where it is damaged.
+#[derive(Debug)]
+pub struct RunFile {
+    pub path: PathBuf,
+    pub size: u64,
+    pub channels: Vec<ChannelInfo>,
+    /// The [`METADATA_NAME`] record (empty if absent).
+    pub metadata: BTreeMap<String, String>,
+    pub messages: Vec<StoredMessage>,
+    /// What stopped the read before the end, and where; `None` for an intact file.
+    pub damage: Option<String>,
+    /// Whether the footer was reached (the writer closed the file).
+    pub closed: bool,
+}
+
+/// The viewer fields of one `/particles` message, as written (float32).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleFrame {
+    /// Simulated time, s.
+    pub time: f64,
+    /// m (z = 0 in 2D).
+    pub position: Vec<[f32; 3]>,
+    /// °C.
+    pub temperature: Vec<f32>,
+    /// kg/m^D.
+    pub density: Vec<f32>,
+    /// Pa.
+    pub pressure: Vec<f32>,
+    /// m/s.
+    pub speed: Vec<f32>,
+    /// `KIND_SOLID`, `KIND_FLUID` or `KIND_WALL`.
+    pub kind: Vec<u8>,
+    /// Baked red, green, blue, alpha.
+    pub colour: Vec<[u8; 4]>,
+}
+
+impl ParticleFrame {
+    /// The values of a field by its name in the point cloud, if it is one of the four scalars.
+    pub fn field(&self, name: &str) -> Option<&[f32]> {
+        match name {
+            "temperature" => Some(&self.temperature),
+            "density" => Some(&self.density),
+            "pressure" => Some(&self.pressure),
+            "speed" => Some(&self.speed),
+            _ => None,
+        }
+    }
+
+    pub fn is_wall(&self, i: usize) -> bool {
+        self.kind[i] == KIND_WALL
+    }
+}
+
+impl RunFile {
+    /// Reads `path`. Fails only if the file cannot be read or is not MCAP at all;
+    /// damage after the start is recorded in [`RunFile::damage`].
+    pub fn open(path: &Path) -> Result<RunFile, ReadError> {
+        let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.display().to_string(), source })?;
+        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+            return Err(ReadError::NotMcap { path: path.display().to_string() });
+        }
+        let mut file = RunFile {
+            path: path.to_path_buf(),
+            size: bytes.len() as u64,
+            channels: Vec::new(),
+            metadata: BTreeMap::new(),
+            messages: Vec::new(),
+            damage: None,
+            closed: false,
+        };
+        let mut reader = Walker::default();
+        if let Err((offset, message)) = reader.walk(&bytes, &mut file) {
+            file.damage = Some(format!("{message} (at byte offset {offset} of {})", bytes.len()));
+        } else if !file.closed {
+            file.damage = Some(format!("the file ends at byte {} without its footer: it was not closed", bytes.len()));
+        }
+        Ok(file)
+    }
+
+    fn content_error(&self, message: String) -> ReadError {
+        ReadError::Content { path: self.path.display().to_string(), message }
+    }
+
+    fn topic_messages<'a>(&'a self, topic: &'a str) -> impl DoubleEndedIterator<Item = &'a StoredMessage> + 'a {
+        self.messages.iter().filter(move |m| self.channels[m.channel].topic == topic)
+    }
+
+    /// Log times (ns) of the `/particles` frames, in order.
+    pub fn frame_times(&self) -> Vec<u64> {
+        self.topic_messages(PARTICLES_TOPIC).map(|m| m.log_time).collect()
+    }
+
+    /// Index of the frame nearest to `seconds` of simulated time.
+    pub fn frame_at_time(&self, seconds: f64) -> Option<usize> {
+        let target = seconds * 1e9;
+        self.frame_times()
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (*a.1 as f64 - target).abs().total_cmp(&(*b.1 as f64 - target).abs()))
+            .map(|(k, _)| k)
+    }
+
+    /// The `/particles` message of frame `k`, decoded.
+    pub fn particle_frame(&self, k: usize) -> Result<ParticleFrame, ReadError> {
+        let count = self.frame_times().len();
+        let message = self.topic_messages(PARTICLES_TOPIC).nth(k).ok_or_else(|| {
+            self.content_error(format!("frame {k} does not exist ({count} frames, 0 to {})", count.max(1) - 1))
+        })?;
+        decode_cloud(&message.data, message.log_time).map_err(|e| self.content_error(format!("frame {k}: {e}")))
+    }
+
+    /// The full states (`/state`), by log time.
+    fn states(&self) -> impl DoubleEndedIterator<Item = &StoredMessage> {
+        self.topic_messages(STATE_TOPIC)
+    }
+
+    /// The full state saved with the frame at log time `nanos`.
+    pub fn checkpoint_at(&self, nanos: u64) -> Result<Checkpoint, ReadError> {
+        let message = self
+            .states()
+            .rfind(|m| m.log_time == nanos)
+            .ok_or_else(|| self.content_error(format!("no /state message at t = {} s", nanos as f64 * 1e-9)))?;
+        postcard::from_bytes(&message.data)
+            .map_err(|e| self.content_error(format!("/state at t = {} s does not decode: {e}", nanos as f64 * 1e-9)))
+    }
+
+    /// The last frame whose full state decodes: what `--resume` continues from.
+    pub fn last_complete_state(&self) -> Result<Checkpoint, ReadError> {
+        let particle_times: std::collections::BTreeSet<u64> = self.frame_times().into_iter().collect();
+        let last = self
+            .states()
+            .rev()
+            .filter(|m| particle_times.contains(&m.log_time))
+            .find_map(|m| postcard::from_bytes::<Checkpoint>(&m.data).ok());
+        last.ok_or_else(|| {
+            self.content_error(format!(
+                "no complete frame (a /particles and a /state message at the same time) to resume from{}",
+                self.damage.as_ref().map(|d| format!("; {d}")).unwrap_or_default()
+            ))
+        })
+    }
+
+    /// The `/diagnostics` messages as JSON values.
+    pub fn diagnostics(&self) -> Vec<serde_json::Value> {
+        self.topic_messages(DIAGNOSTICS_TOPIC).filter_map(|m| serde_json::from_slice(&m.data).ok()).collect()
+    }
+
+    /// Simulated time of the first and last message, s.
+    pub fn time_range(&self) -> Option<(f64, f64)> {
+        let low = self.messages.iter().map(|m| m.log_time).min()?;
+        let high = self.messages.iter().map(|m| m.log_time).max()?;
+        Some((low as f64 * 1e-9, high as f64 * 1e-9))
+    }
+
+    /// A metadata entry parsed as a number.
+    pub fn metadata_number(&self, key: &str) -> Option<f64> {
+        self.metadata.get(key)?.parse().ok()
+    }
+
+    /// The colour map's temperature range the run used, °C.
+    pub fn temperature_range(&self) -> Option<(f64, f64)> {
+        let (a, b) = self.metadata.get("temperature_range")?.split_once(',')?;
+        Some((a.parse().ok()?, b.parse().ok()?))
+    }
+}
+
+/// Decodes a `/particles` message written by [`crate::RunWriter`].
+pub fn decode_cloud(data: &[u8], log_time: u64) -> Result<ParticleFrame, String> {
+    let cloud = PointCloud::decode(data).map_err(|e| format!("not a foxglove.PointCloud: {e}"))?;
+    let layout: Vec<(String, u32, i32)> = cloud.fields.iter().map(|f| (f.name.clone(), f.offset, f.r#type)).collect();
+    let expected: Vec<(String, u32, i32)> =
+        POINT_FIELDS.iter().map(|&(n, o, t)| (n.to_string(), o, t as i32)).collect();
+    if layout != expected || cloud.point_stride != POINT_STRIDE {
+        return Err("the point layout is not the one sph-cli writes".into());
+    }
+    let stride = POINT_STRIDE as usize;
+    if !cloud.data.len().is_multiple_of(stride) {
+        return Err(format!("{} data bytes are not a whole number of {stride}-byte points", cloud.data.len()));
+    }
+    let n = cloud.data.len() / stride;
+    let mut frame = ParticleFrame {
+        time: log_time as f64 * 1e-9,
+        position: Vec::with_capacity(n),
+        temperature: Vec::with_capacity(n),
+        density: Vec::with_capacity(n),
+        pressure: Vec::with_capacity(n),
+        speed: Vec::with_capacity(n),
+        kind: Vec::with_capacity(n),
+        colour: Vec::with_capacity(n),
+    };
+    for point in cloud.data.chunks_exact(stride) {
+        let f = |k: usize| f32::from_le_bytes(point[4 * k..4 * k + 4].try_into().expect("4 bytes"));
+        frame.position.push([f(0), f(1), f(2)]);
+        frame.temperature.push(f(3));
+        frame.density.push(f(4));
+        frame.pressure.push(f(5));
+        frame.speed.push(f(6));
+        frame.kind.push(point[28]);
+        frame.colour.push([point[29], point[30], point[31], point[32]]);
+    }
+    Ok(frame)
+}
+
+/// Walks the records, collecting schemas, channels and messages.
+#[derive(Default)]
+struct Walker {
+    /// Schema id -> (name, encoding).
+    schemas: BTreeMap<u16, (String, String)>,
+    /// Channel id -> index into `RunFile::channels`.
+    channels: BTreeMap<u16, usize>,
+}
+
+impl Walker {
+    fn walk(&mut self, bytes: &[u8], file: &mut RunFile) -> Result<(), (usize, String)> {
+        let mut offset = MAGIC.len();
+        while offset < bytes.len() {
+            if bytes.len() - offset < 9 {
+                return Err((offset, "a record header is cut off: the file is truncated".into()));
+            }
+            let opcode = bytes[offset];
+            let length = u64::from_le_bytes(bytes[offset + 1..offset + 9].try_into().expect("8 bytes"));
+            let start = offset + 9;
+            let available = (bytes.len() - start) as u64;
+            if length > available {
+                return Err((
+                    offset,
+                    format!(
+                        "a record (opcode {opcode:#04x}) of {length} bytes has only {available} left: the file is truncated"
+                    ),
+                ));
+            }
+            let body = &bytes[start..start + length as usize];
+            let record = mcap::read::parse_record(opcode, body)
+                .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))?;
+            match record {
+                mcap::records::Record::Chunk { header, data } => {
+                    let reader = mcap::read::ChunkReader::new(header, &data)
+                        .map_err(|e| (offset, format!("a chunk cannot be opened: {e}")))?;
+                    // Parse the whole chunk before keeping any of it: a damaged chunk
+                    // is dropped whole, like a frame that was never written.
+                    let records = reader
+                        .collect::<Result<Vec<_>, _>>()
+                        .map_err(|e| (offset, format!("a chunk is corrupted: {e}")))?;
+                    for inner in records {
+                        self.take(inner, file).map_err(|m| (offset, m))?;
+                    }
+                }
+                mcap::records::Record::Footer(_) => {
+                    let end = start + length as usize;
+                    if bytes.len() < end + MAGIC.len() || &bytes[end..end + MAGIC.len()] != MAGIC {
+                        return Err((end, "the closing magic bytes after the footer are missing".into()));
+                    }
+                    file.closed = true;
+                    return Ok(());
+                }
+                other => self.take(other, file).map_err(|m| (offset, m))?,
+            }
+            offset = start + length as usize;
+        }
+        Ok(())
+    }
+
+    fn take(&mut self, record: mcap::records::Record<'_>, file: &mut RunFile) -> Result<(), String> {
+        use mcap::records::Record;
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, (header.name, header.encoding));
+            }
+            Record::Channel(channel) => {
+                if self.channels.contains_key(&channel.id) {
+                    return Ok(()); // repeated in the summary section
+                }
+                let (schema_name, schema_encoding) = match channel.schema_id {
+                    0 => (String::new(), String::new()),
+                    id => self.schemas.get(&id).cloned().ok_or(format!(
+                        "channel {} refers to schema {id}, which was not declared before it",
+                        channel.topic
+                    ))?,
+                };
+                self.channels.insert(channel.id, file.channels.len());
+                file.channels.push(ChannelInfo {
+                    topic: channel.topic,
+                    schema_name,
+                    schema_encoding,
+                    message_encoding: channel.message_encoding,
+                    messages: 0,
+                });
+            }
+            Record::Message { header, data } => {
+                let &channel = self
+                    .channels
+                    .get(&header.channel_id)
+                    .ok_or(format!("a message on channel {}, which was not declared", header.channel_id))?;
+                file.channels[channel].messages += 1;
+                file.messages.push(StoredMessage { channel, log_time: header.log_time, data: data.into_owned() });
+            }
+            Record::Metadata(m) if m.name == METADATA_NAME => file.metadata = m.metadata,
+            _ => {}
+        }
+        Ok(())
+    }
+}
