@@ -62,3 +62,92 @@ pub fn bench(dir: &Path) -> Result<()> {
     println!("written {}", out.display());
     Ok(())
 }
+
+/// One output-overhead scene: a shipped case with `--set` overrides, and repeats.
+struct OutputScene {
+    label: &'static str,
+    case: &'static str,
+    sets: &'static [&'static str],
+    repeats: usize,
+}
+
+/// Wall time of one whole `sph-cli run` (setup, time loop, closing the file), s.
+fn time_cli(case: &Path, sets: &[&str], threads: usize, output: Option<&Path>) -> Result<f64> {
+    let mut args = vec!["sph-cli".to_string(), "run".into(), case.display().to_string()];
+    for s in sets {
+        args.extend(["--set".into(), s.to_string()]);
+    }
+    args.extend(["--threads".into(), threads.to_string()]);
+    match output {
+        Some(p) => args.extend(["--out".into(), p.display().to_string()]),
+        None => args.push("--no-output".into()),
+    }
+    let (mut out, mut err) = (Vec::new(), Vec::new());
+    let started = Instant::now();
+    let code = sph_cli::execute(&args, &mut out, &mut err);
+    let seconds = started.elapsed().as_secs_f64();
+    anyhow::ensure!(code == 0, "{}: {}", args.join(" "), String::from_utf8_lossy(&err));
+    Ok(seconds)
+}
+
+/// `cargo xtask bench output`: a run with its MCAP output against `--no-output`, at
+/// the default output interval; medians of interleaved repeats (A, B, A, B, ...).
+pub fn output_overhead(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let cases = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases");
+    let scenes = [
+        OutputScene { label: "plate, 5 mm, to 190 s (static)", case: "plate-conduction.toml", sets: &[], repeats: 15 },
+        OutputScene {
+            label: "Table 1 cavity γ = 1, 40², to 150 s (fluid)",
+            case: "peacock-cavity.toml",
+            sets: &["resolution.spacing=0.025", "time.end=150"],
+            repeats: 5,
+        },
+        OutputScene {
+            label: "de Vahl Davis cavity, 40², to 0.02 (fluid)",
+            case: "vahl-davis-cavity.toml",
+            sets: &["time.end=0.02"],
+            repeats: 5,
+        },
+    ];
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let file = dir.join("overhead.mcap");
+    let mut text = String::from(
+        "# Output overhead\n\nWhole `sph-cli run` calls (setup, time loop, closing the file) with the MCAP output \
+         at the default output interval against `--no-output`; medians of interleaved repeats.\n\n\
+         | scene | threads | frames | file (MB) | with output (s) | without (s) | overhead |\n|---|---|---|---|---|---|---|\n",
+    );
+    let mut rows = Vec::new();
+    for scene in &scenes {
+        let case = cases.join(scene.case);
+        for threads in [1, cores.min(2)] {
+            let (mut with, mut without) = (Vec::new(), Vec::new());
+            for _ in 0..scene.repeats {
+                with.push(time_cli(&case, scene.sets, threads, Some(&file))?);
+                without.push(time_cli(&case, scene.sets, threads, None)?);
+            }
+            let run = sph_io::RunFile::open(&file)?;
+            let (a, b) = (median(with), median(without));
+            let overhead = a / b - 1.0;
+            let line = format!(
+                "| {} | {threads} | {} | {:.1} | {a:.3} | {b:.3} | {:+.1} % |",
+                scene.label,
+                run.frame_times().len(),
+                run.size as f64 / 1e6,
+                100.0 * overhead
+            );
+            println!("{line}");
+            writeln!(text, "{line}")?;
+            rows.push(serde_json::json!({
+                "scene": scene.label, "threads": threads, "frames": run.frame_times().len(),
+                "bytes": run.size, "with_output_s": a, "without_output_s": b, "overhead": overhead,
+                "repeats": scene.repeats,
+            }));
+        }
+    }
+    let _ = std::fs::remove_file(&file);
+    std::fs::write(dir.join("output.md"), &text)?;
+    std::fs::write(dir.join("output.json"), serde_json::to_string_pretty(&rows)? + "\n")?;
+    println!("written {}", dir.join("output.md").display());
+    Ok(())
+}

@@ -24,7 +24,8 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | bench> [--out DIR] [-
   cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5
           at 20² and 40²; write DIR/cavity.md and pictures (default target/verify); --cells N,M,\n\
           --ra A,B and --model boussinesq|equation_of_state pick the runs
-  bench   time the 5 mm plate run (median of repeated runs) and write DIR/bench.md (default target/bench)";
+  bench   time the 5 mm plate run (median of repeated runs) and write DIR/bench.md (default target/bench);\n\
+          `bench output` times runs with and without their MCAP output (DIR/output.md, DIR/output.json)";
 
 fn main() {
     match real_main() {
@@ -53,6 +54,7 @@ fn real_main() -> Result<i32> {
     let mut cells: Vec<usize> = Vec::new(); // empty: the default study
     let mut rayleighs: Vec<f64> = Vec::new();
     let mut models: Vec<cavity::Model> = Vec::new();
+    let mut positional: Vec<String> = Vec::new();
     let mut rest = args.iter().skip(1);
     while let Some(a) = rest.next() {
         match a.as_str() {
@@ -82,6 +84,7 @@ fn real_main() -> Result<i32> {
                     }
                 }
             }
+            other if !other.starts_with('-') && positional.is_empty() => positional.push(other.to_string()),
             other => {
                 eprintln!("unknown argument `{other}`\n{USAGE}");
                 return Ok(2);
@@ -141,7 +144,13 @@ fn real_main() -> Result<i32> {
         }
         "bench" => {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/bench"));
-            bench::bench(&dir)?;
+            match positional.first().map(String::as_str) {
+                Some("output") => bench::output_overhead(&dir)?,
+                None => bench::bench(&dir)?,
+                Some(other) => {
+                    anyhow::bail!("unknown bench `{other}`: `cargo xtask bench` or `cargo xtask bench output`")
+                }
+            }
             Ok(0)
         }
         _ => {

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use plotters::prelude::*;
 
 use sph_io::picture::bounds;
-pub use sph_io::picture::{draw_field, draw_field_with_arrows, field_picture, register_font};
+pub use sph_io::picture::{draw_field_with_arrows, field_picture, register_font};
 
 /// Distinct colours for series.
 pub fn palette(i: usize) -> RGBColor {

@@ -110,10 +110,8 @@ pub struct Outcome {
     pub nusselt_cold: Real,
     pub verdict: String,
     pub diagnostics: Vec<Diagnostics>,
-    /// Fluid positions and temperatures at the end, for the picture.
-    pub positions: Vec<(Real, Real)>,
-    pub temperature: Vec<Real>,
-    pub spacing: Real,
+    /// The run's MCAP file, which the pictures replay.
+    pub output: Option<PathBuf>,
 }
 
 impl Outcome {
@@ -123,8 +121,9 @@ impl Outcome {
     }
 }
 
-/// Runs the cavity at (γ, c0²) with extra `--set` overrides.
-pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Result<Outcome> {
+/// Runs the cavity at (γ, c0²) with extra `--set` overrides; with `output`, the run
+/// is written there as an MCAP file (ten frames), which the pictures are drawn from.
+pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String], output: Option<&Path>) -> Result<Outcome> {
     let mut all = vec![
         format!("fluid.equation_of_state.gamma={gamma}"),
         format!("fluid.equation_of_state.coefficient={coefficient}"),
@@ -134,6 +133,26 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Resul
     let scene = build_scene::<2>(&case, "cases/peacock-cavity.toml")?;
     let mut sim = Simulation::<2>::new(scene);
     let end = sim.scene.end_time;
+    let mut writer = match output {
+        Some(path) => {
+            let meta = sph_io::RunMetadata {
+                case_name: sim.scene.name.clone(),
+                case_file: "cases/peacock-cavity.toml".into(),
+                case_toml: case.resolved_toml.clone(),
+                threads: rayon::current_num_threads(),
+                dimension: 2,
+                spacing: sim.scene.spacing,
+                temperature_range: (40.0, 80.0),
+                resumed_from: None,
+            };
+            let mut w = sph_io::RunWriter::create(path, &meta)?;
+            w.set_frame_interval(end / 10.0);
+            w.begin(&sim, true)?;
+            Some(w)
+        }
+        None => None,
+    };
+    let mut write_error = None;
     let (min, max) = (sim.scene.domain_min, sim.scene.domain_max);
     let rho0: Vec<Real> = sim.scene.materials.iter().map(|m| m.density).collect();
     let mut max_deviation: Real = 0.0;
@@ -142,6 +161,11 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Resul
     let started = Instant::now();
     let mut last_time = 0.0;
     sim.run(1, |s| {
+        if let Some(w) = writer.as_mut()
+            && let Err(e) = w.after_step(s)
+        {
+            write_error.get_or_insert(e);
+        }
         let f = s.fluid().expect("a fluid case");
         let p = &s.scene.particles;
         let dt = s.time - last_time;
@@ -162,6 +186,13 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Resul
         }
     });
     let wall_seconds = started.elapsed().as_secs_f64();
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    let output = match writer {
+        Some(w) => Some(w.finish()?),
+        None => None,
+    };
     let f = sim.fluid().expect("a fluid case");
     let mc = sim.scene.material_count;
     let p = &sim.scene.particles;
@@ -228,9 +259,7 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String]) -> Resul
         nusselt_cold: nusselt("x_max"),
         verdict: String::new(),
         diagnostics: sim.diagnostics.clone(),
-        positions: p.position[..mc].iter().map(|x| (x.x, x.y)).collect(),
-        temperature: p.temperature[..mc].to_vec(),
-        spacing: sim.scene.spacing,
+        output,
     };
     outcome.verdict =
         if sim.status.is_completed() { verdict(&outcome) } else { format!("failed: {}", sim.status.describe()) };
@@ -271,15 +300,27 @@ fn title(o: &Outcome) -> String {
     format!("γ = {}, c0² = {} Pa/°C, t = {:.0} s", o.gamma, o.coefficient, o.time)
 }
 
+/// The pictures are drawn from each run's MCAP file, by the same path as
+/// `sph-cli replay FILE --png OUT` (its last frame, fluid only, 40-80 °C).
 pub fn pictures(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
+    let mut frames = Vec::new();
     for o in outcomes {
+        let Some(run) = &o.output else { continue };
+        let file = sph_io::RunFile::open(run)?;
+        let last = file.frame_times().len().checked_sub(1).context("a run file without frames")?;
+        let style = sph_io::picture::FrameStyle {
+            field: "temperature".into(),
+            range: Some((40.0, 80.0)),
+            walls: false,
+            spacing: file.metadata_number("spacing").context("the run file names its spacing")?,
+            title: title(o),
+        };
+        frames.push((file.particle_frame(last)?, style));
+    }
+    for (o, (frame, style)) in outcomes.iter().zip(&frames) {
         let path = dir.join(format!("table1-gamma{}-c{}.png", o.gamma, o.coefficient));
-        let root = BitMapBackend::new(&path, (760, 640)).into_drawing_area();
-        root.fill(&WHITE)?;
-        plot::draw_field(&root, &title(o), &o.positions, &o.temperature, o.spacing, "T (°C)", Some((40.0, 80.0)))?;
-        root.present().with_context(|| format!("writing {}", path.display()))?;
-        drop(root);
+        sph_io::picture::frame_picture(&path, frame, style, (760, 640))?;
         files.push(path);
     }
     // Histories from the diagnostics records.
@@ -320,8 +361,8 @@ pub fn pictures(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
     let rows = outcomes.len().div_ceil(columns);
     let root = BitMapBackend::new(&sheet, (columns as u32 * 480, rows as u32 * 400)).into_drawing_area();
     root.fill(&WHITE)?;
-    for (panel, o) in root.split_evenly((rows, columns)).iter().zip(outcomes) {
-        plot::draw_field(panel, &title(o), &o.positions, &o.temperature, o.spacing, "T (°C)", Some((40.0, 80.0)))?;
+    for (panel, (frame, style)) in root.split_evenly((rows, columns)).iter().zip(&frames) {
+        sph_io::picture::draw_frame(panel, frame, style)?;
     }
     root.present().with_context(|| format!("writing {}", sheet.display()))?;
     drop(root);
@@ -471,7 +512,7 @@ pub fn convergence(dir: &Path) -> Result<i32> {
     );
     for (gamma, coefficient) in [(3.0, 0.01), (1.0, 0.1)] {
         for spacing in [0.05, 0.025, 1.0 / 60.0, 0.0125] {
-            let o = run_config(gamma, coefficient, &[format!("resolution.spacing={spacing}")])?;
+            let o = run_config(gamma, coefficient, &[format!("resolution.spacing={spacing}")], None)?;
             let line = format!(
                 "| {gamma} | {coefficient} | {} | {} | {} | {} | {} | {:.3} | {:.2} | {} | {:.0} |",
                 o.particles,
@@ -513,7 +554,8 @@ pub fn main(dir: &Path, overrides: &[String], configs: &[(Real, Real)], check: b
     let mut outcomes = Vec::new();
     let started = Instant::now();
     for r in &paper {
-        let o = run_config(r.gamma, r.coefficient, overrides)?;
+        let run = dir.join(format!("table1-gamma{}-c{}.mcap", r.gamma, r.coefficient));
+        let o = run_config(r.gamma, r.coefficient, overrides, Some(&run))?;
         println!(
             "γ = {}, c0² = {}: {} at t = {:.1} s, {} steps, {:.1} s; max ρ dev {:.1} % (paper {}), 500 s {:.1} % (paper {}), \
              max speed {:.2e} (paper {:.2e}), mean flow {:.2e}, coherence {:.2}, clumped {:.2} %, thermal departure {:.4}, \
@@ -617,7 +659,7 @@ mod tests {
         let rows = paper_table().unwrap();
         let reduced = ["resolution.spacing=0.05".to_string()];
         let outcomes: Vec<Outcome> =
-            rows.iter().map(|r| run_config(r.gamma, r.coefficient, &reduced).unwrap()).collect();
+            rows.iter().map(|r| run_config(r.gamma, r.coefficient, &reduced, None).unwrap()).collect();
         for o in &outcomes {
             assert_eq!(o.status, "completed", "γ = {}, c0² = {}: {}", o.gamma, o.coefficient, o.verdict);
         }

@@ -30,7 +30,9 @@ pub fn inspect(path: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
     )?;
     let frames = file.frame_times();
     match file.time_range() {
-        Some((a, b)) => writeln!(out, "  time range: {a} s to {b} s (simulated), {} frames", frames.len())?,
+        Some((a, b)) => {
+            writeln!(out, "  time range: {} s to {} s (simulated), {} frames", seconds(a), seconds(b), frames.len())?
+        }
         None => writeln!(out, "  no messages, 0 frames")?,
     }
     let complete = file.last_complete_state().ok();
@@ -41,14 +43,14 @@ pub fn inspect(path: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
     writeln!(out, "  channels:")?;
     writeln!(
         out,
-        "    {:<14} {:<22} {:<16} {:<28} {:>8}",
+        "    {:<14} {:<24} {:<16} {:<26} {:>8}",
         "topic", "schema", "schema encoding", "message encoding", "messages"
     )?;
     for c in &file.channels {
         let or_none = |s: &str| if s.is_empty() { "(none)".to_string() } else { s.to_string() };
         writeln!(
             out,
-            "    {:<14} {:<22} {:<16} {:<28} {:>8}",
+            "    {:<14} {:<24} {:<16} {:<26} {:>8}",
             c.topic,
             or_none(&c.schema_name),
             or_none(&c.schema_encoding),
@@ -110,6 +112,12 @@ pub fn replay(
         writeln!(out, "note: {} is damaged: {d}", path.display())?;
     }
     Ok(0)
+}
+
+/// Seconds to at most nanosecond precision (the files' time resolution), without trailing zeros.
+fn seconds(s: f64) -> String {
+    let text = format!("{s:.9}");
+    text.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 pub fn export(path: &Path, dir: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {

@@ -367,20 +367,10 @@ fn run_scene<const D: usize>(
             sim.step_count,
             file.frame_times().iter().filter(|&&t| t <= sph_io::stream::log_time(saved.time)).count()
         )?;
-    } else if let Some((w, _)) = writer.as_mut() {
-        w.write_diagnostics(&sim, sim.diagnostics.last().expect("a record at t = 0"))?;
-        w.write_frame(&sim)?;
     }
-    // Frames fall on diagnostics records once `time.frame_interval` has passed; the
-    // schedule is the same whether or not the run was resumed.
-    let frame_interval = sim.scene.frame_interval;
-    let mut next_frame = 0.0;
-    let advance = |next: &mut f64, t: f64| {
-        while *next <= t * (1.0 + 1e-12) {
-            *next += frame_interval;
-        }
-    };
-    advance(&mut next_frame, sim.time);
+    if let Some((w, _)) = writer.as_mut() {
+        w.begin(&sim, resume.is_none())?;
+    }
     let limits = sim.time_step_limits();
     writeln!(
         out,
@@ -409,7 +399,6 @@ fn run_scene<const D: usize>(
     let started = Instant::now();
     let first_step = sim.step_count;
     let every = (sim.estimated_steps() / 200).max(1);
-    let mut recorded = sim.diagnostics.len();
     let mut interrupted = false;
     pool.install(|| -> anyhow::Result<()> {
         while !sim.finished() {
@@ -418,15 +407,8 @@ fn run_scene<const D: usize>(
                 break;
             }
             sim.step();
-            if sim.diagnostics.len() > recorded {
-                recorded = sim.diagnostics.len();
-                if let Some((w, _)) = writer.as_mut() {
-                    w.write_diagnostics(&sim, sim.diagnostics.last().expect("just recorded"))?;
-                    if sim.time >= next_frame * (1.0 - 1e-12) || sim.finished() {
-                        w.write_frame(&sim)?;
-                        advance(&mut next_frame, sim.time);
-                    }
-                }
+            if let Some((w, _)) = writer.as_mut() {
+                w.after_step(&sim)?;
             }
             if sim.step_count.is_multiple_of(every) {
                 bar.set_position(sim.step_count);

@@ -168,6 +168,11 @@ pub struct RunWriter {
     worker: Option<std::thread::JoinHandle<Result<(), OutputError>>>,
     /// Frames written so far.
     pub frames: usize,
+    /// The frame schedule: every `frame_interval` s of simulated time, at diagnostics records.
+    frame_interval: Option<f64>,
+    next_frame: f64,
+    /// Diagnostics records already written.
+    recorded: usize,
 }
 
 /// Work for the writer thread.
@@ -259,6 +264,9 @@ impl RunWriter {
             jobs: Some(jobs),
             worker: Some(worker),
             frames: 0,
+            frame_interval: None,
+            next_frame: 0.0,
+            recorded: 0,
         })
     }
 
@@ -290,13 +298,56 @@ impl RunWriter {
         }
     }
 
+    /// Frames every `seconds` of simulated time instead of the scene's `time.frame_interval`.
+    pub fn set_frame_interval(&mut self, seconds: f64) {
+        self.frame_interval = Some(seconds);
+    }
+
+    /// Starts the schedule at the simulation's current time. A fresh run (`write_now`)
+    /// gets its first record and frame now; a resumed one already has them (copied).
+    pub fn begin<const D: usize>(&mut self, sim: &Simulation<D>, write_now: bool) -> Result<(), OutputError> {
+        let interval = *self.frame_interval.get_or_insert(sim.scene.frame_interval);
+        self.recorded = sim.diagnostics.len();
+        if write_now {
+            if let Some(record) = sim.diagnostics.last() {
+                self.write_diagnostics(sim, record)?;
+            }
+            self.write_frame(sim)?;
+        }
+        // The same schedule whether or not the run was resumed.
+        self.next_frame = 0.0;
+        while self.next_frame <= sim.time * (1.0 + 1e-12) {
+            self.next_frame += interval;
+        }
+        Ok(())
+    }
+
+    /// After a step: the new diagnostics record, if one was taken, and a frame when
+    /// one is due (or the run has ended).
+    pub fn after_step<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), OutputError> {
+        if sim.diagnostics.len() <= self.recorded {
+            return Ok(());
+        }
+        self.recorded = sim.diagnostics.len();
+        self.write_diagnostics(sim, sim.diagnostics.last().expect("just recorded"))?;
+        if sim.time >= self.next_frame * (1.0 - 1e-12) || sim.finished() {
+            self.write_frame(sim)?;
+            let interval = self.frame_interval.unwrap_or(sim.scene.frame_interval);
+            while self.next_frame <= sim.time * (1.0 + 1e-12) {
+                self.next_frame += interval;
+            }
+        }
+        Ok(())
+    }
+
     /// Writes a diagnostics record with the probes' current readings to `/diagnostics`.
     pub fn write_diagnostics<const D: usize>(
         &mut self,
         sim: &Simulation<D>,
         record: &Diagnostics,
     ) -> Result<(), OutputError> {
-        let probes = sim.probe_readings().into_iter().map(|p| (p.name, p.value)).collect();
+        // The sampled values only: the exact solution beside them can cost more than a step.
+        let probes = sim.scene.probes.iter().map(|p| (p.name.clone(), sim.sample_temperature(&p.position))).collect();
         let json = serde_json::to_vec(&DiagnosticsMessage { record, probes }).expect("diagnostics serialise");
         self.write(self.diagnostics, log_time(record.time), json)
     }
@@ -316,10 +367,7 @@ impl RunWriter {
         let mut buffer = Vec::with_capacity(64);
         transform.encode(&mut buffer).expect("a Vec grows as needed");
         self.write(self.transform, nanos, buffer)?;
-        let cloud = point_cloud(sim, nanos, self.colour_range);
-        let mut buffer = Vec::with_capacity(cloud.data.len() + 512);
-        cloud.encode(&mut buffer).expect("a Vec grows as needed");
-        self.write(self.particles, nanos, buffer)?;
+        self.write(self.particles, nanos, point_cloud(sim, nanos, self.colour_range))?;
         let state = postcard::to_allocvec(&sim.checkpoint()).expect("checkpoints serialise");
         self.write(self.state, nanos, state)?;
         self.send(Job::Flush)?;
@@ -357,13 +405,42 @@ impl Drop for RunWriter {
     }
 }
 
-/// The particle cloud of the simulation's current state.
-fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f64, f64)) -> PointCloud {
+/// The particle cloud of the simulation's current state, encoded.
+///
+/// The header fields are encoded by prost with `data` empty, and `data` (field 6,
+/// length-delimited) is appended after them and filled in place: protobuf accepts
+/// fields in any order, and the points are built once, straight into the message.
+fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f64, f64)) -> Vec<u8> {
     let s = &sim.scene;
     let p = &s.particles;
     let fluid = sim.fluid();
-    let mut data = vec![0u8; p.len() * POINT_STRIDE as usize];
-    data.par_chunks_mut(POINT_STRIDE as usize).enumerate().with_min_len(1024).for_each(|(i, point)| {
+    let length = p.len() * POINT_STRIDE as usize;
+    let header = PointCloud {
+        timestamp: Some(timestamp(nanos)),
+        frame_id: PARTICLES_FRAME.into(),
+        pose: Some(Pose {
+            position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
+            orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
+        }),
+        point_stride: POINT_STRIDE,
+        fields: POINT_FIELDS
+            .iter()
+            .map(|&(name, offset, kind)| PackedElementField { name: name.into(), offset, r#type: kind as i32 })
+            .collect(),
+        data: Default::default(),
+    };
+    let mut message = Vec::with_capacity(length + 512);
+    header.encode(&mut message).expect("a Vec grows as needed");
+    message.push((6 << 3) | 2); // field 6, wire type 2 (length-delimited)
+    let mut rest = length as u64;
+    while rest >= 0x80 {
+        message.push((rest as u8 & 0x7f) | 0x80);
+        rest >>= 7;
+    }
+    message.push(rest as u8);
+    let start = message.len();
+    message.resize(start + length, 0);
+    message[start..].par_chunks_mut(POINT_STRIDE as usize).enumerate().with_min_len(1024).for_each(|(i, point)| {
         let mut xyz = [0.0f32; 3];
         for (a, c) in xyz.iter_mut().enumerate().take(D) {
             *c = p.position[i][a] as f32;
@@ -384,18 +461,5 @@ fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f6
         }
         point[28..33].copy_from_slice(&[kind, colour.0, colour.1, colour.2, 255]);
     });
-    PointCloud {
-        timestamp: Some(timestamp(nanos)),
-        frame_id: PARTICLES_FRAME.into(),
-        pose: Some(Pose {
-            position: Some(Vector3 { x: 0.0, y: 0.0, z: 0.0 }),
-            orientation: Some(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
-        }),
-        point_stride: POINT_STRIDE,
-        fields: POINT_FIELDS
-            .iter()
-            .map(|&(name, offset, kind)| PackedElementField { name: name.into(), offset, r#type: kind as i32 })
-            .collect(),
-        data: data.into(),
-    }
+    message
 }
