@@ -107,7 +107,7 @@ pub fn replay(
         ),
     };
     frame_picture(png, &particles, &style, size)?;
-    writeln!(out, "frame {k} of {count} (t = {} s) written to {}", particles.time, png.display())?;
+    writeln!(out, "frame {k} of {count} (t = {} s) written to {}", seconds(particles.time), png.display())?;
     if let Some(d) = &file.damage {
         writeln!(out, "note: {} is damaged: {d}", path.display())?;
     }

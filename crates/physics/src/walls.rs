@@ -1,11 +1,10 @@
 //! Wall ghosts for fluids (Adami, Hu & Adams 2012): pressure extrapolated from
-//! the fluid including the hydrostatic and acceleration term, and the no-slip
-//! ghost velocity.
+//! the fluid including the hydrostatic and acceleration term.
 //!
-//! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f,
-//! v_w = 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf ([`WallSums::no_slip_velocity`]; the fluid
-//! model takes the fluid velocity at the ghost's mirror point by a linear fit instead,
-//! `sph_physics::interpolate::LinearFit`, which puts each ghost layer at its own depth).
+//! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f.
+//! Adami's no-slip ghost velocity 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf is not used: the
+//! fluid model takes the fluid velocity at the ghost's mirror point by a linear fit
+//! (`sph_physics::interpolate::LinearFit`), which puts each ghost layer at its own depth.
 //! Under a Boussinesq body force g (1 − β (T_f − T0)) each fluid density in the
 //! hydrostatic sum carries its factor (1 − β (T_f − T0)) (`body_force_factor`).
 //!
@@ -87,11 +86,6 @@ impl<const D: usize> WallSums<D> {
         })
     }
 
-    /// No-slip ghost velocity 2 v_wall − ṽ_f; `None` without fluid neighbours.
-    pub fn no_slip_velocity(&self, wall_velocity: &Vector<D>) -> Option<Vector<D>> {
-        (self.weight > 0.0).then(|| wall_velocity * 2.0 - self.velocity / self.weight)
-    }
-
     /// Shepard mean of the fluid density, kg/m^D.
     pub fn density(&self) -> Option<Real> {
         (self.weight > 0.0).then(|| self.density / self.weight)
@@ -121,7 +115,7 @@ mod tests {
 
     /// A wall under a still column: the extrapolated pressure continues the hydrostatic line.
     #[test]
-    fn hydrostatic_extrapolation_and_no_slip_mirror() {
+    fn hydrostatic_extrapolation_and_impact_pressure() {
         let (rho, g) = (1000.0, Vector::<2>::new(0.0, -9.81));
         let wall = Vector::<2>::new(0.0, -0.01);
         let mut sums = WallSums::<2>::default();
@@ -136,8 +130,6 @@ mod tests {
         // The multiplicative form agrees to first order in ρ g d / p.
         let q = sums.pressure_multiplicative(&g, &Vector::<2>::zeros()).unwrap();
         assert!((q - p).abs() < 1e-3 * p, "{q} vs {p}");
-        let v = sums.no_slip_velocity(&Vector::<2>::new(0.0, 0.0)).unwrap();
-        assert!((v - Vector::<2>::new(-0.2, 0.0)).norm() < 1e-15);
         assert_eq!(sums.temperature(), Some(20.0));
         assert!(WallSums::<2>::default().pressure(&g, &Vector::<2>::zeros()).is_none());
         // Running into the wall below at 0.2 m/s along x only: no normal approach, no rise.

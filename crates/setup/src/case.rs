@@ -401,7 +401,7 @@ pub struct Time {
     pub output_interval: Option<Real>,
     /// Simulated time between frames of the MCAP output (particles and full state), s;
     /// frames are written at diagnostics records once this much time has passed.
-    /// Default: every record for moving scenes; a twentieth of the end time for static
+    /// Default: every record for moving scenes; a tenth of the end time for static
     /// (conduction-only) scenes, whose steps are so cheap that a frame per record would
     /// cost more than the run.
     pub frame_interval: Option<Real>,

@@ -490,7 +490,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         output_interval: case.time.output_interval.unwrap_or(case.time.end / 100.0),
         frame_interval: case.time.frame_interval.unwrap_or_else(|| {
             let every = case.time.output_interval.unwrap_or(case.time.end / 100.0);
-            if case.fluid.is_some() { every } else { every.max(case.time.end / 20.0) }
+            if case.fluid.is_some() { every } else { every.max(case.time.end / 10.0) }
         }),
         steady: case.time.steady_tolerance.map(|tol| (tol, case.time.steady_window.unwrap_or(case.time.end / 10.0))),
         probes,
