@@ -316,9 +316,7 @@ impl RunWriter {
         }
         // The same schedule whether or not the run was resumed.
         self.next_frame = 0.0;
-        while self.next_frame <= sim.time * (1.0 + 1e-12) {
-            self.next_frame += interval;
-        }
+        self.schedule_after(sim.time, interval);
         Ok(())
     }
 
@@ -332,12 +330,16 @@ impl RunWriter {
         self.write_diagnostics(sim, sim.diagnostics.last().expect("just recorded"))?;
         if sim.time >= self.next_frame * (1.0 - 1e-12) || sim.finished() {
             self.write_frame(sim)?;
-            let interval = self.frame_interval.unwrap_or(sim.scene.frame_interval);
-            while self.next_frame <= sim.time * (1.0 + 1e-12) {
-                self.next_frame += interval;
-            }
+            self.schedule_after(sim.time, self.frame_interval.unwrap_or(sim.scene.frame_interval));
         }
         Ok(())
+    }
+
+    /// Moves the next frame time past `time` in steps of `interval`, s.
+    fn schedule_after(&mut self, time: f64, interval: f64) {
+        while self.next_frame <= time * (1.0 + 1e-12) {
+            self.next_frame += interval;
+        }
     }
 
     /// Writes a diagnostics record with the probes' current readings to `/diagnostics`.
