@@ -298,7 +298,7 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
     let u: Vec<Real> = velocity.iter().map(|v| v.x).collect();
     let v: Vec<Real> = velocity.iter().map(|v| v.y).collect();
     let at = |field: &[Real], x: Real, y: Real| {
-        interpolate::sample(&p.position, field, &cells_all, &kernel, &Vector::<2>::new(x, y)).unwrap_or(Real::NAN)
+        interpolate::sample(field, &cells_all, &kernel, &Vector::<2>::new(x, y)).unwrap_or(Real::NAN)
     };
     let n = 400;
     let u_line: Vec<Real> = (0..=n).map(|k| at(&u, 0.5, k as Real / n as Real)).collect();

@@ -450,6 +450,13 @@ fn run_scene<const D: usize>(
         sim.time,
         steps_per_second
     )?;
+    let ranked = sim.stage_times.ranked();
+    let staged: f64 = ranked.iter().map(|r| r.1).sum();
+    if staged > 0.0 {
+        let top: Vec<String> =
+            ranked.iter().take(3).map(|(stage, s)| format!("{} {:.0} %", stage.name(), 100.0 * s / staged)).collect();
+        writeln!(out, "time by stage: {}", top.join(", "))?;
+    }
     if let Some(t) = sim.steady_time {
         writeln!(out, "steady at t = {t} s (time.steady_tolerance), before time.end = {} s", sim.scene.end_time)?;
     }
@@ -486,6 +493,7 @@ fn run_scene<const D: usize>(
             wall_seconds,
             particle_steps_per_second: steps_per_second,
             threads,
+            stage_seconds: ranked.iter().map(|(stage, s)| (stage.name().to_string(), *s)).collect(),
             status: sim.status.word().into(),
             message: (!sim.status.is_completed()).then(|| sim.status.describe()),
             failure: (!sim.status.is_completed()).then(|| sim.status.clone()),

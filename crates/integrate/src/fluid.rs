@@ -43,7 +43,7 @@
 use crate::checkpoint::{FluidState, MismatchError, copy_into, flatten, unflatten_into};
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
-use sph_neighbours::{CellList, NeighbourLists};
+use sph_neighbours::{CellList, ListBuilder, NeighbourLists};
 use sph_physics::Kernel;
 use sph_physics::conduction::{ConductionInputs, ConductionOperator};
 use sph_physics::density::{lattice_number_density, mass_density_in};
@@ -54,13 +54,17 @@ use sph_physics::momentum::{self, MomentumInputs, ParticleForces};
 use sph_physics::walls::WallSums;
 use sph_setup::{BuoyancyModel, DensityModel, EquationOfStateSpec, GhostThermal, GhostVelocity, Scene};
 
+use crate::profile::{Stage, StageTimes};
 use crate::{Limiter, Status};
+use std::time::Instant;
 
 /// The fluid neighbours of every ghost, by transposing the fluid lists' fluid→ghost
-/// pairs (the pair relation is symmetric). Built in fluid-index order, so each ghost's
-/// list is sorted and independent of the thread count.
-fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize) -> NeighbourLists {
-    let mut counts = vec![0usize; ghosts + 1];
+/// pairs (the pair relation is symmetric), into `out`. Built in fluid-index order, so
+/// each ghost's list is sorted and independent of the thread count.
+fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize, out: &mut NeighbourLists) {
+    let counts = &mut out.offsets;
+    counts.clear();
+    counts.resize(ghosts + 1, 0);
     for &j in &fluid_lists.indices {
         if j as usize >= first_ghost {
             counts[j as usize - first_ghost + 1] += 1;
@@ -69,18 +73,33 @@ fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize) 
     for g in 0..ghosts {
         counts[g + 1] += counts[g];
     }
-    let mut fill = counts.clone();
-    let mut indices = vec![0u32; counts[ghosts]];
-    for i in 0..first_ghost {
-        for &j in fluid_lists.of(i) {
+    out.indices.clear();
+    out.indices.resize(counts[ghosts], 0);
+    // Fill each ghost's list from its end, over the fluid in reverse: ascending order.
+    let mut fill = counts[1..].to_vec();
+    for i in (0..first_ghost).rev() {
+        for &j in fluid_lists.of(i).iter().rev() {
             if j as usize >= first_ghost {
                 let g = j as usize - first_ghost;
-                indices[fill[g]] = i as u32;
-                fill[g] += 1;
+                fill[g] -= 1;
+                out.indices[fill[g]] = i as u32;
             }
         }
     }
-    NeighbourLists { offsets: counts, indices }
+}
+
+/// Buffers the evaluation rebuilds every step, kept so that it allocates nothing
+/// after the first step.
+#[derive(Clone, Debug, Default)]
+struct Workspace<const D: usize> {
+    cells: CellList<D>,
+    builder: ListBuilder<D>,
+    /// Neighbours (fluid and ghosts) of every fluid particle.
+    fluid_lists: NeighbourLists,
+    /// (∂W/∂r)/r of every pair of `fluid_lists`.
+    geometry: PairGeometry,
+    /// Fluid neighbours of every ghost.
+    wall_lists: NeighbourLists,
 }
 
 /// Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
@@ -189,6 +208,7 @@ pub struct FluidModel<const D: usize> {
     boussinesq: Option<(Real, Real, Real)>,
     /// The temperature each fluid particle's EOS read at the last evaluation, °C.
     pub eos_temperature: Vec<Real>,
+    workspace: Workspace<D>,
 }
 
 impl<const D: usize> FluidModel<D> {
@@ -289,9 +309,10 @@ impl<const D: usize> FluidModel<D> {
             smooth_with_ghosts: expansion.coefficient > 0.0,
             boussinesq,
             eos_temperature: vec![0.0; mc],
+            workspace: Workspace::default(),
             collapse_fraction: spec.collapse_fraction,
         };
-        model.evaluate(scene, kernel);
+        model.evaluate(scene, kernel, &mut StageTimes::default());
         model
     }
 
@@ -348,7 +369,9 @@ impl<const D: usize> FluidModel<D> {
         heat_capacity_mass: &[Real],
         dt: Real,
         wall_heat: &mut Real,
+        times: &mut StageTimes,
     ) {
+        let started = Instant::now();
         self.dt = dt;
         let mc = scene.material_count;
         let space = scene.space;
@@ -362,7 +385,9 @@ impl<const D: usize> FluidModel<D> {
             }
         }
         let before = std::mem::take(&mut self.wall_force);
-        self.evaluate(scene, kernel);
+        times.lap(Stage::Integrate, started);
+        self.evaluate(scene, kernel, times);
+        let started = Instant::now();
         // Work over the step by the trapezoidal rule at the drift velocity: second order.
         self.wall_work +=
             dt * (0..mc).map(|i| 0.5 * (before[i] + self.wall_force[i]).dot(&scene.velocity[i])).sum::<Real>();
@@ -373,40 +398,47 @@ impl<const D: usize> FluidModel<D> {
         }
         self.update_alpha(kernel.smoothing_length, dt);
         *wall_heat += dt * self.wall_heat_rate;
+        times.lap(Stage::Integrate, started);
     }
 
     /// Densities, pressures, wall ghosts, forces and heat at the current positions.
-    fn evaluate(&mut self, scene: &mut Scene<D>, kernel: &Kernel<D>) {
+    fn evaluate(&mut self, scene: &mut Scene<D>, kernel: &Kernel<D>, times: &mut StageTimes) {
+        let started = Instant::now();
         let mc = scene.material_count;
         let space = scene.space;
         let radius = kernel.support_radius();
         let positions = &scene.particles.position;
         let n_all = positions.len();
-        let cells = CellList::build_in(positions, radius, space);
-        let fluid_lists = cells.lists(positions, 0..mc, radius);
-        let mut geometry = PairGeometry::new(positions, &fluid_lists, kernel, &space);
-        let wall_lists = ghost_lists(&fluid_lists, mc, n_all - mc);
+        // Taken out of `self` for the evaluation, so the loops below can borrow both.
+        let mut workspace = std::mem::take(&mut self.workspace);
+        let Workspace { cells, builder, fluid_lists, geometry, wall_lists } = &mut workspace;
+        cells.rebuild_in(positions, radius, space);
+        builder.build_with_radial(cells, positions, 0..mc, radius, fluid_lists, &mut geometry.gradient_over_r, |r| {
+            kernel.derivative_over_r(r)
+        });
+        ghost_lists(fluid_lists, mc, n_all - mc, wall_lists);
         self.pairs = fluid_lists.pair_count() - mc;
+        let started = times.lap(Stage::Neighbours, started);
+        let pairs = geometry.view(positions, fluid_lists, &space);
 
         // 3. Number density, density and pressure of the fluid.
         let fluid_n: Vec<Real> = (0..mc)
             .into_par_iter()
             .with_min_len(64)
             .map(|i| {
-                let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
-                let near = fluid_lists.indices[range.clone()].iter().zip(&geometry.displacement[range.clone()]);
-                let weight = |j: u32| if (j as usize) < mc { 1.0 } else { self.ghost_weight[j as usize - mc] };
+                let weight = |j: usize| if j < mc { 1.0 } else { self.ghost_weight[j - mc] };
                 match self.density_model {
-                    DensityModel::Summation => near.map(|(&j, r_ij)| weight(j) * kernel.value(r_ij.norm())).sum(),
+                    DensityModel::Summation => {
+                        pairs.of(i).map(|(j, r_ij, _)| weight(j) * kernel.value(r_ij.norm())).sum()
+                    }
                     // dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij at the new positions and the half-step
                     // velocity; walls enter with their own (wall) velocity.
                     DensityModel::Continuity => {
-                        let rate: Real = near
-                            .zip(&geometry.gradient_over_r[range])
-                            .map(|((&j, r_ij), &g)| {
-                                let j = j as usize;
+                        let rate: Real = pairs
+                            .of(i)
+                            .map(|(j, r_ij, g)| {
                                 let v_j = if j < mc { scene.velocity[j] } else { self.wall_velocity(scene, j - mc) };
-                                weight(j as u32) * (scene.velocity[i] - v_j).dot(r_ij) * g
+                                weight(j) * (scene.velocity[i] - v_j).dot(&r_ij) * g
                             })
                             .sum();
                         self.number_density[i] + self.dt * rate
@@ -428,12 +460,11 @@ impl<const D: usize> FluidModel<D> {
                 .with_min_len(64)
                 .map(|i| {
                     let (mut weight, mut sum) = (0.0, 0.0);
-                    let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
-                    for (&j, r_ij) in fluid_lists.indices[range.clone()].iter().zip(&geometry.displacement[range]) {
-                        if (j as usize) < mc || self.smooth_with_ghosts {
+                    for (j, r_ij, _) in pairs.of(i) {
+                        if j < mc || self.smooth_with_ghosts {
                             let w = kernel.value(r_ij.norm());
                             weight += w;
-                            sum += w * p.temperature[j as usize];
+                            sum += w * p.temperature[j];
                         }
                     }
                     sum / weight
@@ -466,12 +497,10 @@ impl<const D: usize> FluidModel<D> {
                 .into_par_iter()
                 .with_min_len(256)
                 .map(|i| {
-                    let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
-                    let change: Real = fluid_lists.indices[range.clone()]
-                        .iter()
-                        .zip(&geometry.displacement[range])
-                        .filter(|(j, _)| **j as usize >= mc)
-                        .map(|(&j, r)| (used[j as usize - mc] - previous[j as usize - mc]) * kernel.value(r.norm()))
+                    let change: Real = pairs
+                        .of(i)
+                        .filter(|(j, _, _)| *j >= mc)
+                        .map(|(j, r, _)| (used[j - mc] - previous[j - mc]) * kernel.value(r.norm()))
                         .sum();
                     if change == 0.0 {
                         return 0.0;
@@ -502,19 +531,15 @@ impl<const D: usize> FluidModel<D> {
                 .into_par_iter()
                 .with_min_len(64)
                 .map(|i| {
-                    let range = fluid_lists.offsets[i]..fluid_lists.offsets[i + 1];
-                    let rate: Real = fluid_lists.indices[range.clone()]
-                        .iter()
-                        .zip(&geometry.displacement[range.clone()])
-                        .zip(&geometry.gradient_over_r[range])
-                        .map(|((&j, r_ij), &g)| {
-                            let j = j as usize;
+                    let rate: Real = pairs
+                        .of(i)
+                        .map(|(j, r_ij, g)| {
                             let (v_j, w) = if j < mc {
                                 (velocity[j], 1.0)
                             } else {
                                 (self.wall_velocity(scene, j - mc), weights[j - mc])
                             };
-                            w * (velocity[i] - v_j).dot(r_ij) * g
+                            w * (velocity[i] - v_j).dot(&r_ij) * g
                         })
                         .sum();
                     -rate / number_density[i]
@@ -522,9 +547,10 @@ impl<const D: usize> FluidModel<D> {
                 .collect();
         }
 
+        let started = times.lap(Stage::Density, started);
         // 4. Wall ghosts from their fluid neighbours.
         let ghost_states: Vec<(Real, Real, Vector<D>, Real)> =
-            (0..n_all - mc).into_par_iter().map(|g| self.ghost_state(scene, kernel, &cells, &wall_lists, g)).collect();
+            (0..n_all - mc).into_par_iter().map(|g| self.ghost_state(scene, kernel, cells, wall_lists, g)).collect();
         let p = &mut scene.particles;
         for (g, (pressure, density, velocity, temperature)) in ghost_states.into_iter().enumerate() {
             let w = mc + g;
@@ -548,6 +574,7 @@ impl<const D: usize> FluidModel<D> {
             },
         );
 
+        let started = times.lap(Stage::Walls, started);
         // 5. Forces and heat.
         let inputs = MomentumInputs {
             positions: &p.position,
@@ -564,7 +591,7 @@ impl<const D: usize> FluidModel<D> {
             sound_speed: &self.sound_speed,
             density: &self.density,
         };
-        momentum::forces(&inputs, &fluid_lists, &geometry, kernel, &mut self.forces);
+        momentum::forces(&inputs, &geometry.view(&p.position, fluid_lists, &space), kernel, &mut self.forces);
         self.nearest = (Real::INFINITY, 0, 0);
         self.wall_force = self.forces.iter().map(|f| f.wall_force).collect();
         for (i, f) in self.forces.iter().enumerate() {
@@ -574,12 +601,13 @@ impl<const D: usize> FluidModel<D> {
                 self.nearest = (f.nearest, i, f.nearest_index);
             }
         }
+        let started = times.lap(Stage::Forces, started);
         self.wall_heat_rate = 0.0;
         if self.conducts {
             let mass_density = match scene.conduction_form {
                 sph_core::ConductionForm::Nform => self.density.clone(),
                 sph_core::ConductionForm::Standard => {
-                    let mut rho = mass_density_in(&p.position, &p.mass, &fluid_lists, kernel, &space);
+                    let mut rho = mass_density_in(&p.position, &p.mass, fluid_lists, kernel, &space);
                     rho.extend_from_slice(&self.density[mc..]);
                     rho
                 }
@@ -595,7 +623,7 @@ impl<const D: usize> FluidModel<D> {
                 regularisation: scene.regularisation,
                 space,
             };
-            let mut operator = ConductionOperator::assemble(&conduction, &fluid_lists, kernel);
+            let mut operator = ConductionOperator::assemble(&conduction, fluid_lists, kernel);
             for (c, &j) in operator.coefficient.iter_mut().zip(&operator.neighbours) {
                 if j as usize >= mc {
                     *c *= self.weight_in_use[j as usize - mc];
@@ -609,6 +637,8 @@ impl<const D: usize> FluidModel<D> {
             self.wall_heat_rate = from_walls.iter().sum();
             self.face_heat_rate = crate::face_heat_rates(&operator, &p.temperature, mc, &scene.ghost_heat_face);
         }
+        times.lap(Stage::Conduction, started);
+        self.workspace = workspace;
     }
 
     /// The body force on a particle at temperature T, as a multiple of gravity:
@@ -675,7 +705,7 @@ impl<const D: usize> FluidModel<D> {
         let needs_fit = matches!(scene.ghost_thermal[g], GhostThermal::Fixed { .. } | GhostThermal::Mirrored)
             || matches!(scene.ghost_velocity[g], GhostVelocity::NoSlip { .. });
         if needs_fit {
-            cells.for_each_near(&p.position, &scene.ghost_mirror[g], kernel.support_radius(), |f, r, dist| {
+            cells.for_each_near(&scene.ghost_mirror[g], kernel.support_radius(), |f, r, dist| {
                 if f < mc {
                     let v = &scene.velocity[f];
                     fit.add_all(kernel.value(dist), &(-r), [p.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);

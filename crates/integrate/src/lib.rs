@@ -18,9 +18,11 @@
 pub mod checkpoint;
 pub mod diagnostics;
 pub mod fluid;
+pub mod profile;
 
 pub use checkpoint::{Checkpoint, FluidState, MismatchError};
 pub use diagnostics::Diagnostics;
+pub use profile::{Stage, StageTimes};
 
 use serde::{Deserialize, Serialize};
 use sph_core::{ParticleKind, Real, Vector};
@@ -219,7 +221,7 @@ struct StaticConduction<const D: usize> {
 }
 
 enum Model<const D: usize> {
-    Static(StaticConduction<D>),
+    Static(Box<StaticConduction<D>>),
     Fluid(Box<fluid::FluidModel<D>>),
 }
 
@@ -247,6 +249,8 @@ pub struct Simulation<const D: usize> {
     next_output: Real,
     /// When the run was found steady (`time.steady_tolerance`), s.
     pub steady_time: Option<Real>,
+    /// Wall time spent in each stage of the steps taken so far (not in checkpoints).
+    pub stage_times: StageTimes,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -257,7 +261,7 @@ impl<const D: usize> Simulation<D> {
         let model = if scene.moving() {
             Model::Fluid(Box::new(fluid::FluidModel::new(&mut scene, &kernel)))
         } else {
-            Model::Static(Self::assemble_static(&scene, &kernel))
+            Model::Static(Box::new(Self::assemble_static(&scene, &kernel)))
         };
         let p = &scene.particles;
         let heat_capacity_mass: Vec<Real> = (0..rows).map(|i| p.mass[i] * p.heat_capacity[i]).collect();
@@ -285,6 +289,7 @@ impl<const D: usize> Simulation<D> {
             diagnostics: Vec::new(),
             next_output: 0.0,
             steady_time: None,
+            stage_times: StageTimes::default(),
             scene,
         };
         // Material constants only: the diffusion limit never changes during a run.
@@ -445,16 +450,18 @@ impl<const D: usize> Simulation<D> {
         };
         let next_step = self.step_count + 1;
         *self.limiter_steps.entry(limiter.name()).or_insert(0) += 1;
+        let times = &mut self.stage_times;
         let status = match &mut self.model {
             Model::Static(st) => {
-                Self::static_step(&mut self.scene, st, &self.heat_capacity_mass, dt, &mut self.wall_heat);
+                Self::static_step(&mut self.scene, st, &self.heat_capacity_mass, dt, &mut self.wall_heat, times);
                 None
             }
             Model::Fluid(f) => {
-                f.step(&mut self.scene, &self.kernel, &self.heat_capacity_mass, dt, &mut self.wall_heat);
+                f.step(&mut self.scene, &self.kernel, &self.heat_capacity_mass, dt, &mut self.wall_heat, times);
                 f.check(&self.scene, self.time + dt, next_step, limiter)
             }
         };
+        let started = std::time::Instant::now();
         self.time += dt;
         self.step_count = next_step;
         let p = &self.scene.particles;
@@ -475,6 +482,7 @@ impl<const D: usize> Simulation<D> {
             self.update_limits();
         }
         self.record_diagnostics();
+        self.stage_times.lap(Stage::Bookkeeping, started);
     }
 
     /// Static conduction: rates, temperature update, wall ghosts.
@@ -484,10 +492,13 @@ impl<const D: usize> Simulation<D> {
         heat_capacity_mass: &[Real],
         dt: Real,
         wall_heat: &mut Real,
+        times: &mut StageTimes,
     ) {
+        let started = std::time::Instant::now();
         let first_ghost = scene.material_count;
         // Heat rates, and the part of each that crosses a wall (for the energy balance).
         st.operator.heat_rates(&scene.particles.temperature, first_ghost, &mut st.heat_rate, &mut st.wall_rate);
+        let started = times.lap(Stage::Conduction, started);
         let p = &mut scene.particles;
         for i in 0..first_ghost {
             p.temperature[i] += dt * st.heat_rate[i] / heat_capacity_mass[i];
@@ -506,6 +517,7 @@ impl<const D: usize> Simulation<D> {
                 (GhostThermal::Adiabatic | GhostThermal::Mirrored, _) => image_temperature,
             };
         }
+        times.lap(Stage::Integrate, started);
     }
 
     /// Steps to the end time (or until the run fails), calling `progress` every
@@ -524,10 +536,10 @@ impl<const D: usize> Simulation<D> {
     pub fn sample_temperature(&self, point: &Vector<D>) -> Option<Real> {
         let p = &self.scene.particles;
         match &self.model {
-            Model::Static(st) => interpolate::sample(&p.position, &p.temperature, &st.cells, &self.kernel, point),
+            Model::Static(st) => interpolate::sample(&p.temperature, &st.cells, &self.kernel, point),
             Model::Fluid(_) => {
                 let cells = CellList::build_in(&p.position, self.kernel.support_radius(), self.scene.space);
-                interpolate::sample(&p.position, &p.temperature, &cells, &self.kernel, point)
+                interpolate::sample(&p.temperature, &cells, &self.kernel, point)
             }
         }
     }

@@ -43,6 +43,9 @@ pub struct RunSummary {
     /// Material particles × steps / wall_seconds.
     pub particle_steps_per_second: f64,
     pub threads: usize,
+    /// Wall time of the time loop by stage of the step (`sph_integrate::Stage`), most
+    /// expensive first, s; output writing is not in any stage.
+    pub stage_seconds: Vec<(String, f64)>,
     /// `"completed"`, `"interrupted"` (Ctrl-C), or what stopped the run: `non_finite`,
     /// `left_domain`, `collapsed`.
     pub status: String,

@@ -23,6 +23,25 @@ pub struct CellList<const D: usize> {
     cell_start: Vec<usize>,
     /// Particle indices ordered by cell, then by index.
     sorted: Vec<u32>,
+    /// Positions in `sorted` order: a query reads each cell's candidates contiguously.
+    sorted_positions: Vec<Vector<D>>,
+    /// The cell of each particle (kept to reuse its allocation).
+    cell_of: Vec<usize>,
+}
+
+impl<const D: usize> Default for CellList<D> {
+    fn default() -> Self {
+        CellList {
+            origin: Vector::<D>::zeros(),
+            cell_size: Vector::<D>::repeat(1.0),
+            dims: [1; D],
+            space: Space::open(),
+            cell_start: vec![0, 0],
+            sorted: Vec::new(),
+            sorted_positions: Vec::new(),
+            cell_of: Vec::new(),
+        }
+    }
 }
 
 impl<const D: usize> CellList<D> {
@@ -39,6 +58,14 @@ impl<const D: usize> CellList<D> {
     /// cells per particle: bigger cells still find every neighbour, they only
     /// cost more distance checks.
     pub fn build_in(positions: &[Vector<D>], search_radius: Real, space: Space<D>) -> Self {
+        let mut list = CellList::default();
+        list.rebuild_in(positions, search_radius, space);
+        list
+    }
+
+    /// [`CellList::build_in`] into this list's buffers: after the first step of a run
+    /// rebinning allocates nothing.
+    pub fn rebuild_in(&mut self, positions: &[Vector<D>], search_radius: Real, space: Space<D>) {
         assert!(search_radius > 0.0 && search_radius.is_finite(), "search radius must be positive");
         assert!(positions.len() < u32::MAX as usize, "too many particles for u32 indices");
         let mut lo = Vector::<D>::repeat(Real::INFINITY);
@@ -79,27 +106,35 @@ impl<const D: usize> CellList<D> {
             (dims, cell_size) = layout(scale);
         }
         let cell_count: usize = dims.iter().product();
-        let mut list =
-            CellList { origin: lo, cell_size, dims, space, cell_start: vec![0; cell_count + 1], sorted: Vec::new() };
-        let cell_of: Vec<usize> = positions.iter().map(|p| list.flat(&list.coords(p))).collect();
+        (self.origin, self.cell_size, self.dims, self.space) = (lo, cell_size, dims, space);
+        let mut cell_of = std::mem::take(&mut self.cell_of);
+        cell_of.clear();
+        positions.par_iter().with_min_len(4096).map(|p| self.flat(&self.coords(p))).collect_into_vec(&mut cell_of);
+        self.cell_start.clear();
+        self.cell_start.resize(cell_count + 1, 0);
         for &c in &cell_of {
-            list.cell_start[c + 1] += 1;
+            self.cell_start[c + 1] += 1;
         }
         for c in 0..cell_count {
-            list.cell_start[c + 1] += list.cell_start[c];
+            self.cell_start[c + 1] += self.cell_start[c];
         }
-        let mut fill = list.cell_start.clone();
-        list.sorted = vec![0; positions.len()];
-        for (i, &c) in cell_of.iter().enumerate() {
-            list.sorted[fill[c]] = i as u32;
-            fill[c] += 1;
+        // Counting sort, stable in particle index: fill each cell from its end backwards
+        // over the particles in reverse.
+        self.sorted.resize(positions.len(), 0);
+        self.sorted_positions.resize(positions.len(), Vector::<D>::zeros());
+        let mut fill: Vec<usize> = self.cell_start[1..].to_vec();
+        for (i, &c) in cell_of.iter().enumerate().rev() {
+            fill[c] -= 1;
+            self.sorted[fill[c]] = i as u32;
+            self.sorted_positions[fill[c]] = positions[i];
         }
-        list
+        self.cell_of = cell_of;
     }
 
     fn coords(&self, p: &Vector<D>) -> [usize; D] {
         std::array::from_fn(|a| {
-            let c = ((p[a] - self.origin[a]) / self.cell_size[a]).floor();
+            // Truncation is the floor for the non-negative values kept (and NaN maps to 0).
+            let c = (p[a] - self.origin[a]) / self.cell_size[a];
             (c.max(0.0) as usize).min(self.dims[a] - 1)
         })
     }
@@ -123,24 +158,32 @@ impl<const D: usize> CellList<D> {
 
     /// Calls `f(j, r_ij, |r_ij|)` for every particle `j` (including `i` itself when
     /// `point` is particle i's position) with `|r_ij| < radius`, where r_ij = point − x_j
-    /// (minimum image on periodic axes). `radius` must not exceed the search radius
-    /// the list was built with.
-    pub fn for_each_near(
-        &self,
-        positions: &[Vector<D>],
-        point: &Vector<D>,
-        radius: Real,
-        mut f: impl FnMut(usize, Vector<D>, Real),
-    ) {
+    /// (minimum image on periodic axes) and x_j the position the list was built with.
+    /// `radius` must not exceed the search radius the list was built with.
+    #[inline]
+    pub fn for_each_near(&self, point: &Vector<D>, radius: Real, mut f: impl FnMut(usize, Vector<D>, Real)) {
         debug_assert!(radius <= self.cell_size() * (1.0 + 1e-12));
         let center = self.coords(point);
         let radius2 = radius * radius;
-        // Iterate the 3^D stencil in lexicographic order (fixed, thread-independent).
-        let stencil = 3usize.pow(D as u32);
-        'cells: for s in 0..stencil {
+        // The 3^D stencil in lexicographic order, x fastest (fixed, thread-independent).
+        // Without a period along x the three cells of a stencil row are adjacent in
+        // `sorted`, so a row is one contiguous run of candidates.
+        let rows = 3usize.pow(D as u32 - 1);
+        let (nx, periodic_x) = (self.dims[0] as isize, self.space.periodic[0]);
+        let mut visit = |first: usize, last: usize| {
+            let range = self.cell_start[first]..self.cell_start[last + 1];
+            for (&j, x_j) in self.sorted[range.clone()].iter().zip(&self.sorted_positions[range]) {
+                let r = self.space.delta(point, x_j);
+                let d2 = r.norm_squared();
+                if d2 < radius2 {
+                    f(j as usize, r, d2.sqrt());
+                }
+            }
+        };
+        'rows: for s in 0..rows {
             let mut rest = s;
             let mut c = [0usize; D];
-            for a in 0..D {
+            for a in 1..D {
                 let offset = (rest % 3) as isize - 1;
                 rest /= 3;
                 let mut v = center[a] as isize + offset;
@@ -148,18 +191,22 @@ impl<const D: usize> CellList<D> {
                 if self.space.periodic[a] {
                     v = v.rem_euclid(n);
                 } else if v < 0 || v >= n {
-                    continue 'cells;
+                    continue 'rows;
                 }
                 c[a] = v as usize;
             }
-            let cell = self.flat(&c);
-            for &j in &self.sorted[self.cell_start[cell]..self.cell_start[cell + 1]] {
-                let j = j as usize;
-                let r = self.space.delta(point, &positions[j]);
-                let d2 = r.norm_squared();
-                if d2 < radius2 {
-                    f(j, r, d2.sqrt());
+            let x = center[0] as isize;
+            if periodic_x {
+                for offset in -1..=1 {
+                    c[0] = (x + offset).rem_euclid(nx) as usize;
+                    let cell = self.flat(&c);
+                    visit(cell, cell);
                 }
+            } else {
+                c[0] = (x - 1).max(0) as usize;
+                let first = self.flat(&c);
+                c[0] = (x + 1).min(nx - 1) as usize;
+                visit(first, self.flat(&c));
             }
         }
     }
@@ -202,37 +249,139 @@ pub fn neighbour_lists_in<const D: usize>(
 impl<const D: usize> CellList<D> {
     /// Neighbour lists (self included) of the particles in `queries`, each in the
     /// list's fixed visiting order (stencil cell by cell, by index within a cell),
-    /// which does not depend on the thread count. Built in parallel chunks, each
-    /// writing one contiguous block, so no per-particle allocation is needed.
+    /// which does not depend on the thread count.
     pub fn lists(&self, positions: &[Vector<D>], queries: std::ops::Range<usize>, radius: Real) -> NeighbourLists {
-        const CHUNK: usize = 256;
-        let starts: Vec<usize> = queries.clone().step_by(CHUNK).collect();
-        let blocks: Vec<(Vec<u32>, Vec<usize>)> = starts
-            .into_par_iter()
-            .map(|start| {
-                let end = (start + CHUNK).min(queries.end);
-                let mut indices = Vec::with_capacity((end - start) * 64);
-                let mut counts = Vec::with_capacity(end - start);
-                for i in start..end {
-                    let before = indices.len();
-                    self.for_each_near(positions, &positions[i], radius, |j, _, _| indices.push(j as u32));
-                    counts.push(indices.len() - before);
-                }
-                (indices, counts)
-            })
-            .collect();
-        let total = blocks.iter().map(|b| b.0.len()).sum();
-        let mut offsets = Vec::with_capacity(queries.len() + 1);
-        offsets.push(0);
-        let mut indices = Vec::with_capacity(total);
-        for (block, counts) in blocks {
-            indices.extend_from_slice(&block);
-            for c in counts {
-                offsets.push(offsets.last().unwrap() + c);
+        let mut lists = NeighbourLists::default();
+        ListBuilder::default().build(self, positions, queries, radius, &mut lists);
+        lists
+    }
+}
+
+/// One parallel chunk of queries: its neighbours, their pair geometry, and the count of each query.
+#[derive(Clone, Debug, Default)]
+struct Block<const D: usize> {
+    indices: Vec<u32>,
+    radial: Vec<Real>,
+    counts: Vec<usize>,
+}
+
+/// Builds [`NeighbourLists`] (and, on request, a function of each pair's distance) in parallel chunks of queries, keeping every buffer
+/// between calls: a time loop that rebuilds its lists each step allocates nothing
+/// after the first.
+#[derive(Clone, Debug, Default)]
+pub struct ListBuilder<const D: usize> {
+    blocks: Vec<Block<D>>,
+}
+
+impl<const D: usize> ListBuilder<D> {
+    /// Queries per parallel chunk.
+    const CHUNK: usize = 256;
+
+    /// Fills `lists` with the neighbours within `radius` of each particle in `queries`
+    /// (indices into `positions`, the positions `cells` was built with). The result
+    /// does not depend on the thread count.
+    pub fn build(
+        &mut self,
+        cells: &CellList<D>,
+        positions: &[Vector<D>],
+        queries: std::ops::Range<usize>,
+        radius: Real,
+        lists: &mut NeighbourLists,
+    ) {
+        self.search::<false>(cells, positions, queries, radius, &|_| 0.0);
+        self.gather(lists, None);
+    }
+
+    /// [`ListBuilder::build`], also filling `radial` with `radial_of(|r_ij|)` of each
+    /// pair (a kernel derivative, say), aligned with `lists.indices`: the search has the
+    /// distance at hand.
+    #[allow(clippy::too_many_arguments)]
+    pub fn build_with_radial(
+        &mut self,
+        cells: &CellList<D>,
+        positions: &[Vector<D>],
+        queries: std::ops::Range<usize>,
+        radius: Real,
+        lists: &mut NeighbourLists,
+        radial: &mut Vec<Real>,
+        radial_of: impl Fn(Real) -> Real + Sync,
+    ) {
+        self.search::<true>(cells, positions, queries, radius, &radial_of);
+        self.gather(lists, Some(radial));
+    }
+
+    fn search<const GEOMETRY: bool>(
+        &mut self,
+        cells: &CellList<D>,
+        positions: &[Vector<D>],
+        queries: std::ops::Range<usize>,
+        radius: Real,
+        radial_of: &(impl Fn(Real) -> Real + Sync),
+    ) {
+        let chunks = queries.len().div_ceil(Self::CHUNK);
+        self.blocks.resize_with(chunks, Block::default);
+        self.blocks.par_iter_mut().enumerate().for_each(|(k, block)| {
+            let start = queries.start + k * Self::CHUNK;
+            let end = (start + Self::CHUNK).min(queries.end);
+            block.indices.clear();
+            block.radial.clear();
+            block.counts.clear();
+            for point in &positions[start..end] {
+                let before = block.indices.len();
+                cells.for_each_near(point, radius, |j, _, distance| {
+                    block.indices.push(j as u32);
+                    if GEOMETRY {
+                        block.radial.push(radial_of(distance));
+                    }
+                });
+                block.counts.push(block.indices.len() - before);
+            }
+        });
+    }
+
+    /// Concatenates the blocks into `lists` (and `radial`), copying in parallel.
+    fn gather(&self, lists: &mut NeighbourLists, radial: Option<&mut Vec<Real>>) {
+        lists.offsets.clear();
+        lists.offsets.push(0);
+        let mut starts = Vec::with_capacity(self.blocks.len());
+        for block in &self.blocks {
+            starts.push(*lists.offsets.last().expect("offsets start with 0"));
+            let mut last = *lists.offsets.last().expect("offsets start with 0");
+            for &c in &block.counts {
+                last += c;
+                lists.offsets.push(last);
             }
         }
-        NeighbourLists { offsets, indices }
+        let total = *lists.offsets.last().expect("offsets start with 0");
+        scatter(&self.blocks, &starts, total, &mut lists.indices, |b| &b.indices);
+        if let Some(radial) = radial {
+            scatter(&self.blocks, &starts, total, radial, |b| &b.radial);
+        }
     }
+}
+
+/// Copies each block's part (`part(block)`) to `out[starts[k]..]`, blocks in parallel.
+fn scatter<const D: usize, T: Copy + Send + Sync>(
+    blocks: &[Block<D>],
+    starts: &[usize],
+    total: usize,
+    out: &mut Vec<T>,
+    part: impl Fn(&Block<D>) -> &Vec<T> + Sync,
+) {
+    match blocks.iter().find_map(|b| part(b).first()) {
+        Some(&fill) => out.resize(total, fill),
+        None => out.clear(),
+    }
+    let mut pieces = Vec::with_capacity(blocks.len());
+    let mut rest = out.as_mut_slice();
+    for (k, block) in blocks.iter().enumerate() {
+        let len = starts.get(k + 1).copied().unwrap_or(total) - starts[k];
+        debug_assert_eq!(len, part(block).len());
+        let (piece, tail) = rest.split_at_mut(len);
+        pieces.push((piece, block));
+        rest = tail;
+    }
+    pieces.into_par_iter().for_each(|(piece, block)| piece.copy_from_slice(part(block)));
 }
 
 #[cfg(test)]

@@ -28,9 +28,9 @@ fn basis<const D: usize>(d: &Vector<D>, h: Real) -> Vec<Real> {
 }
 
 /// The value of `field` at `point` by kernel-weighted quadratic MLS over the
-/// particles of `cells` within the kernel support. `None` if no particle is near.
+/// particles of `cells` (at the positions it was built with) within the kernel support.
+/// `None` if no particle is near.
 pub fn sample<const D: usize>(
-    positions: &[Vector<D>],
     field: &[Real],
     cells: &CellList<D>,
     kernel: &Kernel<D>,
@@ -41,7 +41,7 @@ pub fn sample<const D: usize>(
     let mut moment = DMatrix::<Real>::zeros(m, m);
     let mut rhs = DVector::<Real>::zeros(m);
     let (mut weight_sum, mut shepard) = (0.0, 0.0);
-    cells.for_each_near(positions, point, kernel.support_radius(), |j, r, dist| {
+    cells.for_each_near(point, kernel.support_radius(), |j, r, dist| {
         let w = kernel.value(dist);
         let p = basis(&(-r), h);
         for a in 0..m {
@@ -193,9 +193,9 @@ mod tests {
         let kernel = Kernel::<3>::new(KernelChoice::WendlandC2, 1.5 * dx);
         let cells = CellList::build(&positions, kernel.support_radius());
         for point in [Vector::<3>::new(0.27, 0.31, 0.22), Vector::<3>::new(0.301, 0.2, 0.4)] {
-            let v = sample(&positions, &field, &cells, &kernel, &point).unwrap();
+            let v = sample(&field, &cells, &kernel, &point).unwrap();
             assert!((v - f(&point)).abs() < 1e-10, "{v} vs {}", f(&point));
         }
-        assert!(sample(&positions, &field, &cells, &kernel, &Vector::<3>::repeat(5.0)).is_none());
+        assert!(sample(&field, &cells, &kernel, &Vector::<3>::repeat(5.0)).is_none());
     }
 }

@@ -4,7 +4,7 @@
 //! - [`density`]: number density n_i = Σ_j W_ij (ρ_i = m_i n_i) and mass density;
 //! - [`conduction`]: the paper's NForm (eq. 6) and standard form (eq. 7) with the
 //!   harmonic-mean conductivity of eq. 5;
-//! - [`geometry`]: per-pair displacement and kernel gradient, computed once per step;
+//! - [`geometry`]: per-pair kernel gradient, computed once per step by the neighbour search;
 //! - [`eos`]: equations of state (paper eqs. 8-9), their sound speeds and inverses;
 //! - [`momentum`]: number-density momentum with Morris viscosity;
 //! - [`walls`]: Adami wall pressure and no-slip velocity;

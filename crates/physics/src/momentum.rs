@@ -23,10 +23,12 @@
 
 use rayon::prelude::*;
 use sph_core::{Real, Vector};
-use sph_neighbours::{NeighbourLists, Space};
+use sph_neighbours::Space;
 
 use crate::conduction::pair_conductivity;
+#[cfg(test)]
 use crate::geometry::PairGeometry;
+use crate::geometry::Pairs;
 use crate::kernel::Kernel;
 
 /// Per-particle state the momentum equation reads.
@@ -100,11 +102,10 @@ pub fn pressure_pair_force<const D: usize>(
 }
 
 /// Forces on particles `0..out.len()` (gather, parallel, deterministic), with the
-/// pair geometry of `lists` computed once by [`PairGeometry::new`].
+/// neighbour lists and their pair geometry (`crate::geometry::PairGeometry`) in `pairs`.
 pub fn forces<const D: usize>(
     inputs: &MomentumInputs<'_, D>,
-    lists: &NeighbourLists,
-    geometry: &PairGeometry<D>,
+    pairs: &Pairs<'_, D>,
     kernel: &Kernel<D>,
     out: &mut [ParticleForces<D>],
 ) {
@@ -120,13 +121,8 @@ pub fn forces<const D: usize>(
         let mut heating = 0.0;
         let mut wall_force = Vector::<D>::zeros();
         let (mut nearest2, mut nearest_index) = (Real::INFINITY, i);
-        let range = lists.offsets[i]..lists.offsets[i + 1];
-        for ((&j, r_ij), &g) in lists.indices[range.clone()]
-            .iter()
-            .zip(&geometry.displacement[range.clone()])
-            .zip(&geometry.gradient_over_r[range])
-        {
-            let j = j as usize;
+        for (j, r_ij, g) in pairs.of(i) {
+            let r_ij = &r_ij;
             if j == i {
                 continue;
             }
@@ -230,7 +226,7 @@ mod tests {
         };
         let mut out = vec![ParticleForces::default(); n];
         let geometry = PairGeometry::new(&positions, &lists, &kernel, &space);
-        forces(&inputs, &lists, &geometry, &kernel, &mut out);
+        forces(&inputs, &geometry.view(&positions, &lists, &space), &kernel, &mut out);
         let total: Vector<2> = (0..n).map(|i| out[i].acceleration * mass[i]).sum();
         let scale: Real = (0..n).map(|i| (out[i].acceleration * mass[i]).norm()).sum();
         assert!(total.norm() < 1e-13 * scale, "net force {total:?} of {scale}");
