@@ -100,6 +100,8 @@ struct Workspace<const D: usize> {
     geometry: PairGeometry,
     /// Fluid neighbours of every ghost.
     wall_lists: NeighbourLists,
+    /// p/n² of every particle, Pa m^(2D).
+    pressure_term: Vec<Real>,
 }
 
 /// Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
@@ -411,7 +413,7 @@ impl<const D: usize> FluidModel<D> {
         let n_all = positions.len();
         // Taken out of `self` for the evaluation, so the loops below can borrow both.
         let mut workspace = std::mem::take(&mut self.workspace);
-        let Workspace { cells, builder, fluid_lists, geometry, wall_lists } = &mut workspace;
+        let Workspace { cells, builder, fluid_lists, geometry, wall_lists, pressure_term } = &mut workspace;
         cells.rebuild_in(positions, radius, space);
         builder.build_with_radial(cells, positions, 0..mc, radius, fluid_lists, &mut geometry.gradient_over_r, |r| {
             kernel.derivative_over_r(r)
@@ -576,12 +578,14 @@ impl<const D: usize> FluidModel<D> {
 
         let started = times.lap(Stage::Walls, started);
         // 5. Forces and heat.
+        momentum::pressure_terms(&self.pressure, &self.number_density, pressure_term);
         let inputs = MomentumInputs {
             positions: &p.position,
             velocity: &self.viscous_velocity,
             mass: &p.mass,
             number_density: &self.number_density,
             pressure: &self.pressure,
+            pressure_term,
             viscosity: &self.viscosity,
             viscous: &self.viscous,
             space,

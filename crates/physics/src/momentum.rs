@@ -41,6 +41,9 @@ pub struct MomentumInputs<'a, const D: usize> {
     pub number_density: &'a [Real],
     /// Pa.
     pub pressure: &'a [Real],
+    /// p/n² of every particle, Pa m^(2D) (the pressure term's per-particle factor,
+    /// computed once per particle instead of once per pair): [`pressure_terms`].
+    pub pressure_term: &'a [Real],
     /// Dynamic viscosity μ, Pa s.
     pub viscosity: &'a [Real],
     /// Whether particle j's velocity enters the viscous term (false: free-slip ghost).
@@ -101,6 +104,15 @@ pub fn pressure_pair_force<const D: usize>(
     r_ij * -((term_i + term_j) * gradient_over_r)
 }
 
+/// p/n² of every particle into `out` (resized), in parallel.
+pub fn pressure_terms(pressure: &[Real], number_density: &[Real], out: &mut Vec<Real>) {
+    out.resize(pressure.len(), 0.0);
+    out.par_iter_mut().with_min_len(4096).enumerate().for_each(|(i, t)| {
+        let n = number_density[i];
+        *t = pressure[i] / (n * n);
+    });
+}
+
 /// Forces on particles `0..out.len()` (gather, parallel, deterministic), with the
 /// neighbour lists and their pair geometry (`crate::geometry::PairGeometry`) in `pairs`.
 pub fn forces<const D: usize>(
@@ -115,8 +127,10 @@ pub fn forces<const D: usize>(
     let alpha = inputs.artificial_viscosity;
     let viscous_av = !alpha.is_empty();
     out.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, f)| {
-        let (pi, ni, mui) = (inputs.pressure[i], inputs.number_density[i], inputs.viscosity[i]);
-        let pi_term = pi / (ni * ni);
+        let (ni, mui) = (inputs.number_density[i], inputs.viscosity[i]);
+        let pi_term = inputs.pressure_term[i];
+        // Most pairs are of one material: their mean viscosity is computed once.
+        let mu_same = pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, mui);
         let mut force = Vector::<D>::zeros();
         let mut heating = 0.0;
         let mut wall_force = Vector::<D>::zeros();
@@ -130,8 +144,8 @@ pub fn forces<const D: usize>(
             if r2 < nearest2 {
                 (nearest2, nearest_index) = (r2, j);
             }
-            let (pj, nj) = (inputs.pressure[j], inputs.number_density[j]);
-            let pj_term = pj / (nj * nj);
+            let nj = inputs.number_density[j];
+            let pj_term = inputs.pressure_term[j];
             // −(p_i/n_i² + p_j/n_j²) ∇_i W_ij with ∇_i W_ij = r_ij (∂W/∂r)/r.
             force += pressure_pair_force(r_ij, g, pi_term, pj_term);
             if j >= inputs.first_ghost {
@@ -163,7 +177,12 @@ pub fn forces<const D: usize>(
                 }
             }
             if inputs.viscous[j] {
-                let mu = pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, inputs.viscosity[j]);
+                let muj = inputs.viscosity[j];
+                let mu = if muj == mui {
+                    mu_same
+                } else {
+                    pair_conductivity(sph_core::ConductivityMean::Harmonic, mui, muj)
+                };
                 // F_ij = r·∇W/(r² + η²) ≤ 0, written as (∂W/∂r / r)·r²/(r² + η²).
                 let f_ij = g * r2 / (r2 + eta2);
                 let coefficient = mu * f_ij / (ni * nj);
@@ -209,12 +228,15 @@ mod tests {
         let nd = number_density(&positions, &lists, &kernel);
         let pressure: Vec<Real> = (0..n).map(|_| rng.f64() * 100.0 - 20.0).collect();
         let viscosity: Vec<Real> = (0..n).map(|_| 0.1 + rng.f64()).collect();
+        let mut pressure_term = Vec::new();
+        pressure_terms(&pressure, &nd, &mut pressure_term);
         let inputs = MomentumInputs {
             positions: &positions,
             velocity: &velocity,
             mass: &mass,
             number_density: &nd,
             pressure: &pressure,
+            pressure_term: &pressure_term,
             viscosity: &viscosity,
             viscous: &vec![true; n],
             space,
