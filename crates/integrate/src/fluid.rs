@@ -45,7 +45,7 @@ use rayon::prelude::*;
 use sph_core::{Real, Vector};
 use sph_neighbours::{CellList, ListBuilder, NeighbourLists};
 use sph_physics::Kernel;
-use sph_physics::conduction::{ConductionInputs, ConductionOperator};
+use sph_physics::conduction::{ConductionInputs, RowHeat, heat_flows};
 use sph_physics::density::{lattice_number_density, mass_density_in};
 use sph_physics::eos::{EquationOfState, ThermalExpansion};
 use sph_physics::geometry::PairGeometry;
@@ -102,6 +102,8 @@ struct Workspace<const D: usize> {
     wall_lists: NeighbourLists,
     /// p/n² of every particle, Pa m^(2D).
     pressure_term: Vec<Real>,
+    /// Conduction heat into each fluid particle.
+    row_heat: Vec<RowHeat>,
 }
 
 /// Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
@@ -413,7 +415,7 @@ impl<const D: usize> FluidModel<D> {
         let n_all = positions.len();
         // Taken out of `self` for the evaluation, so the loops below can borrow both.
         let mut workspace = std::mem::take(&mut self.workspace);
-        let Workspace { cells, builder, fluid_lists, geometry, wall_lists, pressure_term } = &mut workspace;
+        let Workspace { cells, builder, fluid_lists, geometry, wall_lists, pressure_term, row_heat } = &mut workspace;
         cells.rebuild_in(positions, radius, space);
         builder.build_with_radial(cells, positions, 0..mc, radius, fluid_lists, &mut geometry.gradient_over_r, |r| {
             kernel.derivative_over_r(r)
@@ -627,19 +629,29 @@ impl<const D: usize> FluidModel<D> {
                 regularisation: scene.regularisation,
                 space,
             };
-            let mut operator = ConductionOperator::assemble(&conduction, fluid_lists, kernel);
-            for (c, &j) in operator.coefficient.iter_mut().zip(&operator.neighbours) {
-                if j as usize >= mc {
-                    *c *= self.weight_in_use[j as usize - mc];
-                }
-            }
-            let (mut rates, mut from_walls) = (vec![0.0; mc], vec![0.0; mc]);
-            operator.heat_rates(&p.temperature, mc, &mut rates, &mut from_walls);
+            let weights = &self.weight_in_use;
+            let faces = &scene.ghost_heat_face;
+            heat_flows(
+                &conduction,
+                fluid_lists,
+                kernel,
+                &p.temperature,
+                mc,
+                |j| weights[j - mc],
+                |j| faces[j - mc].map(usize::from),
+                row_heat,
+            );
             for i in 0..mc {
-                self.heat[i] += rates[i];
+                self.heat[i] += row_heat[i].total;
             }
-            self.wall_heat_rate = from_walls.iter().sum();
-            self.face_heat_rate = crate::face_heat_rates(&operator, &p.temperature, mc, &scene.ghost_heat_face);
+            // Sequential sums, in particle order: the same on any thread count.
+            self.wall_heat_rate = row_heat.iter().map(|r| r.from_walls).sum();
+            self.face_heat_rate = row_heat.iter().fold([0.0; 6], |mut sum, row| {
+                for (s, r) in sum.iter_mut().zip(&row.faces) {
+                    *s += r;
+                }
+                sum
+            });
         }
         times.lap(Stage::Conduction, started);
         self.workspace = workspace;

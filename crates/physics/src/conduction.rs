@@ -194,6 +194,61 @@ impl ConductionOperator {
     }
 }
 
+/// The heat into one particle of a moving scene, W (2D: W/m): [`heat_flows`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RowHeat {
+    /// q_i = Σ_j C_ij (T_i − T_j) (C_ij ≤ 0: heat runs from hot to cold).
+    pub total: Real,
+    /// The part of `total` from wall ghosts.
+    pub from_walls: Real,
+    /// The part of `total` through each fixed-temperature face (`face_of`).
+    pub faces: [Real; 6],
+}
+
+/// Heat flows of moving particles, without storing the operator: each step's
+/// coefficients are used once, so assembling them (an allocation and a write and a
+/// read per pair) costs more than it saves. The same sums, in the same order, as
+/// [`ConductionOperator::heat_rates`] over an operator whose ghost columns are scaled by
+/// `weight(j)`: C_ij = [`pair_coefficient`] · weight(j) for ghosts (j ≥ `first_ghost`).
+/// `face_of(j)` names the face a ghost's heat crosses, if any. Gather-style, parallel,
+/// bitwise independent of the thread count.
+#[allow(clippy::too_many_arguments)]
+pub fn heat_flows<const D: usize>(
+    inputs: &ConductionInputs<'_, D>,
+    lists: &NeighbourLists,
+    kernel: &Kernel<D>,
+    temperature: &[Real],
+    first_ghost: usize,
+    weight: impl Fn(usize) -> Real + Sync,
+    face_of: impl Fn(usize) -> Option<usize> + Sync,
+    out: &mut Vec<RowHeat>,
+) {
+    out.resize(lists.offsets.len() - 1, RowHeat::default());
+    out.par_iter_mut().with_min_len(64).enumerate().for_each(|(i, row)| {
+        let ti = temperature[i];
+        let mut heat = RowHeat::default();
+        for &j in lists.of(i) {
+            let j = j as usize;
+            if j == i {
+                continue;
+            }
+            let mut c = pair_coefficient(inputs, kernel, i, j);
+            if j >= first_ghost {
+                c *= weight(j);
+            }
+            let flow = c * (ti - temperature[j]);
+            heat.total += flow;
+            if j >= first_ghost {
+                heat.from_walls += flow;
+                if let Some(face) = face_of(j) {
+                    heat.faces[face] += flow;
+                }
+            }
+        }
+        *row = heat;
+    });
+}
+
 /// C_ij for one pair, per the chosen form (see the module docs).
 #[inline]
 pub fn pair_coefficient<const D: usize>(
