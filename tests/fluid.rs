@@ -163,3 +163,33 @@ fn small_cavity(extra: &[&str]) -> Simulation<2> {
     assert!(sim.status.is_completed(), "{}", sim.status.describe());
     sim
 }
+
+/// The Verlet skin changes how often the neighbour lists are rebuilt, never the result:
+/// lists are in index order and pairs beyond the support are skipped, so a run is
+/// bitwise the same with no skin (a fresh list every step) as with a wide one. Checked
+/// on the two paths that use the lists differently: the dam break (free surface,
+/// continuity density, fast motion, frequent rebuilds) and the de Vahl Davis cavity
+/// (mirror-point fits, conduction through the lists, hydrostatic start).
+#[test]
+fn results_do_not_depend_on_the_neighbour_skin() {
+    let runs: [(&str, &[&str]); 2] = [
+        ("dam-break.toml", &["resolution.spacing=0.003571875", "time.end=0.08"]),
+        ("vahl-davis-cavity.toml", &["resolution.spacing=0.05", "time.end=0.004"]),
+    ];
+    for (file, overrides) in runs {
+        let run = |skin: f64| {
+            let mut o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+            o.push(format!("resolution.neighbour_skin={skin}"));
+            let case = Case::load(&repo_root().join("cases").join(file), &o).unwrap();
+            let mut sim = Simulation::new(build_scene::<2>(&case, file).unwrap());
+            sim.run(u64::MAX, |_| {});
+            assert!(sim.status.is_completed(), "{file}: {}", sim.status.describe());
+            (sim.checkpoint(), sim.step_count)
+        };
+        let fresh = run(0.0);
+        assert!(fresh.1 > 50, "{file}: {} steps", fresh.1);
+        for skin in [0.1, 0.4] {
+            assert!(run(skin) == fresh, "{file}: skin {skin} changed the result");
+        }
+    }
+}

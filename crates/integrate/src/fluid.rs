@@ -42,7 +42,7 @@
 
 use crate::checkpoint::{FluidState, MismatchError, copy_into, flatten, unflatten_into};
 use rayon::prelude::*;
-use sph_core::{Real, Vector};
+use sph_core::{Real, Space, Vector};
 use sph_neighbours::{CellList, ListBuilder, NeighbourLists};
 use sph_physics::Kernel;
 use sph_physics::conduction::{ConductionInputs, RowHeat, heat_flows};
@@ -88,18 +88,79 @@ fn ghost_lists(fluid_lists: &NeighbourLists, first_ghost: usize, ghosts: usize, 
     }
 }
 
-/// Buffers the evaluation rebuilds every step, kept so that it allocates nothing
-/// after the first step.
+/// The largest distance any fluid particle has moved from `reference`, m (∞ when
+/// the reference does not match).
+fn max_displacement<const D: usize>(positions: &[Vector<D>], reference: &[Vector<D>], space: &Space<D>) -> Real {
+    if reference.len() > positions.len() {
+        return Real::INFINITY;
+    }
+    let largest2 = (0..reference.len())
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|i| space.delta(&positions[i], &reference[i]).norm_squared())
+        .reduce(|| 0.0, Real::max);
+    largest2.sqrt()
+}
+
+impl<const D: usize> Workspace<D> {
+    /// Rebuilds every list for the current positions, with `radius` = support + skin.
+    fn rebuild(&mut self, scene: &Scene<D>, radius: Real) {
+        let mc = scene.material_count;
+        let positions = &scene.particles.position;
+        let ghosts = positions.len() - mc;
+        if self.fit_row.len() != ghosts {
+            // Only ghosts that mirror a temperature or a no-slip velocity fit anything.
+            self.fit_row = vec![u32::MAX; ghosts];
+            self.fit_points.clear();
+            for g in 0..ghosts {
+                let fits = matches!(scene.ghost_thermal[g], GhostThermal::Fixed { .. } | GhostThermal::Mirrored)
+                    || matches!(scene.ghost_velocity[g], GhostVelocity::NoSlip { .. });
+                if fits {
+                    self.fit_row[g] = self.fit_points.len() as u32;
+                    self.fit_points.push(scene.ghost_mirror[g]);
+                }
+            }
+        }
+        self.cells.rebuild_in(positions, radius, scene.space);
+        self.builder.build_sorted(&self.cells, positions, 0..mc, radius, &mut self.fluid_lists);
+        ghost_lists(&self.fluid_lists, mc, ghosts, &mut self.wall_lists);
+        let fits = self.fit_points.len();
+        self.builder.build_sorted(&self.cells, &self.fit_points, 0..fits, radius, &mut self.fit_lists);
+        self.reference.clear();
+        self.reference.extend_from_slice(&positions[..mc]);
+        self.built = true;
+    }
+}
+
+/// Neighbour lists with a Verlet skin, and the buffers the evaluation refills every
+/// step, kept so that it allocates nothing after the first step.
+///
+/// The lists hold the pairs within (1 + skin) × support at the positions of their
+/// last build, in ascending index, and stay valid until some particle has moved half
+/// the skin (ghosts and mirror points do not move). Every loop skips the pairs beyond
+/// the support with the search's own test, so the sums see exactly the pairs and the
+/// order a fresh list would give: results do not depend on the skin or on when the
+/// lists were built (a resumed run rebuilds at once and still matches bit for bit).
 #[derive(Clone, Debug, Default)]
 struct Workspace<const D: usize> {
     cells: CellList<D>,
-    builder: ListBuilder<D>,
+    builder: ListBuilder,
+    /// Whether the lists below are valid for `reference`.
+    built: bool,
+    /// Fluid positions at the last build, m.
+    reference: Vec<Vector<D>>,
     /// Neighbours (fluid and ghosts) of every fluid particle.
     fluid_lists: NeighbourLists,
-    /// (∂W/∂r)/r of every pair of `fluid_lists`.
+    /// (∂W/∂r)/r of every pair of `fluid_lists` at the current positions (0 beyond the support).
     geometry: PairGeometry,
     /// Fluid neighbours of every ghost.
     wall_lists: NeighbourLists,
+    /// For each ghost, its row in `fit_lists` (`u32::MAX`: the ghost fits nothing).
+    fit_row: Vec<u32>,
+    /// Mirror points of the ghosts that fit a temperature or velocity there, m.
+    fit_points: Vec<Vector<D>>,
+    /// Particles near each of `fit_points`.
+    fit_lists: NeighbourLists,
     /// p/n² of every particle, Pa m^(2D).
     pressure_term: Vec<Real>,
     /// Conduction heat into each fluid particle.
@@ -415,15 +476,16 @@ impl<const D: usize> FluidModel<D> {
         let n_all = positions.len();
         // Taken out of `self` for the evaluation, so the loops below can borrow both.
         let mut workspace = std::mem::take(&mut self.workspace);
-        let Workspace { cells, builder, fluid_lists, geometry, wall_lists, pressure_term, row_heat } = &mut workspace;
-        cells.rebuild_in(positions, radius, space);
-        builder.build_with_radial(cells, positions, 0..mc, radius, fluid_lists, &mut geometry.gradient_over_r, |r| {
-            kernel.derivative_over_r(r)
-        });
-        ghost_lists(fluid_lists, mc, n_all - mc, wall_lists);
-        self.pairs = fluid_lists.pair_count() - mc;
+        let skin = scene.neighbour_skin * radius;
+        if !workspace.built || 2.0 * max_displacement(positions, &workspace.reference, &space) > skin {
+            workspace.rebuild(scene, radius + skin);
+        }
+        let positions = &scene.particles.position;
+        let Workspace { fluid_lists, geometry, wall_lists, fit_row, fit_lists, pressure_term, row_heat, .. } =
+            &mut workspace;
+        self.pairs = geometry.update(positions, fluid_lists, kernel, &space) - mc;
         let started = times.lap(Stage::Neighbours, started);
-        let pairs = geometry.view(positions, fluid_lists, &space);
+        let pairs = geometry.view(positions, fluid_lists, kernel, &space);
 
         // 3. Number density, density and pressure of the fluid.
         let fluid_n: Vec<Real> = (0..mc)
@@ -553,8 +615,10 @@ impl<const D: usize> FluidModel<D> {
 
         let started = times.lap(Stage::Density, started);
         // 4. Wall ghosts from their fluid neighbours.
-        let ghost_states: Vec<(Real, Real, Vector<D>, Real)> =
-            (0..n_all - mc).into_par_iter().map(|g| self.ghost_state(scene, kernel, cells, wall_lists, g)).collect();
+        let ghost_states: Vec<(Real, Real, Vector<D>, Real)> = (0..n_all - mc)
+            .into_par_iter()
+            .map(|g| self.ghost_state(scene, kernel, wall_lists, fit_row, fit_lists, g))
+            .collect();
         let p = &mut scene.particles;
         for (g, (pressure, density, velocity, temperature)) in ghost_states.into_iter().enumerate() {
             let w = mc + g;
@@ -597,7 +661,8 @@ impl<const D: usize> FluidModel<D> {
             sound_speed: &self.sound_speed,
             density: &self.density,
         };
-        momentum::forces(&inputs, &geometry.view(&p.position, fluid_lists, &space), kernel, &mut self.forces);
+        let pairs = geometry.view(&p.position, fluid_lists, kernel, &space);
+        momentum::forces(&inputs, &pairs, kernel, &mut self.forces);
         self.nearest = (Real::INFINITY, 0, 0);
         self.wall_force = self.forces.iter().map(|f| f.wall_force).collect();
         for (i, f) in self.forces.iter().enumerate() {
@@ -633,7 +698,7 @@ impl<const D: usize> FluidModel<D> {
             let faces = &scene.ghost_heat_face;
             heat_flows(
                 &conduction,
-                fluid_lists,
+                &pairs,
                 kernel,
                 &p.temperature,
                 mc,
@@ -687,18 +752,23 @@ impl<const D: usize> FluidModel<D> {
         &self,
         scene: &Scene<D>,
         kernel: &Kernel<D>,
-        cells: &CellList<D>,
         wall_lists: &NeighbourLists,
+        fit_row: &[u32],
+        fit_lists: &NeighbourLists,
         g: usize,
     ) -> (Real, Real, Vector<D>, Real) {
         let mc = scene.material_count;
         let w = mc + g;
         let p = &scene.particles;
         let space = &scene.space;
+        let support2 = kernel.support_radius() * kernel.support_radius();
         let mut sums = WallSums::<D>::default();
         for &f in wall_lists.of(g) {
             let f = f as usize;
             let r_wf = space.delta(&p.position[w], &p.position[f]);
+            if r_wf.norm_squared() >= support2 {
+                continue; // in the skin
+            }
             let weight = kernel.value(r_wf.norm());
             sums.add(
                 weight,
@@ -718,15 +788,17 @@ impl<const D: usize> FluidModel<D> {
         // layer at about one mean fluid depth instead of its own.
         // Only ghosts that mirror a temperature or a no-slip velocity need it.
         let mut fit = LinearFit::<D, 4>::new(kernel.smoothing_length);
-        let needs_fit = matches!(scene.ghost_thermal[g], GhostThermal::Fixed { .. } | GhostThermal::Mirrored)
-            || matches!(scene.ghost_velocity[g], GhostVelocity::NoSlip { .. });
-        if needs_fit {
-            cells.for_each_near(&scene.ghost_mirror[g], kernel.support_radius(), |f, r, dist| {
-                if f < mc {
+        if fit_row[g] != u32::MAX {
+            let mirror = &scene.ghost_mirror[g];
+            for &f in fit_lists.of(fit_row[g] as usize) {
+                let f = f as usize;
+                let r = space.delta(mirror, &p.position[f]);
+                let d2 = r.norm_squared();
+                if f < mc && d2 < support2 {
                     let v = &scene.velocity[f];
-                    fit.add_all(kernel.value(dist), &(-r), [p.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);
+                    fit.add_all(kernel.value(d2.sqrt()), &(-r), [p.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);
                 }
-            });
+            }
         }
         let mirror_temperature = || fit.value_of(0);
         let mirror_velocity = || -> Option<Vector<D>> {

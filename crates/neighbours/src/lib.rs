@@ -257,66 +257,63 @@ impl<const D: usize> CellList<D> {
     }
 }
 
-/// One parallel chunk of queries: its neighbours, their pair geometry, and the count of each query.
+/// One parallel chunk of queries: its neighbours and the count of each query.
 #[derive(Clone, Debug, Default)]
-struct Block<const D: usize> {
+struct Block {
     indices: Vec<u32>,
-    radial: Vec<Real>,
     counts: Vec<usize>,
 }
 
-/// Builds [`NeighbourLists`] (and, on request, a function of each pair's distance) in parallel chunks of queries, keeping every buffer
-/// between calls: a time loop that rebuilds its lists each step allocates nothing
-/// after the first.
+/// Builds [`NeighbourLists`] in parallel chunks of queries, keeping every buffer
+/// between calls: a time loop that rebuilds its lists allocates nothing after the
+/// first build.
 #[derive(Clone, Debug, Default)]
-pub struct ListBuilder<const D: usize> {
-    blocks: Vec<Block<D>>,
+pub struct ListBuilder {
+    blocks: Vec<Block>,
 }
 
-impl<const D: usize> ListBuilder<D> {
+impl ListBuilder {
     /// Queries per parallel chunk.
     const CHUNK: usize = 256;
 
-    /// Fills `lists` with the neighbours within `radius` of each particle in `queries`
-    /// (indices into `positions`, the positions `cells` was built with). The result
-    /// does not depend on the thread count.
-    pub fn build(
+    /// Fills `lists` with the neighbours within `radius` of each point `points[q]`,
+    /// q in `queries` (particle positions, or any points), among the particles of
+    /// `cells`, in the cell list's visiting order. The result does not depend on the
+    /// thread count.
+    pub fn build<const D: usize>(
         &mut self,
         cells: &CellList<D>,
-        positions: &[Vector<D>],
+        points: &[Vector<D>],
         queries: std::ops::Range<usize>,
         radius: Real,
         lists: &mut NeighbourLists,
     ) {
-        self.search::<false>(cells, positions, queries, radius, &|_| 0.0);
-        self.gather(lists, None);
+        self.search(cells, points, queries, radius, false);
+        self.gather(lists);
     }
 
-    /// [`ListBuilder::build`], also filling `radial` with `radial_of(|r_ij|)` of each
-    /// pair (a kernel derivative, say), aligned with `lists.indices`: the search has the
-    /// distance at hand.
-    #[allow(clippy::too_many_arguments)]
-    pub fn build_with_radial(
+    /// [`ListBuilder::build`] with each list in ascending particle index: the order, and
+    /// so every sum over the list, then depends only on which pairs are near, not on
+    /// the cells or on when the list was built.
+    pub fn build_sorted<const D: usize>(
         &mut self,
         cells: &CellList<D>,
-        positions: &[Vector<D>],
+        points: &[Vector<D>],
         queries: std::ops::Range<usize>,
         radius: Real,
         lists: &mut NeighbourLists,
-        radial: &mut Vec<Real>,
-        radial_of: impl Fn(Real) -> Real + Sync,
     ) {
-        self.search::<true>(cells, positions, queries, radius, &radial_of);
-        self.gather(lists, Some(radial));
+        self.search(cells, points, queries, radius, true);
+        self.gather(lists);
     }
 
-    fn search<const GEOMETRY: bool>(
+    fn search<const D: usize>(
         &mut self,
         cells: &CellList<D>,
-        positions: &[Vector<D>],
+        points: &[Vector<D>],
         queries: std::ops::Range<usize>,
         radius: Real,
-        radial_of: &(impl Fn(Real) -> Real + Sync),
+        sort: bool,
     ) {
         let chunks = queries.len().div_ceil(Self::CHUNK);
         self.blocks.resize_with(chunks, Block::default);
@@ -324,64 +321,49 @@ impl<const D: usize> ListBuilder<D> {
             let start = queries.start + k * Self::CHUNK;
             let end = (start + Self::CHUNK).min(queries.end);
             block.indices.clear();
-            block.radial.clear();
             block.counts.clear();
-            for point in &positions[start..end] {
+            for point in &points[start..end] {
                 let before = block.indices.len();
-                cells.for_each_near(point, radius, |j, _, distance| {
-                    block.indices.push(j as u32);
-                    if GEOMETRY {
-                        block.radial.push(radial_of(distance));
-                    }
-                });
+                cells.for_each_near(point, radius, |j, _, _| block.indices.push(j as u32));
+                if sort {
+                    block.indices[before..].sort_unstable();
+                }
                 block.counts.push(block.indices.len() - before);
             }
         });
     }
 
-    /// Concatenates the blocks into `lists` (and `radial`), copying in parallel.
-    fn gather(&self, lists: &mut NeighbourLists, radial: Option<&mut Vec<Real>>) {
+    /// Concatenates the blocks into `lists`, copying in parallel.
+    fn gather(&self, lists: &mut NeighbourLists) {
         lists.offsets.clear();
         lists.offsets.push(0);
         let mut starts = Vec::with_capacity(self.blocks.len());
         for block in &self.blocks {
-            starts.push(*lists.offsets.last().expect("offsets start with 0"));
             let mut last = *lists.offsets.last().expect("offsets start with 0");
+            starts.push(last);
             for &c in &block.counts {
                 last += c;
                 lists.offsets.push(last);
             }
         }
         let total = *lists.offsets.last().expect("offsets start with 0");
-        scatter(&self.blocks, &starts, total, &mut lists.indices, |b| &b.indices);
-        if let Some(radial) = radial {
-            scatter(&self.blocks, &starts, total, radial, |b| &b.radial);
-        }
+        scatter(&self.blocks, &starts, total, &mut lists.indices);
     }
 }
 
-/// Copies each block's part (`part(block)`) to `out[starts[k]..]`, blocks in parallel.
-fn scatter<const D: usize, T: Copy + Send + Sync>(
-    blocks: &[Block<D>],
-    starts: &[usize],
-    total: usize,
-    out: &mut Vec<T>,
-    part: impl Fn(&Block<D>) -> &Vec<T> + Sync,
-) {
-    match blocks.iter().find_map(|b| part(b).first()) {
-        Some(&fill) => out.resize(total, fill),
-        None => out.clear(),
-    }
+/// Copies each block's indices to `out[starts[k]..]`, blocks in parallel.
+fn scatter(blocks: &[Block], starts: &[usize], total: usize, out: &mut Vec<u32>) {
+    out.resize(total, 0);
     let mut pieces = Vec::with_capacity(blocks.len());
     let mut rest = out.as_mut_slice();
     for (k, block) in blocks.iter().enumerate() {
         let len = starts.get(k + 1).copied().unwrap_or(total) - starts[k];
-        debug_assert_eq!(len, part(block).len());
+        debug_assert_eq!(len, block.indices.len());
         let (piece, tail) = rest.split_at_mut(len);
         pieces.push((piece, block));
         rest = tail;
     }
-    pieces.into_par_iter().for_each(|(piece, block)| piece.copy_from_slice(part(block)));
+    pieces.into_par_iter().for_each(|(piece, block)| piece.copy_from_slice(&block.indices));
 }
 
 #[cfg(test)]
@@ -484,6 +466,26 @@ mod tests {
         let d = space.delta(&a, &b);
         assert!((d.x - 0.12).abs() < 1e-12 && (d.y + 0.3).abs() < 1e-12);
         assert_eq!(d, -space.delta(&b, &a));
+    }
+
+    #[test]
+    fn sorted_lists_are_the_brute_force_lists_in_index_order() {
+        let positions = random_cloud::<2>(900, 5, 1.0);
+        let points = random_cloud::<2>(50, 6, 1.0);
+        let cells = CellList::build(&positions, 0.11);
+        let mut lists = NeighbourLists::default();
+        let mut builder = ListBuilder::default();
+        builder.build_sorted(&cells, &positions, 0..positions.len(), 0.11, &mut lists);
+        for i in 0..positions.len() {
+            assert_eq!(lists.of(i), brute_force(&positions, i, 0.11).as_slice());
+        }
+        // Arbitrary query points, into the same (reused) buffers.
+        builder.build_sorted(&cells, &points, 0..points.len(), 0.11, &mut lists);
+        for (q, point) in points.iter().enumerate() {
+            let expected: Vec<u32> =
+                (0..positions.len()).filter(|&j| (point - positions[j]).norm() < 0.11).map(|j| j as u32).collect();
+            assert_eq!(lists.of(q), expected.as_slice());
+        }
     }
 
     #[test]

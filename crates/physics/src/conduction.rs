@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use sph_core::{ConductionForm, ConductivityMean, Real, Space, Vector};
 use sph_neighbours::NeighbourLists;
 
+use crate::geometry::Pairs;
 use crate::kernel::Kernel;
 
 /// Pair conductivity K_ij in W/(m °C), standing for (κ_i + κ_j) in eq. 4.
@@ -207,7 +208,8 @@ pub struct RowHeat {
 
 /// Heat flows of moving particles, without storing the operator: each step's
 /// coefficients are used once, so assembling them (an allocation and a write and a
-/// read per pair) costs more than it saves. The same sums, in the same order, as
+/// read per pair) costs more than it saves. Over the pairs within the support of
+/// `pairs` (whose gradients are not read), the same sums, in the same order, as
 /// [`ConductionOperator::heat_rates`] over an operator whose ghost columns are scaled by
 /// `weight(j)`: C_ij = [`pair_coefficient`] · weight(j) for ghosts (j ≥ `first_ghost`).
 /// `face_of(j)` names the face a ghost's heat crosses, if any. Gather-style, parallel,
@@ -215,7 +217,7 @@ pub struct RowHeat {
 #[allow(clippy::too_many_arguments)]
 pub fn heat_flows<const D: usize>(
     inputs: &ConductionInputs<'_, D>,
-    lists: &NeighbourLists,
+    pairs: &Pairs<'_, D>,
     kernel: &Kernel<D>,
     temperature: &[Real],
     first_ghost: usize,
@@ -223,12 +225,11 @@ pub fn heat_flows<const D: usize>(
     face_of: impl Fn(usize) -> Option<usize> + Sync,
     out: &mut Vec<RowHeat>,
 ) {
-    out.resize(lists.offsets.len() - 1, RowHeat::default());
+    out.resize(pairs.lists.offsets.len() - 1, RowHeat::default());
     out.par_iter_mut().with_min_len(64).enumerate().for_each(|(i, row)| {
         let ti = temperature[i];
         let mut heat = RowHeat::default();
-        for &j in lists.of(i) {
-            let j = j as usize;
+        for (j, _, _) in pairs.of(i) {
             if j == i {
                 continue;
             }

@@ -17,6 +17,10 @@ pub struct Kernel<const D: usize> {
     pub smoothing_length: Real,
     /// σ_D / h^D.
     scale: Real,
+    /// 1/h, 1/m: q = r/h by one multiplication (these run once per pair and pass).
+    inverse_h: Real,
+    /// σ_D / h^(D+2).
+    gradient_scale: Real,
 }
 
 impl<const D: usize> Kernel<D> {
@@ -30,7 +34,14 @@ impl<const D: usize> Kernel<D> {
             (KernelChoice::WendlandC2, 2) => 7.0 / (4.0 * PI),
             (KernelChoice::WendlandC2, _) => 21.0 / (16.0 * PI),
         };
-        Kernel { choice, smoothing_length, scale: sigma / smoothing_length.powi(D as i32) }
+        let scale = sigma / smoothing_length.powi(D as i32);
+        Kernel {
+            choice,
+            smoothing_length,
+            scale,
+            inverse_h: 1.0 / smoothing_length,
+            gradient_scale: scale / (smoothing_length * smoothing_length),
+        }
     }
 
     /// Radius beyond which W vanishes, m.
@@ -39,20 +50,22 @@ impl<const D: usize> Kernel<D> {
     }
 
     /// W(r), 1/m^D.
+    #[inline]
     pub fn value(&self, r: Real) -> Real {
-        self.scale * shape(self.choice, r / self.smoothing_length)
+        self.scale * shape(self.choice, r * self.inverse_h)
     }
 
     /// ∂W/∂r, 1/m^(D+1); zero at r = 0 and beyond the support.
+    #[inline]
     pub fn derivative(&self, r: Real) -> Real {
-        self.scale * shape_derivative(self.choice, r / self.smoothing_length) / self.smoothing_length
+        self.scale * self.inverse_h * shape_derivative(self.choice, r * self.inverse_h)
     }
 
     /// (∂W/∂r)/r, 1/m^(D+2), evaluated without division so it is exact at r = 0,
     /// where it tends to ∂²W/∂r² (all three kernels have ∂W/∂r ∝ r near 0).
+    #[inline]
     pub fn derivative_over_r(&self, r: Real) -> Real {
-        let h = self.smoothing_length;
-        self.scale * shape_derivative_over_q(self.choice, r / h) / (h * h)
+        self.gradient_scale * shape_derivative_over_q(self.choice, r * self.inverse_h)
     }
 
     /// ∇_i W_ij = ∂W/∂r · r_ij/|r_ij| with r_ij = x_i − x_j; zero for coincident points.
@@ -62,6 +75,7 @@ impl<const D: usize> Kernel<D> {
 }
 
 /// f(q).
+#[inline]
 fn shape(choice: KernelChoice, q: Real) -> Real {
     match choice {
         KernelChoice::CubicSpline => {
@@ -88,6 +102,7 @@ fn shape(choice: KernelChoice, q: Real) -> Real {
 }
 
 /// df/dq.
+#[inline]
 fn shape_derivative(choice: KernelChoice, q: Real) -> Real {
     match choice {
         KernelChoice::CubicSpline => {
@@ -114,6 +129,7 @@ fn shape_derivative(choice: KernelChoice, q: Real) -> Real {
 }
 
 /// (df/dq)/q, finite at q = 0.
+#[inline]
 fn shape_derivative_over_q(choice: KernelChoice, q: Real) -> Real {
     match choice {
         KernelChoice::CubicSpline => {

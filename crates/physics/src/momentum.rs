@@ -248,7 +248,7 @@ mod tests {
         };
         let mut out = vec![ParticleForces::default(); n];
         let geometry = PairGeometry::new(&positions, &lists, &kernel, &space);
-        forces(&inputs, &geometry.view(&positions, &lists, &space), &kernel, &mut out);
+        forces(&inputs, &geometry.view(&positions, &lists, &kernel, &space), &kernel, &mut out);
         let total: Vector<2> = (0..n).map(|i| out[i].acceleration * mass[i]).sum();
         let scale: Real = (0..n).map(|i| (out[i].acceleration * mass[i]).norm()).sum();
         assert!(total.norm() < 1e-13 * scale, "net force {total:?} of {scale}");

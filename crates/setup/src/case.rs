@@ -78,6 +78,12 @@ pub struct Resolution {
     /// Refuse scenes with more particles than this (material plus wall).
     #[serde(default = "default_max_particles")]
     pub max_particles: usize,
+    /// Verlet skin of moving scenes' neighbour lists, as a fraction of the kernel
+    /// support: lists hold the pairs within (1 + skin) × support and are rebuilt once a
+    /// particle has moved half the skin. Results do not depend on it (lists are in
+    /// index order and pairs beyond the support are skipped); only speed does.
+    #[serde(default = "default_neighbour_skin")]
+    pub neighbour_skin: Real,
 }
 
 fn default_smoothing_ratio() -> Real {
@@ -88,6 +94,9 @@ fn default_kernel() -> KernelChoice {
 }
 fn default_max_particles() -> usize {
     DEFAULT_MAX_PARTICLES
+}
+fn default_neighbour_skin() -> Real {
+    0.1
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -552,6 +561,13 @@ impl Case {
         let ratio = self.resolution.smoothing_length_ratio;
         if !(ratio.is_finite() && (0.5..=4.0).contains(&ratio)) {
             return err("resolution.smoothing_length_ratio", format!("h/dx must lie in [0.5, 4], got {ratio}"));
+        }
+        let skin = self.resolution.neighbour_skin;
+        if !(skin.is_finite() && (0.0..=1.0).contains(&skin)) {
+            return err(
+                "resolution.neighbour_skin",
+                format!("must lie in [0, 1] (a fraction of the kernel support), got {skin}"),
+            );
         }
         for a in 0..d {
             let length = self.domain.max[a] - self.domain.min[a];

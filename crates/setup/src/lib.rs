@@ -173,6 +173,8 @@ pub struct Scene<const D: usize> {
     pub spacing: Real,
     /// Smoothing length h, m.
     pub smoothing_length: Real,
+    /// Verlet skin of moving neighbour lists, as a fraction of the support (`resolution.neighbour_skin`).
+    pub neighbour_skin: Real,
     pub kernel: KernelChoice,
     pub conduction_form: ConductionForm,
     pub conductivity_mean: ConductivityMean,
@@ -477,6 +479,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         materials,
         spacing: dx,
         smoothing_length: case.smoothing_length(),
+        neighbour_skin: case.resolution.neighbour_skin,
         kernel: case.resolution.kernel,
         conduction_form: case.conduction.form,
         conductivity_mean: case.conduction.conductivity_mean,
