@@ -1,13 +1,21 @@
-//! `cargo xtask bench`: whole-run throughput of the 5 mm plate, median of repeated runs.
+//! `cargo xtask bench`: whole-scene throughput of the plate (conduction only), the
+//! Peacock cavity (the full thermal-fluid step) and the dam break, at about 2.5k, 10k,
+//! 40k and 160k particles on 1 and 2 threads, with the stage profile and the peak
+//! memory of each run; `target/bench/report.md` and `target/bench/bench.json`.
 //!
-//! Whole runs, not micro-benchmarks, because particle-steps per second of a
-//! complete case is what peers report (shared/notes/ecosystem.md).
+//! Whole runs, not micro-benchmarks, because particle-steps per second of a complete
+//! case is what peers report (shared/notes/ecosystem.md). Each run is a fresh child
+//! process (`xtask bench-run`), so its peak resident memory (VmHWM) is its own; the
+//! kernels and the neighbour search have divan micro-benchmarks
+//! (`cargo bench -p sph-physics`), whose table the report includes.
 
 use std::fmt::Write as _;
 use std::path::Path;
+use std::process::Command;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
+use serde_json::{Value, json};
 use sph_integrate::Simulation;
 use sph_setup::{Case, build_scene};
 
@@ -17,50 +25,379 @@ fn median(mut v: Vec<f64>) -> f64 {
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
 
-pub fn bench(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir)?;
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases/plate-conduction.toml");
-    let mut text = String::from(
-        "# Benchmarks\n\nWhole runs of `cases/plate-conduction.toml` to 190 s (NForm, quintic spline, h = 1.5 dx); \
-         median over repeats. Particle-steps/s counts plate particles × steps / run time (setup excluded).\n\n\
-         | spacing (mm) | threads | particles | steps | setup (s, median) | run (s, median) | particle-steps/s | pair interactions/s | repeats |\n|---|---|---|---|---|---|---|---|---|\n",
+/// One benchmark configuration: a shipped case, its overrides and how many steps to time.
+#[derive(Clone, Debug)]
+struct Config {
+    scene: &'static str,
+    case: &'static str,
+    /// Nominal size, for the tables ("2.5k", ...).
+    size: &'static str,
+    sets: Vec<String>,
+    /// Steps to time; `None` runs the case to its end time.
+    steps: Option<u64>,
+}
+
+/// The dam break at a/n spacing (a = 2.25 in), Wendland C2 at h = √2 dx as the issue
+/// specifies (about 25 neighbours): n = 35, 71, 100, 141, 283 give 2,450 to 160,178
+/// fluid particles.
+fn dam_break(n: u32, size: &'static str, steps: u64) -> Config {
+    Config {
+        scene: "dam break",
+        case: "dam-break.toml",
+        size,
+        sets: vec![
+            format!("resolution.spacing={}", 0.05715 / n as f64),
+            "resolution.smoothing_length_ratio=1.4142135623730951".into(),
+        ],
+        steps: Some(steps),
+    }
+}
+
+fn configs() -> Vec<Config> {
+    let plate = |dx_mm: f64, size, steps| Config {
+        scene: "plate",
+        case: "plate-conduction.toml",
+        size,
+        sets: vec![format!("resolution.spacing={}", dx_mm / 1000.0)],
+        steps: Some(steps),
+    };
+    let cavity = |cells: u32, size, steps| Config {
+        scene: "Peacock cavity",
+        case: "peacock-cavity.toml",
+        size,
+        sets: vec![format!("resolution.spacing={}", 1.0 / cells as f64)],
+        steps: Some(steps),
+    };
+    vec![
+        Config { scene: "plate to 190 s", case: "plate-conduction.toml", size: "5 mm", sets: vec![], steps: None },
+        plate(10.0, "2.5k", 400),
+        plate(5.0, "10k", 400),
+        plate(2.5, "40k", 200),
+        plate(1.25, "160k", 100),
+        cavity(50, "2.5k", 200),
+        cavity(100, "10k", 100),
+        cavity(200, "40k", 40),
+        cavity(400, "160k", 12),
+        dam_break(35, "2.5k", 300),
+        dam_break(71, "10k", 150),
+        dam_break(100, "20k", 100),
+        dam_break(141, "40k", 60),
+        dam_break(283, "160k", 20),
+    ]
+}
+
+/// `xtask bench-run CASE STEPS [--set K=V]...`: one timed run in this process; prints
+/// one JSON line (the parent reads it). STEPS = 0 runs to the case's end time.
+pub fn bench_run(args: &[String]) -> Result<()> {
+    let case_file = args.first().context("bench-run CASE STEPS [--set K=V]...")?;
+    let steps: u64 = args.get(1).context("bench-run CASE STEPS")?.parse()?;
+    let sets: Vec<String> = args[2..].chunks(2).filter(|c| c[0] == "--set").map(|c| c[1].clone()).collect();
+    let case = Case::load(Path::new(case_file), &sets)?;
+    let started = Instant::now();
+    let mut sim = Simulation::new(build_scene::<2>(&case, case_file)?);
+    let setup = started.elapsed().as_secs_f64();
+    if steps > 0 {
+        // Run `steps` steps of the case's own time step (the end time only stops it).
+        let dt = sim.time_step_limits().chosen;
+        sim.scene.end_time = dt * (steps as f64 + 0.5);
+    }
+    let started = Instant::now();
+    let mut taken = 0;
+    while !sim.finished() && (steps == 0 || taken < steps) {
+        sim.step();
+        taken += 1;
+    }
+    let wall = started.elapsed().as_secs_f64();
+    anyhow::ensure!(sim.status.is_completed(), "{case_file}: {}", sim.status.describe());
+    let (material, walls) = sim.counts();
+    let stages: Vec<Value> = sim.stage_times.ranked().iter().map(|(stage, s)| json!([stage.name(), s])).collect();
+    let line = json!({
+        "particles": material, "wall_particles": walls, "steps": taken, "setup_seconds": setup,
+        "wall_seconds": wall, "pair_interactions": sim.pair_interactions,
+        "peak_memory_bytes": sph_io::peak_resident_bytes(), "stages": stages,
+        "threads": rayon::current_num_threads(),
+    });
+    println!("{line}");
+    Ok(())
+}
+
+/// What the report keeps of one configuration on one thread count.
+struct Row {
+    config: Config,
+    threads: usize,
+    particles: u64,
+    walls: u64,
+    steps: u64,
+    wall: f64,
+    pairs: u64,
+    peak: Option<u64>,
+    stages: Vec<(String, f64)>,
+    repeats: usize,
+}
+
+impl Row {
+    fn per_step(&self) -> f64 {
+        self.wall / self.steps as f64
+    }
+    fn particle_steps(&self) -> f64 {
+        self.particles as f64 * self.steps as f64 / self.wall
+    }
+    fn pair_rate(&self) -> f64 {
+        self.pairs as f64 / self.wall
+    }
+    fn bytes_per_particle(&self) -> Option<f64> {
+        self.peak.map(|b| b as f64 / self.particles as f64)
+    }
+    fn json(&self) -> Value {
+        json!({
+            "scene": self.config.scene, "size": self.config.size, "case": self.config.case,
+            "overrides": self.config.sets, "threads": self.threads, "particles": self.particles,
+            "wall_particles": self.walls, "steps": self.steps, "wall_seconds_median": self.wall,
+            "repeats": self.repeats, "particle_steps_per_second": self.particle_steps(),
+            "pair_interactions_per_second": self.pair_rate(),
+            "pairs_per_particle": self.pairs as f64 / (self.steps * self.particles) as f64,
+            "peak_memory_bytes": self.peak, "peak_bytes_per_particle": self.bytes_per_particle(),
+            "stage_seconds": self.stages,
+        })
+    }
+}
+
+fn run_child(config: &Config, threads: usize) -> Result<Value> {
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases").join(config.case);
+    let mut command = Command::new(std::env::current_exe()?);
+    command.args(["--threads".to_string(), threads.to_string(), "bench-run".into()]);
+    command.arg(&case).arg(config.steps.unwrap_or(0).to_string());
+    for s in &config.sets {
+        command.args(["--set", s]);
+    }
+    let output = command.output()?;
+    anyhow::ensure!(
+        output.status.success(),
+        "{} {:?}: {}",
+        config.case,
+        config.sets,
+        String::from_utf8_lossy(&output.stderr)
     );
+    let text = String::from_utf8(output.stdout)?;
+    let line = text.lines().last().context("bench-run printed nothing")?;
+    Ok(serde_json::from_str(line)?)
+}
+
+/// Least-squares slope of log y against log x.
+fn fitted_exponent(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|(x, y)| (x.ln(), y.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
+    sxy / sxx
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    for spacing in [0.005, 0.0025] {
-        for threads in [1, cores.min(2)] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-            let case = Case::load(&path, &[format!("resolution.spacing={spacing}")])?;
-            let repeats = if spacing < 0.004 { 3 } else { 9 };
-            let (mut setups, mut runs) = (Vec::new(), Vec::new());
-            let (mut particles, mut steps, mut pairs) = (0, 0, 0);
+    let memory = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| {
+            t.lines().next().map(|l| l.split_whitespace().nth(1).unwrap_or("0").parse::<f64>().unwrap_or(0.0))
+        })
+        .map_or("?".into(), |kib| format!("{:.0} GiB", kib / 1024.0 / 1024.0));
+    let rustc = Command::new("rustc")
+        .arg("--version")
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    format!("{cpu}, {cores} cores, {memory}; {}; release build, f64", rustc.unwrap_or_default())
+}
+
+/// `cargo xtask bench [--only SCENE]`: every configuration on 1 and 2 threads.
+pub fn bench(dir: &Path, only: Option<&str>) -> Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let thread_counts: Vec<usize> = if cores >= 2 { vec![1, 2] } else { vec![1] };
+    let mut rows: Vec<Row> = Vec::new();
+    for config in configs().into_iter().filter(|c| only.is_none_or(|o| c.scene.contains(o))) {
+        // Small runs are noisier: more repeats.
+        let repeats = match config.size {
+            "160k" => 3,
+            "40k" => 3,
+            _ => 5,
+        };
+        for &threads in &thread_counts {
+            let mut runs = Vec::new();
             for _ in 0..repeats {
-                pool.install(|| -> Result<()> {
-                    let t0 = Instant::now();
-                    let mut sim = Simulation::new(build_scene::<2>(&case, "plate")?);
-                    setups.push(t0.elapsed().as_secs_f64());
-                    let t1 = Instant::now();
-                    sim.run(u64::MAX, |_| {});
-                    runs.push(t1.elapsed().as_secs_f64());
-                    (particles, steps, pairs) = (sim.scene.material_count, sim.step_count, sim.pair_count());
-                    Ok(())
-                })?;
+                runs.push(run_child(&config, threads)?);
             }
-            let run = median(runs);
-            let rate = particles as f64 * steps as f64 / run;
-            let pair_rate = pairs as f64 * steps as f64 / run;
-            let line = format!(
-                "| {} | {threads} | {particles} | {steps} | {:.4} | {run:.4} | {rate:.3e} | {pair_rate:.3e} | {repeats} |",
-                spacing * 1000.0,
-                median(setups)
+            let walls: Vec<f64> = runs.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
+            // The stage profile and memory of the median run.
+            let median_wall = median(walls.clone());
+            let pick = runs
+                .iter()
+                .min_by(|a, b| {
+                    let d = |r: &Value| (r["wall_seconds"].as_f64().unwrap_or(0.0) - median_wall).abs();
+                    d(a).total_cmp(&d(b))
+                })
+                .expect("at least one run");
+            let stages = pick["stages"]
+                .as_array()
+                .map(|a| {
+                    a.iter().map(|s| (s[0].as_str().unwrap_or("").to_string(), s[1].as_f64().unwrap_or(0.0))).collect()
+                })
+                .unwrap_or_default();
+            let row = Row {
+                config: config.clone(),
+                threads,
+                particles: pick["particles"].as_u64().unwrap_or(0),
+                walls: pick["wall_particles"].as_u64().unwrap_or(0),
+                steps: pick["steps"].as_u64().unwrap_or(0),
+                wall: median_wall,
+                pairs: pick["pair_interactions"].as_u64().unwrap_or(0),
+                peak: runs.iter().filter_map(|r| r["peak_memory_bytes"].as_u64()).max(),
+                stages,
+                repeats,
+            };
+            println!(
+                "{} {}: {} particles, {} threads, {} steps in {:.3} s (median of {repeats}): {:.3e} particle-steps/s, {:.3e} pairs/s",
+                row.config.scene,
+                row.config.size,
+                row.particles,
+                threads,
+                row.steps,
+                row.wall,
+                row.particle_steps(),
+                row.pair_rate()
             );
-            println!("{line}");
-            writeln!(text, "{line}")?;
+            rows.push(row);
         }
     }
-    let out = dir.join("bench.md");
-    std::fs::write(&out, text)?;
-    println!("written {}", out.display());
+    let text = report(&rows)?;
+    std::fs::write(dir.join("report.md"), text)?;
+    let all: Vec<Value> = rows.iter().map(Row::json).collect();
+    std::fs::write(
+        dir.join("bench.json"),
+        serde_json::to_string_pretty(&json!({"machine": machine(), "runs": all}))? + "\n",
+    )?;
+    println!("written {} and {}", dir.join("report.md").display(), dir.join("bench.json").display());
     Ok(())
+}
+
+fn report(rows: &[Row]) -> Result<String> {
+    let mut text = String::new();
+    writeln!(
+        text,
+        "# Benchmarks\n\n`cargo xtask bench` on {}. Each entry is the median wall time of the time loop \
+         (setup excluded) over repeated runs, each a fresh process; the stage profile is that of the median run. \
+         Particle-steps/s counts material particles × steps; pair interactions are ordered neighbour pairs within \
+         the kernel support (self pairs excluded), summed over the steps. Peak memory is the process's peak resident \
+         set (VmHWM), divided by the material particles.\n",
+        machine()
+    )?;
+    text.push_str(
+        "| scene | size | particles (+ walls) | threads | steps | wall s (median) | particle-steps/s | pair interactions/s | pairs/particle | peak MB | B/particle | most expensive stages |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let staged: f64 = r.stages.iter().map(|s| s.1).sum();
+        let top: Vec<String> =
+            r.stages.iter().take(3).map(|(n, s)| format!("{n} {:.0} %", 100.0 * s / staged.max(1e-300))).collect();
+        writeln!(
+            text,
+            "| {} | {} | {} (+ {}) | {} | {} | {:.4} | {:.3e} | {:.3e} | {:.1} | {} | {} | {} |",
+            r.config.scene,
+            r.config.size,
+            r.particles,
+            r.walls,
+            r.threads,
+            r.steps,
+            r.wall,
+            r.particle_steps(),
+            r.pair_rate(),
+            r.pairs as f64 / (r.steps * r.particles) as f64,
+            r.peak.map_or("n/a".into(), |b| format!("{:.1}", b as f64 / 1e6)),
+            r.bytes_per_particle().map_or("n/a".into(), |b| format!("{b:.0}")),
+            top.join(", ")
+        )?;
+    }
+    // Scaling: cost per step against particle count, and the 2-thread speed-up.
+    text.push_str(
+        "\n## Scaling\n\nFitted exponent p of wall time per step ∝ particles^p from the smallest to the largest size \
+         (1 is linear), and the speed-up of 2 threads over 1.\n\n\
+         | scene | exponent (1 thread) | exponent (2 threads) | speed-up 2 vs 1 at each size |\n|---|---|---|---|\n",
+    );
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.config.scene).collect();
+    scenes.dedup();
+    for scene in scenes.iter().filter(|s| !s.contains("190")) {
+        let exponent = |threads: usize| {
+            let points: Vec<(f64, f64)> = rows
+                .iter()
+                .filter(|r| r.config.scene == *scene && r.threads == threads)
+                .map(|r| (r.particles as f64, r.per_step()))
+                .collect();
+            if points.len() >= 2 { format!("{:.3}", fitted_exponent(&points)) } else { "n/a".into() }
+        };
+        let speedups: Vec<String> = rows
+            .iter()
+            .filter(|r| r.config.scene == *scene && r.threads == 1)
+            .filter_map(|one| {
+                let two = rows
+                    .iter()
+                    .find(|r| r.config.scene == *scene && r.config.size == one.config.size && r.threads == 2)?;
+                Some(format!("{} {:.2}×", one.config.size, one.wall / two.wall))
+            })
+            .collect();
+        writeln!(text, "| {scene} | {} | {} | {} |", exponent(1), exponent(2), speedups.join(", "))?;
+    }
+    // Targets of issue 7.
+    let find = |scene: &str, size: &str, threads: usize| {
+        rows.iter().find(|r| r.config.scene == scene && r.config.size == size && r.threads == threads)
+    };
+    text.push_str("\n## Targets\n\n| target | measured | met |\n|---|---|---|\n");
+    let mut target = |what: &str, measured: Option<(f64, String)>, pass: &dyn Fn(f64) -> bool| -> std::fmt::Result {
+        match measured {
+            Some((v, words)) => writeln!(text, "| {what} | {words} | {} |", if pass(v) { "yes" } else { "**no**" }),
+            None => writeln!(text, "| {what} | not run | |"),
+        }
+    };
+    target(
+        "dam break, ~20k particles, h = √2 dx, 2 threads: ≥ 4.4e6 particle-steps/s",
+        find("dam break", "20k", 2)
+            .map(|r| (r.particle_steps(), format!("{:.3e} particle-steps/s", r.particle_steps()))),
+        &|v| v >= 4.4e6,
+    )?;
+    target(
+        "thermal-fluid step (Peacock cavity), 40k, 2 threads: ≥ 6e7 pair interactions/s",
+        find("Peacock cavity", "40k", 2).map(|r| (r.pair_rate(), format!("{:.3e} pairs/s", r.pair_rate()))),
+        &|v| v >= 6e7,
+    )?;
+    target(
+        "plate at 5 mm to 190 s: < 0.1 s of compute (2 threads)",
+        find("plate to 190 s", "5 mm", 2).map(|r| (r.wall, format!("{:.4} s ({} steps)", r.wall, r.steps))),
+        &|v| v < 0.1,
+    )?;
+    for scene in ["plate", "Peacock cavity", "dam break"] {
+        target(
+            &format!("{scene}, 160k, 2D: ≤ 300 B per particle (peak resident / particles)"),
+            find(scene, "160k", 2).and_then(|r| r.bytes_per_particle()).map(|b| (b, format!("{b:.0} B/particle"))),
+            &|v| v <= 300.0,
+        )?;
+    }
+    for scene in ["plate", "Peacock cavity", "dam break"] {
+        target(
+            &format!("{scene}, 40k: 2 threads ≥ 1.8× faster than 1"),
+            find(scene, "40k", 1)
+                .zip(find(scene, "40k", 2))
+                .map(|(a, b)| (a.wall / b.wall, format!("{:.2}×", a.wall / b.wall))),
+            &|v| v >= 1.8,
+        )?;
+    }
+    Ok(text)
 }
 
 /// One output-overhead scene: a shipped case with `--set` overrides, and repeats.

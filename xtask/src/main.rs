@@ -24,8 +24,10 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | bench> [--out DIR] [-
   cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5
           at 20² and 40²; write DIR/cavity.md and pictures (default target/verify); --cells N,M,\n\
           --ra A,B and --model boussinesq|equation_of_state pick the runs
-  bench   time the 5 mm plate run (median of repeated runs) and write DIR/bench.md (default target/bench);\n\
-          `bench output` times runs with and without their MCAP output (DIR/output.md, DIR/output.json)";
+  bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
+          2 threads, with stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
+          --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
+          output (DIR/output.md, DIR/output.json)";
 
 fn main() {
     match real_main() {
@@ -42,7 +44,15 @@ fn workspace_root() -> PathBuf {
 }
 
 fn real_main() -> Result<i32> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    // `xtask --threads N bench-run ...` (the bench's children): pool first, then the run.
+    if args.first().is_some_and(|a| a == "--threads") && args.get(2).is_some_and(|a| a == "bench-run") {
+        let n: usize = args[1].parse()?;
+        rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
+        args.drain(..2);
+        bench::bench_run(&args[1..])?;
+        return Ok(0);
+    }
     let task = args.first().map(String::as_str).unwrap_or("");
     let mut out: Option<PathBuf> = None;
     let mut threads: Option<usize> = None;
@@ -146,7 +156,7 @@ fn real_main() -> Result<i32> {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/bench"));
             match positional.first().map(String::as_str) {
                 Some("output") => bench::output_overhead(&dir)?,
-                None => bench::bench(&dir)?,
+                None => bench::bench(&dir, only.as_deref())?,
                 Some(other) => {
                     anyhow::bail!("unknown bench `{other}`: `cargo xtask bench` or `cargo xtask bench output`")
                 }

@@ -251,6 +251,9 @@ pub struct Simulation<const D: usize> {
     pub steady_time: Option<Real>,
     /// Wall time spent in each stage of the steps taken so far (not in checkpoints).
     pub stage_times: StageTimes,
+    /// Ordered neighbour pairs (self pairs excluded) summed over the steps taken so far
+    /// by this process: the pair interactions a benchmark divides by the wall time.
+    pub pair_interactions: u64,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -290,6 +293,7 @@ impl<const D: usize> Simulation<D> {
             next_output: 0.0,
             steady_time: None,
             stage_times: StageTimes::default(),
+            pair_interactions: 0,
             scene,
         };
         // Material constants only: the diffusion limit never changes during a run.
@@ -464,6 +468,7 @@ impl<const D: usize> Simulation<D> {
         let started = std::time::Instant::now();
         self.time += dt;
         self.step_count = next_step;
+        self.pair_interactions += self.pair_count() as u64;
         let p = &self.scene.particles;
         if let Some(status) = status {
             self.status = status;

@@ -42,6 +42,13 @@ pub struct RunSummary {
     pub wall_seconds: f64,
     /// Material particles × steps / wall_seconds.
     pub particle_steps_per_second: f64,
+    /// Ordered neighbour pairs within the kernel support (self pairs excluded), summed
+    /// over the steps of this run.
+    pub pair_interactions: u64,
+    /// pair_interactions / wall_seconds.
+    pub pair_interactions_per_second: f64,
+    /// Peak resident memory of the process (Linux VmHWM), bytes; null where unknown.
+    pub peak_memory_bytes: Option<u64>,
     pub threads: usize,
     /// Wall time of the time loop by stage of the step (`sph_integrate::Stage`), most
     /// expensive first, s; output writing is not in any stage.
@@ -80,6 +87,15 @@ pub enum OutputError {
     Write { path: String, source: std::io::Error },
     #[error("cannot write the MCAP file {path}: {message}")]
     Mcap { path: String, message: String },
+}
+
+/// Peak resident memory of this process so far, bytes (`VmHWM` of /proc/self/status);
+/// `None` off Linux.
+pub fn peak_resident_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.trim_start_matches("VmHWM:").trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kib * 1024)
 }
 
 /// Writes the summary as pretty JSON. Written to a temporary file and renamed,
