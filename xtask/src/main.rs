@@ -3,6 +3,8 @@
 
 mod bench;
 mod cavity;
+mod chart;
+mod failure;
 mod plot;
 mod table1;
 mod verify;
@@ -13,10 +15,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-const USAGE: &str = "usage: cargo xtask <verify | table1 | bench> [--out DIR] [--threads N] [--only SECTION]\n\
+const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
-          hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy, cavity)\n\
+          hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy, cavity, chart, failure)\n\
   table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity.toml), write DIR/table1.md and pictures\n\
           (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
           --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
@@ -24,6 +26,8 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | bench> [--out DIR] [-
   cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5
           at 20² and 40²; write DIR/cavity.md and pictures (default target/verify); --cells N,M,\n\
           --ra A,B and --model boussinesq|equation_of_state pick the runs
+  chart   speed against accuracy: the plate over spacing x kernel x h/dx x form, errors against wall time with the\n\
+          Pareto front (DIR/chart.md and pictures; also a section of verify)\n\
   bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
           2 threads, with stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
           --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
@@ -151,6 +155,16 @@ fn real_main() -> Result<i32> {
                 models = vec![cavity::Model::Boussinesq, cavity::Model::EquationOfState];
             }
             cavity::main(&dir, &cells, &rayleighs, &models)
+        }
+        "chart" => {
+            // The verify section alone, into DIR/chart.md.
+            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
+            let report = verify::verify(&dir, Some("chart"))?;
+            let failed = report.checks.iter().filter(|c| !c.pass).count();
+            let path = dir.join("chart.md");
+            std::fs::write(&path, format!("# Speed against accuracy\n\n{}", report.body))?;
+            println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
+            Ok(if failed == 0 { 0 } else { 1 })
         }
         "bench" => {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/bench"));

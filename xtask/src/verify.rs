@@ -78,7 +78,7 @@ pub fn set(pairs: &[(&str, String)]) -> Vec<String> {
 /// A verification section: its name (for `--only`) and what it runs.
 type Section = (&'static str, fn(&mut Report) -> Result<()>);
 
-const SECTIONS: [Section; 13] = [
+const SECTIONS: [Section; 15] = [
     ("plate", plate_forms),
     ("convergence", convergence),
     ("lattice", lattice_factors),
@@ -92,6 +92,8 @@ const SECTIONS: [Section; 13] = [
     ("momentum", crate::verify_fluid::momentum),
     ("fluid-energy", crate::verify_fluid::energy),
     ("cavity", crate::cavity::verify),
+    ("chart", crate::chart::section),
+    ("failure", crate::failure::section),
 ];
 
 /// Runs every section whose name contains `only` (all of them without a filter).

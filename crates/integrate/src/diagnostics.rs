@@ -85,7 +85,7 @@ impl<const D: usize> Simulation<D> {
             nusselt: BTreeMap::new(),
         };
         let Some(fluid) = self.fluid() else {
-            if let Some(operator) = self.static_operator() {
+            if let Some(operator) = self.static_wall_operator() {
                 let rates = crate::face_heat_rates(
                     operator,
                     &scene.particles.temperature,

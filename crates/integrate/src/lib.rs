@@ -85,7 +85,8 @@ pub struct TimeStepLimits {
     pub force: Real,
     /// `time.dt`, if the case fixes it.
     pub fixed: Option<Real>,
-    /// Safety factor applied to the smallest limit (1 for static scenes).
+    /// Factor applied to the smallest limit: `time.safety` (1 for static scenes) times
+    /// `time.step_factor`.
     pub safety: Real,
     /// The step used.
     pub chosen: Real,
@@ -142,6 +143,20 @@ pub enum Status {
         step: u64,
         limiter: Limiter,
     },
+    /// Conduction alone (a static scene) took a temperature outside the range of the
+    /// initial and wall temperatures by more than 1 % of that range: the maximum
+    /// principle of the heat equation is broken, so the step is too large (unstable, or
+    /// oscillating past the bounds).
+    OutOfRange {
+        particle: usize,
+        temperature: Real,
+        /// The allowed range, °C.
+        range: [Real; 2],
+        position: Vec<Real>,
+        time: Real,
+        step: u64,
+        limiter: Limiter,
+    },
     /// Two particles came closer than `fluid.collapse_fraction` of the spacing (default 0.1).
     Collapsed {
         particle: usize,
@@ -176,6 +191,15 @@ impl Status {
                  time step limited by {})",
                 limiter.name()
             ),
+            Status::OutOfRange { particle, temperature, range, position, time, step, limiter } => format!(
+                "temperature {temperature:.6e} °C of particle {particle} at {position:?} m left the range \
+                 [{}, {}] °C of the initial and wall temperatures at t = {time} s (step {step}, time step limited by \
+                 {}): conduction cannot do that, so the step is too large for forward Euler (unstable, or \
+                 oscillating past the maximum principle); reduce time.dt, time.step_factor or time.diffusion_number",
+                range[0],
+                range[1],
+                limiter.name()
+            ),
             Status::Collapsed { particle, other, distance, position, time, step, limiter } => format!(
                 "particles {particle} and {other} collapsed to {distance:.3e} m apart at {position:?} m, t = {time} s \
                  (step {step}, time step limited by {})",
@@ -191,6 +215,7 @@ impl Status {
             Status::Interrupted { .. } => "interrupted",
             Status::NonFinite { .. } => "non_finite",
             Status::LeftDomain { .. } => "left_domain",
+            Status::OutOfRange { .. } => "out_of_range",
             Status::Collapsed { .. } => "collapsed",
         }
     }
@@ -215,6 +240,9 @@ pub struct ProbeReading {
 /// The assembled operator of a scene whose particles never move.
 struct StaticConduction<const D: usize> {
     operator: ConductionOperator,
+    /// The ghost columns of `operator` alone (the same rows, in the same order): the
+    /// face heat of each diagnostics record reads these, a few per cent of the pairs.
+    wall_part: ConductionOperator,
     cells: CellList<D>,
     heat_rate: Vec<Real>,
     wall_rate: Vec<Real>,
@@ -251,6 +279,8 @@ pub struct Simulation<const D: usize> {
     pub steady_time: Option<Real>,
     /// Wall time spent in each stage of the steps taken so far (not in checkpoints).
     pub stage_times: StageTimes,
+    /// Static scenes: the range of the initial and fixed wall temperatures, °C.
+    temperature_bounds: Option<[Real; 2]>,
     /// Ordered neighbour pairs (self pairs excluded) summed over the steps taken so far
     /// by this process: the pair interactions a benchmark divides by the wall time.
     pub pair_interactions: u64,
@@ -294,8 +324,21 @@ impl<const D: usize> Simulation<D> {
             steady_time: None,
             stage_times: StageTimes::default(),
             pair_interactions: 0,
+            temperature_bounds: None,
             scene,
         };
+        if !sim.scene.moving() {
+            let s = &sim.scene;
+            let walls = s.ghost_thermal.iter().filter_map(|g| match g {
+                GhostThermal::Fixed { wall_temperature } | GhostThermal::Held { wall_temperature } => {
+                    Some(*wall_temperature)
+                }
+                GhostThermal::Adiabatic | GhostThermal::Mirrored => None,
+            });
+            let all = s.particles.temperature[..s.material_count].iter().copied().chain(walls);
+            let (low, high) = all.fold((Real::INFINITY, Real::NEG_INFINITY), |(l, h), t| (l.min(t), h.max(t)));
+            sim.temperature_bounds = (low <= high).then_some([low, high]);
+        }
         // Material constants only: the diffusion limit never changes during a run.
         sim.limits.diffusion = sim.diffusion_limit();
         sim.update_limits();
@@ -348,8 +391,20 @@ impl<const D: usize> Simulation<D> {
         };
         let mut operator = ConductionOperator::assemble(&inputs, &lists, kernel);
         operator.sort_rows();
+        let mut wall_part = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        for i in 0..operator.rows() {
+            let range = operator.offsets[i]..operator.offsets[i + 1];
+            for (&j, &c) in operator.neighbours[range.clone()].iter().zip(&operator.coefficient[range]) {
+                if j as usize >= rows {
+                    wall_part.neighbours.push(j);
+                    wall_part.coefficient.push(c);
+                }
+            }
+            wall_part.offsets.push(wall_part.neighbours.len());
+        }
         StaticConduction {
             operator,
+            wall_part,
             cells: CellList::build_in(&p.position, kernel.support_radius(), space),
             heat_rate: vec![0.0; rows],
             wall_rate: vec![0.0; rows],
@@ -385,9 +440,13 @@ impl<const D: usize> Simulation<D> {
             }
             Model::Fluid(f) => {
                 (limits.cfl, limits.viscous, limits.force) = f.limits(&self.scene, &self.kernel);
-                limits.safety = f.safety;
             }
         }
+        // `time.step_factor` (stability studies) scales the step beyond the limits.
+        limits.safety = match &self.model {
+            Model::Static(_) => 1.0,
+            Model::Fluid(f) => f.safety,
+        } * self.scene.step_factor;
         self.limits = limits.choose(self.scene.end_time);
     }
 
@@ -427,10 +486,10 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// The assembled conduction operator of a static scene.
-    fn static_operator(&self) -> Option<&ConductionOperator> {
+    /// The wall columns of a static scene's conduction operator (for the face heat).
+    fn static_wall_operator(&self) -> Option<&ConductionOperator> {
         match &self.model {
-            Model::Static(st) => Some(&st.operator),
+            Model::Static(st) => Some(&st.wall_part),
             Model::Fluid(_) => None,
         }
     }
@@ -472,6 +531,8 @@ impl<const D: usize> Simulation<D> {
         let p = &self.scene.particles;
         if let Some(status) = status {
             self.status = status;
+        } else if let Some(status) = self.temperature_out_of_range(limiter) {
+            self.status = status;
         } else if let Some(i) = (0..self.scene.material_count).find(|&i| !p.temperature[i].is_finite()) {
             self.status = Status::NonFinite {
                 quantity: "temperature".into(),
@@ -488,6 +549,29 @@ impl<const D: usize> Simulation<D> {
         }
         self.record_diagnostics();
         self.stage_times.lap(Stage::Bookkeeping, started);
+    }
+
+    /// For a static scene, the first material particle outside the range of the initial
+    /// and wall temperatures widened by 1 % (forward Euler within its stability limit
+    /// overshoots by far less), as a status. Fluid scenes are not checked: viscous
+    /// heating may leave the range.
+    fn temperature_out_of_range(&self, limiter: Limiter) -> Option<Status> {
+        let [low, high] = self.temperature_bounds?;
+        let margin = 0.01 * (high - low);
+        let p = &self.scene.particles;
+        let i = (0..self.scene.material_count).find(|&i| {
+            let t = p.temperature[i];
+            t.is_finite() && (t < low - margin || t > high + margin)
+        })?;
+        Some(Status::OutOfRange {
+            particle: i,
+            temperature: p.temperature[i],
+            range: [low, high],
+            position: p.position[i].iter().copied().collect(),
+            time: self.time,
+            step: self.step_count,
+            limiter,
+        })
     }
 
     /// Static conduction: rates, temperature update, wall ghosts.

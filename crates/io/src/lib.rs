@@ -54,7 +54,7 @@ pub struct RunSummary {
     /// expensive first, s; output writing is not in any stage.
     pub stage_seconds: Vec<(String, f64)>,
     /// `"completed"`, `"interrupted"` (Ctrl-C), or what stopped the run: `non_finite`,
-    /// `left_domain`, `collapsed`.
+    /// `left_domain`, `collapsed`, `out_of_range` (a static scene broke the maximum principle).
     pub status: String,
     /// What stopped the run, in words; null when completed.
     pub message: Option<String>,

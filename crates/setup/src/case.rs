@@ -406,6 +406,10 @@ pub struct Time {
     /// Safety factor multiplying the smallest limit (moving scenes).
     #[serde(default = "default_safety")]
     pub safety: Real,
+    /// Multiplies the step the controller chooses, beyond its limits: for stability
+    /// studies (`cargo xtask verify`, section "failure"), not for production runs.
+    #[serde(default = "default_step_factor")]
+    pub step_factor: Real,
     /// Simulated time between diagnostics records, s; default: a hundredth of the end time.
     pub output_interval: Option<Real>,
     /// Simulated time between frames of the MCAP output (particles and full state), s;
@@ -424,6 +428,9 @@ pub struct Time {
 }
 
 fn default_safety() -> Real {
+    1.0
+}
+fn default_step_factor() -> Real {
     1.0
 }
 
@@ -858,6 +865,10 @@ impl Case {
         }
         if !(self.time.safety.is_finite() && self.time.safety > 0.0 && self.time.safety <= 1.0) {
             return err("time.safety", format!("must lie in (0, 1], got {}", self.time.safety));
+        }
+        let factor = self.time.step_factor;
+        if !(factor.is_finite() && factor > 0.0 && factor <= 100.0) {
+            return err("time.step_factor", format!("must lie in (0, 100], got {factor}"));
         }
         let eta = self.conduction.regularisation;
         if !(eta.is_finite() && (0.0..=1.0).contains(&eta)) {

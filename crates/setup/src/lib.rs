@@ -171,6 +171,8 @@ pub struct Scene<const D: usize> {
     pub materials: Vec<Material>,
     /// Lattice spacing dx, m.
     pub spacing: Real,
+    /// Multiplies the controller's step (`time.step_factor`; 1 in production).
+    pub step_factor: Real,
     /// Smoothing length h, m.
     pub smoothing_length: Real,
     /// Verlet skin of moving neighbour lists, as a fraction of the support (`resolution.neighbour_skin`).
@@ -478,6 +480,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         }),
         materials,
         spacing: dx,
+        step_factor: case.time.step_factor,
         smoothing_length: case.smoothing_length(),
         neighbour_skin: case.resolution.neighbour_skin,
         kernel: case.resolution.kernel,
