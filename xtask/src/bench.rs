@@ -277,7 +277,10 @@ pub fn bench(dir: &Path, only: Option<&str>) -> Result<()> {
             rows.push(row);
         }
     }
-    let text = report(&rows)?;
+    let mut text = report(&rows)?;
+    if only.is_none() {
+        text.push_str(&micro_benchmarks());
+    }
     std::fs::write(dir.join("report.md"), text)?;
     let all: Vec<Value> = rows.iter().map(Row::json).collect();
     std::fs::write(
@@ -286,6 +289,26 @@ pub fn bench(dir: &Path, only: Option<&str>) -> Result<()> {
     )?;
     println!("written {} and {}", dir.join("report.md").display(), dir.join("bench.json").display());
     Ok(())
+}
+
+/// The divan micro-benchmarks (`cargo bench -p sph-physics`), as a report section.
+fn micro_benchmarks() -> String {
+    println!("micro-benchmarks: cargo bench -p sph-physics --bench kernels");
+    let output = Command::new(env!("CARGO"))
+        .args(["bench", "-p", "sph-physics", "--bench", "kernels"])
+        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."))
+        .output();
+    let table = match output {
+        Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).into_owned(),
+        Ok(o) => format!("cargo bench failed:\n{}", String::from_utf8_lossy(&o.stderr)),
+        Err(e) => format!("cannot run cargo bench: {e}"),
+    };
+    format!(
+        "\n## Micro-benchmarks (divan)\n\n`cargo bench -p sph-physics --bench kernels`: kernel evaluations over 4096 \
+         distances, and the neighbour search of a jittered lattice (cell binning, index-sorted lists, pair \
+         gradients; Wendland C2 at h = √2 dx) on the global rayon pool.\n\n```\n{}```\n",
+        table
+    )
 }
 
 fn report(rows: &[Row]) -> Result<String> {

@@ -96,14 +96,16 @@ pub fn sweep() -> Result<Vec<Point>> {
     Ok(points)
 }
 
-/// Indices of the points no other point beats in both time and `error`, by time.
+/// Indices of the points no other point beats in both time and `error`, by time. An
+/// error counts as better only by more than 1e-9 relative, so runs whose results agree
+/// to rounding (the two forms on a one-material plate) are not both on the front.
 pub fn pareto_front(points: &[Point], error: impl Fn(&Point) -> Real) -> Vec<usize> {
     let mut order: Vec<usize> = (0..points.len()).collect();
     order.sort_by(|&a, &b| points[a].seconds.total_cmp(&points[b].seconds));
     let mut front = Vec::new();
     let mut best = Real::INFINITY;
     for i in order {
-        if error(&points[i]) < best {
+        if error(&points[i]) < best * (1.0 - 1e-9) {
             best = error(&points[i]);
             front.push(i);
         }

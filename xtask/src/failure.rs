@@ -93,7 +93,7 @@ fn time_step(report: &mut Report) -> Result<()> {
             history,
         });
     }
-    for (scene, runs, unit) in [("plate", &plate, "probe error °C"), ("cavity", &cavity, "max |ρ/ρ0 − 1|")] {
+    for (scene, runs, unit) in [("plate", &plate, "probe error °C"), ("cavity", &cavity, "max ∣ρ/ρ0 − 1∣")] {
         for r in runs.iter() {
             let what: String = r.message.chars().take(160).collect();
             writeln!(
@@ -294,9 +294,12 @@ fn eos_map(report: &mut Report) -> Result<()> {
 fn kernels(report: &mut Report) -> Result<()> {
     println!("failure map 3: kernel pairing in the cavity");
     let mut body = String::from(
-        "### 3. Kernels: pairing and clumping in the cavity\n\nThe Table 1 cavity (γ = 1, c0² = 0.01, 40², to 500 s) \
+        "### 3. Kernels: pairing and clumping in the cavity\n\nThe Table 1 cavity at γ = 3, c0² = 0.01 (40², to 500 s) \
          with the cubic spline and Wendland C2 at h/dx = 1.3 and 2.0. Clumped: the fraction of particles with a \
-         neighbour closer than 0.5 dx at the end.\n\n\
+         neighbour closer than 0.5 dx at the end. γ = 3 rather than Table 1's γ = 1 row, because γ = 1 compresses \
+         the fluid to 3.4 ρ0, where the mean spacing itself is 0.55 dx and the 0.5 dx test no longer separates \
+         pairing from compression (it reads 5.1 % even with Wendland C2 at h = 2 dx); γ = 3 compresses by 75 % at \
+         most.\n\n\
          | kernel | h/dx | status | clumped | closest pair / dx | verdict | steps | wall s |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut frames = Vec::new();
@@ -309,7 +312,7 @@ fn kernels(report: &mut Report) -> Result<()> {
                 ("resolution.kernel", kernel.into()),
                 ("resolution.smoothing_length_ratio", ratio.to_string()),
             ]);
-            let o = table1::run_config(1.0, 0.01, &overrides, Some(&file))?;
+            let o = table1::run_config(3.0, 0.01, &overrides, Some(&file))?;
             println!("  {kernel} h = {ratio} dx: {} clumped {:.1} %", o.status, 100.0 * o.clumped_fraction);
             writeln!(
                 body,
@@ -354,10 +357,14 @@ fn kernels(report: &mut Report) -> Result<()> {
     writeln!(body, "\n![kernels](failure-kernels.png)\n")?;
     let clumped = |k: &str, r: Real| results.iter().find(|x| x.0 == k && x.1 == r).map(|x| x.2.clumped_fraction);
     report.check(
-        "failure map 3: Wendland C2 at h = 2 dx (the case default) does not clump",
-        format!("{:.1} % clumped", 100.0 * clumped("wendland_c2", 2.0).unwrap_or(Real::NAN)),
-        "< 5 % (the clumping verdict)",
-        clumped("wendland_c2", 2.0).is_some_and(|c| c < 0.05),
+        "failure map 3: Wendland C2 at h = 2 dx (the case default) does not clump, the cubic spline at 1.3 dx does",
+        format!(
+            "{:.1} % and {:.1} % clumped",
+            100.0 * clumped("wendland_c2", 2.0).unwrap_or(Real::NAN),
+            100.0 * clumped("cubic_spline", 1.3).unwrap_or(Real::NAN)
+        ),
+        "< 5 % and > 5 % (the clumping verdict)",
+        clumped("wendland_c2", 2.0).is_some_and(|c| c < 0.05) && clumped("cubic_spline", 1.3).is_some_and(|c| c > 0.05),
     );
     report.body.push_str(&body);
     Ok(())

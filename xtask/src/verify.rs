@@ -225,7 +225,7 @@ fn convergence(report: &mut Report) -> Result<()> {
             )?;
             rows.push((dx, (v - r).abs(), rms));
         }
-        if kernel == KernelChoice::QuinticSpline {
+        if kernel == KernelChoice::CubicSpline {
             let monotone = rows.windows(2).all(|w| w[1].2 < w[0].2);
             let last = &rows[rows.len() - 2..];
             let order = (last[0].2 / last[1].2).ln() / 2f64.ln();
@@ -321,13 +321,13 @@ fn lattice_factors(report: &mut Report) -> Result<()> {
         }
         table.push('\n');
     }
-    let quintic = lattice_factor(KernelChoice::QuinticSpline, 1.5, 0.0);
+    let default = lattice_factor(KernelChoice::CubicSpline, 1.5, 0.0);
     // 0.1 % of diffusivity moves the plate probe by about 0.3 °C (t ∂T/∂t ≈ 290 °C there).
     report.check(
-        "2b. default kernel's lattice factor",
-        format!("{quintic:.6}"),
+        "2b. default kernel's lattice factor (cubic spline, h = 1.5 dx)",
+        format!("{default:.6}"),
         "within 0.1 % of 1",
-        (quintic - 1.0).abs() < 1e-3,
+        (default - 1.0).abs() < 1e-3,
     );
 
     // The Gershgorin-stable diffusion number C = dt_stable / (h² ρ c / κ) for each kernel.

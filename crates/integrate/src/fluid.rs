@@ -488,14 +488,63 @@ impl<const D: usize> FluidModel<D> {
         let pairs = geometry.view(positions, fluid_lists, kernel, &space);
 
         // 3. Number density, density and pressure of the fluid.
-        let fluid_n: Vec<Real> = (0..mc)
+        // A temperature EOS (eq. 10) reads the kernel-smoothed temperature Σ T_j W_ij/Σ W_ij
+        // over fluid neighbours, as consistent with the kernel-averaged summation density:
+        // with the sharp particle temperature a one-particle-thick cold layer has a
+        // pressure 15 % below its neighbours' and is pushed into the cold wall. Thermal
+        // expansion takes the ghosts in too (their temperatures of the last evaluation):
+        // their mirrored values keep the mean unbiased beside a hot wall, where a
+        // one-sided mean would be cooler than the particle by |∇T| h.
+        // A change of ghost weight changes the fluid's summation density, and so its
+        // elastic energy, with no force doing work: Σ_i m_i [e(ρ_i) − e(ρ_i − m_i Δn_i)] with
+        // Δn_i = Σ_g Δw_g W_ig, J (2D: J/m), booked as wall work (exact, not linearised:
+        // the weights jitter with the acoustic noise and a linearised sum drifts).
+        // Under summation one pass over the pairs gives all three (each W_ij once).
+        let (used, previous) = (&self.ghost_weight, &self.weight_in_use);
+        let temperature = &scene.particles.temperature;
+        let (smooth, with_ghosts) = (self.smooth_temperature, self.smooth_with_ghosts);
+        let smoothed_over = |i: usize| {
+            let (mut weight, mut sum) = (0.0, 0.0);
+            for (j, r_ij, _) in pairs.of(i) {
+                if j < mc || with_ghosts {
+                    let w = kernel.value(r_ij.norm());
+                    weight += w;
+                    sum += w * temperature[j];
+                }
+            }
+            sum / weight
+        };
+        // The viscosity switch's ∇·v_i = −(1/n_i) Σ_j w_j v_ij·∇_i W_ij comes from the same pass.
+        let switch = self.artificial_viscosity.1 > self.artificial_viscosity.0;
+        let velocity = &scene.velocity;
+        // (n_i, smoothed T_i (NaN unless smoothing), Δn_i and Σ_j w_j v_ij·∇_i W_ij (summation only)).
+        let sums: Vec<(Real, Real, Real, Real)> = (0..mc)
             .into_par_iter()
             .with_min_len(64)
             .map(|i| {
-                let weight = |j: usize| if j < mc { 1.0 } else { self.ghost_weight[j - mc] };
+                let weight = |j: usize| if j < mc { 1.0 } else { used[j - mc] };
                 match self.density_model {
                     DensityModel::Summation => {
-                        pairs.of(i).map(|(j, r_ij, _)| weight(j) * kernel.value(r_ij.norm())).sum()
+                        // The sums start as `Iterator::sum` does, so the bits are those of
+                        // separate passes.
+                        let (mut n, mut change, mut rate) = (-0.0, -0.0, -0.0);
+                        let (mut t_weight, mut t_sum) = (0.0, 0.0);
+                        for (j, r_ij, g) in pairs.of(i) {
+                            let w = kernel.value(r_ij.norm());
+                            n += weight(j) * w;
+                            if switch {
+                                let v_j = if j < mc { velocity[j] } else { self.wall_velocity(scene, j - mc) };
+                                rate += weight(j) * (velocity[i] - v_j).dot(&r_ij) * g;
+                            }
+                            if smooth && (j < mc || with_ghosts) {
+                                t_weight += w;
+                                t_sum += w * temperature[j];
+                            }
+                            if j >= mc {
+                                change += (used[j - mc] - previous[j - mc]) * w;
+                            }
+                        }
+                        (n, if smooth { t_sum / t_weight } else { Real::NAN }, change, rate)
                     }
                     // dn_i/dt = Σ_j (v_i − v_j)·∇_i W_ij at the new positions and the half-step
                     // velocity; walls enter with their own (wall) velocity.
@@ -507,44 +556,23 @@ impl<const D: usize> FluidModel<D> {
                                 weight(j) * (scene.velocity[i] - v_j).dot(&r_ij) * g
                             })
                             .sum();
-                        self.number_density[i] + self.dt * rate
+                        let smoothed = if smooth { smoothed_over(i) } else { Real::NAN };
+                        (self.number_density[i] + self.dt * rate, smoothed, 0.0, Real::NAN)
                     }
                 }
             })
             .collect();
         let p = &scene.particles;
-        // A temperature EOS (eq. 10) reads the kernel-smoothed temperature Σ T_j W_ij/Σ W_ij
-        // over fluid neighbours, as consistent with the kernel-averaged summation density:
-        // with the sharp particle temperature a one-particle-thick cold layer has a
-        // pressure 15 % below its neighbours' and is pushed into the cold wall. Thermal
-        // expansion takes the ghosts in too (their temperatures of the last evaluation):
-        // their mirrored values keep the mean unbiased beside a hot wall, where a
-        // one-sided mean would be cooler than the particle by |∇T| h.
-        let smoothed = self.smooth_temperature.then(|| {
-            (0..mc)
-                .into_par_iter()
-                .with_min_len(64)
-                .map(|i| {
-                    let (mut weight, mut sum) = (0.0, 0.0);
-                    for (j, r_ij, _) in pairs.of(i) {
-                        if j < mc || self.smooth_with_ghosts {
-                            let w = kernel.value(r_ij.norm());
-                            weight += w;
-                            sum += w * p.temperature[j];
-                        }
-                    }
-                    sum / weight
-                })
-                .collect::<Vec<Real>>()
-        });
-        match smoothed {
-            Some(t) => self.eos_temperature = t,
-            // In place: no allocation per step for the EOS that ignore smoothing.
-            None => self.eos_temperature.copy_from_slice(&p.temperature[..mc]),
+        if smooth {
+            for i in 0..mc {
+                self.eos_temperature[i] = sums[i].1;
+            }
+        } else {
+            self.eos_temperature.copy_from_slice(&p.temperature[..mc]);
         }
         for i in 0..mc {
-            self.number_density[i] = fluid_n[i];
-            self.density[i] = p.mass[i] * fluid_n[i];
+            self.number_density[i] = sums[i].0;
+            self.density[i] = p.mass[i] * sums[i].0;
             let mut pressure = self.eos_of(scene, i).pressure(self.density[i], self.eos_temperature[i]);
             if self.free_surface {
                 pressure = pressure.max(0.0);
@@ -552,22 +580,13 @@ impl<const D: usize> FluidModel<D> {
             self.pressure[i] = pressure;
             self.viscous_velocity[i] = scene.velocity[i];
         }
-        // A change of ghost weight changes the fluid's summation density, and so its
-        // elastic energy, with no force doing work: Σ_i m_i [e(ρ_i) − e(ρ_i − m_i Δn_i)] with
-        // Δn_i = Σ_g Δw_g W_ig, J (2D: J/m), booked as wall work (exact, not linearised:
-        // the weights jitter with the acoustic noise and a linearised sum drifts).
         if self.density_model == DensityModel::Summation {
-            let (used, previous) = (&self.ghost_weight, &self.weight_in_use);
             let density = &self.density;
             let work: Real = (0..mc)
                 .into_par_iter()
                 .with_min_len(256)
                 .map(|i| {
-                    let change: Real = pairs
-                        .of(i)
-                        .filter(|(j, _, _)| *j >= mc)
-                        .map(|(j, r, _)| (used[j - mc] - previous[j - mc]) * kernel.value(r.norm()))
-                        .sum();
+                    let change = sums[i].2;
                     if change == 0.0 {
                         return 0.0;
                     }
@@ -588,8 +607,9 @@ impl<const D: usize> FluidModel<D> {
             }
         }
 
-        // ∇·v_i = −(1/n_i) Σ_j w_j v_ij·∇_i W_ij, for the viscosity switch.
-        if self.artificial_viscosity.1 > self.artificial_viscosity.0 {
+        if switch && self.density_model == DensityModel::Summation {
+            self.divergence = (0..mc).map(|i| -sums[i].3 / self.number_density[i]).collect();
+        } else if switch {
             let velocity = &scene.velocity;
             let number_density = &self.number_density;
             let weights = &self.weight_in_use;

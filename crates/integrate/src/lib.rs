@@ -528,20 +528,10 @@ impl<const D: usize> Simulation<D> {
         self.time += dt;
         self.step_count = next_step;
         self.pair_interactions += self.pair_count() as u64;
-        let p = &self.scene.particles;
         if let Some(status) = status {
             self.status = status;
-        } else if let Some(status) = self.temperature_out_of_range(limiter) {
+        } else if let Some(status) = self.temperature_check(limiter) {
             self.status = status;
-        } else if let Some(i) = (0..self.scene.material_count).find(|&i| !p.temperature[i].is_finite()) {
-            self.status = Status::NonFinite {
-                quantity: "temperature".into(),
-                particle: i,
-                position: p.position[i].iter().copied().collect(),
-                time: self.time,
-                step: self.step_count,
-                limiter,
-            };
         }
         self.last_step = (dt, limiter);
         if self.scene.moving() {
@@ -551,18 +541,31 @@ impl<const D: usize> Simulation<D> {
         self.stage_times.lap(Stage::Bookkeeping, started);
     }
 
-    /// For a static scene, the first material particle outside the range of the initial
-    /// and wall temperatures widened by 1 % (forward Euler within its stability limit
-    /// overshoots by far less), as a status. Fluid scenes are not checked: viscous
+    /// The first material particle (lowest index, on any thread count) whose temperature
+    /// is not finite or, in a static scene, lies outside the range of the initial and
+    /// wall temperatures widened by 1 % (forward Euler within its stability limit
+    /// overshoots by far less), as a status. Fluid scenes are not range-checked: viscous
     /// heating may leave the range.
-    fn temperature_out_of_range(&self, limiter: Limiter) -> Option<Status> {
-        let [low, high] = self.temperature_bounds?;
-        let margin = 0.01 * (high - low);
+    fn temperature_check(&self, limiter: Limiter) -> Option<Status> {
+        let (low, high) = match self.temperature_bounds {
+            Some([low, high]) => (low - 0.01 * (high - low), high + 0.01 * (high - low)),
+            None => (Real::NEG_INFINITY, Real::INFINITY),
+        };
         let p = &self.scene.particles;
-        let i = (0..self.scene.material_count).find(|&i| {
-            let t = p.temperature[i];
-            t.is_finite() && (t < low - margin || t > high + margin)
-        })?;
+        let t = &p.temperature[..self.scene.material_count];
+        // One sequential pass: a few microseconds, less than a parallel one costs to start.
+        let i = t.iter().position(|&t| !(t.is_finite() && t >= low && t <= high))?;
+        if !t[i].is_finite() {
+            return Some(Status::NonFinite {
+                quantity: "temperature".into(),
+                particle: i,
+                position: p.position[i].iter().copied().collect(),
+                time: self.time,
+                step: self.step_count,
+                limiter,
+            });
+        }
+        let [low, high] = self.temperature_bounds.expect("only static scenes are range-checked");
         Some(Status::OutOfRange {
             particle: i,
             temperature: p.temperature[i],

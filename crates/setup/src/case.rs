@@ -89,8 +89,11 @@ pub struct Resolution {
 fn default_smoothing_ratio() -> Real {
     1.5
 }
+/// The cubic spline: on the plate at h = 1.5 dx it has the quintic's lattice factor
+/// (0.99983 against 0.99985) with under half its neighbours, and lower probe and L2
+/// errors at every spacing (`cargo xtask chart`, the Pareto front).
 fn default_kernel() -> KernelChoice {
-    KernelChoice::QuinticSpline
+    KernelChoice::CubicSpline
 }
 fn default_max_particles() -> usize {
     DEFAULT_MAX_PARTICLES
