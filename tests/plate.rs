@@ -91,10 +91,27 @@ fn a_too_large_fixed_step_stops_with_a_clear_status() {
         &["resolution.spacing=0.02", "time.dt=40.0", "time.end=100000.0"],
         &[],
     );
+    // The maximum principle catches it long before the temperatures overflow.
     assert_eq!(o.code, 1, "{}", o.stdout);
-    assert!(o.stdout.contains("non-finite") && o.stdout.contains("fixed"), "{}", o.stdout);
-    assert_eq!(json["failure"]["status"], "non_finite");
+    assert!(o.stdout.contains("left the range") && o.stdout.contains("fixed"), "{}", o.stdout);
+    assert_eq!(json["failure"]["status"], "out_of_range");
     assert!(json["failure"]["step"].as_u64().unwrap() > 0);
+    let t = json["failure"]["temperature"].as_f64().unwrap();
+    assert!(t.is_finite() && !(-10.0..=1010.0).contains(&t), "{t}");
+}
+
+/// With no fixed step, forcing the controller's step past its limit
+/// (`time.step_factor`) is caught the same way; within the limit the run completes.
+#[test]
+fn a_forced_step_beyond_the_stability_limit_stops_the_run() {
+    let (o, json) =
+        run_case_with_summary("plate-conduction.toml", &["resolution.spacing=0.02", "time.step_factor=4"], &[]);
+    assert_eq!(o.code, 1, "{}", o.stdout);
+    assert_eq!(json["failure"]["status"], "out_of_range");
+    let (o, json) =
+        run_case_with_summary("plate-conduction.toml", &["resolution.spacing=0.02", "time.step_factor=1.5"], &[]);
+    assert_eq!(o.code, 0, "{}", o.stdout);
+    assert_eq!(json["status"], "completed");
 }
 
 /// Steady conduction between a hot wall (80 °C) and a cold one (40 °C), run to ten

@@ -570,15 +570,27 @@ impl<const D: usize> FluidModel<D> {
         } else {
             self.eos_temperature.copy_from_slice(&p.temperature[..mc]);
         }
-        for i in 0..mc {
-            self.number_density[i] = sums[i].0;
-            self.density[i] = p.mass[i] * sums[i].0;
-            let mut pressure = self.eos_of(scene, i).pressure(self.density[i], self.eos_temperature[i]);
-            if self.free_surface {
-                pressure = pressure.max(0.0);
-            }
-            self.pressure[i] = pressure;
-            self.viscous_velocity[i] = scene.velocity[i];
+        {
+            // Per particle, in parallel: the EOS (a power law for Tait and eq. 10) is the
+            // costly part.
+            let (eos, eos_temperature, free_surface) = (&self.eos, &self.eos_temperature, self.free_surface);
+            self.number_density[..mc]
+                .par_iter_mut()
+                .zip(&mut self.density[..mc])
+                .zip(&mut self.pressure[..mc])
+                .zip(&mut self.viscous_velocity[..mc])
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(i, (((n, rho), pressure), viscous_velocity))| {
+                    *n = sums[i].0;
+                    *rho = p.mass[i] * sums[i].0;
+                    let mut value = eos[p.material[i] as usize].pressure(*rho, eos_temperature[i]);
+                    if free_surface {
+                        value = value.max(0.0);
+                    }
+                    *pressure = value;
+                    *viscous_velocity = scene.velocity[i];
+                });
         }
         if self.density_model == DensityModel::Summation {
             let density = &self.density;
@@ -601,10 +613,11 @@ impl<const D: usize> FluidModel<D> {
         }
         self.weight_in_use.clone_from(&self.ghost_weight);
         if !self.alpha.is_empty() {
-            for i in 0..mc {
-                let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], self.eos_temperature[i]);
-                self.sound_speed[i] = c2.max(0.0).sqrt();
-            }
+            let (eos, density, eos_temperature) = (&self.eos, &self.density, &self.eos_temperature);
+            self.sound_speed.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, c)| {
+                let c2 = eos[p.material[i] as usize].sound_speed_squared(density[i], eos_temperature[i]);
+                *c = c2.max(0.0).sqrt();
+            });
         }
 
         if switch && self.density_model == DensityModel::Summation {
@@ -884,15 +897,24 @@ impl<const D: usize> FluidModel<D> {
         let h = kernel.smoothing_length;
         let mc = scene.material_count;
         let p = &scene.particles;
-        let (mut c_max, mut v_max, mut a_max, mut nu_max) = (0.0 as Real, 0.0 as Real, 0.0 as Real, 0.0 as Real);
-        for i in 0..mc {
-            let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], self.eos_temperature[i]);
-            c_max = c_max.max(c2.max(0.0).sqrt());
-            v_max = v_max.max(scene.velocity[i].norm());
-            a_max = a_max.max(self.acceleration[i].norm());
-            let material = &scene.materials[p.material[i] as usize];
-            nu_max = nu_max.max(material.viscosity / material.density);
-        }
+        // Maxima in parallel: max is exact, so the result does not depend on the thread count.
+        let (c_max, v_max, a_max, nu_max) = (0..mc)
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| {
+                let c2 = self.eos_of(scene, i).sound_speed_squared(self.density[i], self.eos_temperature[i]);
+                let material = &scene.materials[p.material[i] as usize];
+                (
+                    c2.max(0.0).sqrt(),
+                    scene.velocity[i].norm(),
+                    self.acceleration[i].norm(),
+                    material.viscosity / material.density,
+                )
+            })
+            .reduce(
+                || (0.0 as Real, 0.0 as Real, 0.0 as Real, 0.0 as Real),
+                |a, b| (a.0.max(b.0), a.1.max(b.1), a.2.max(b.2), a.3.max(b.3)),
+            );
         let cfl = if c_max + v_max > 0.0 { 0.25 * h / (c_max + v_max) } else { Real::INFINITY };
         let viscous = if nu_max > 0.0 { 0.125 * h * h / nu_max } else { Real::INFINITY };
         let force = if a_max > 0.0 { 0.25 * (h / a_max).sqrt() } else { Real::INFINITY };

@@ -31,7 +31,8 @@ fn refused(overrides: &[&str], key: &str, reason: &str) {
 fn shipped_plate_is_valid() {
     let case = plate_with(&[]).unwrap();
     assert_eq!(case.cells_per_axis(), vec![120, 80]);
-    assert_eq!(case.wall_layers(), 5);
+    // Cubic spline at h = 1.5 dx: support 3 dx, so three layers.
+    assert_eq!(case.wall_layers(), 3);
 }
 
 #[test]
@@ -130,7 +131,7 @@ fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
         assert_eq!(scene.ghost_thermal[g], GhostThermal::Fixed { wall_temperature: 1000.0 });
         assert_eq!(p.temperature[scene.material_count + g], 2000.0);
     }
-    assert_eq!(scene.ghost_count(), (120 + 10) * (80 + 10) - 9600);
+    assert_eq!(scene.ghost_count(), (120 + 6) * (80 + 6) - 9600);
 }
 
 #[test]
