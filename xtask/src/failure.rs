@@ -41,10 +41,12 @@ struct Forced {
 fn time_step(report: &mut Report) -> Result<()> {
     println!("failure map 1: forced time steps");
     let mut body = String::from(
-        "## Where methods fail\n\n### 1. The time step\n\nThe plate (5 mm, quintic h = 1.5 dx) and the Peacock cavity \
-         (Table 1's γ = 1, c0² = 0.01, 20², to 100 s) with the time step forced to a multiple of the controller's \
-         choice (`time.step_factor`). The plate's step is the diffusion limit C = 0.1; its Gershgorin bound (the \
-         guaranteed-stable forward-Euler step) is a diffusion number of 0.297, 2.97 times larger. The cavity's is \
+        "## Where methods fail\n\n### 1. The time step\n\nThe plate (5 mm, cubic spline at h = 1.5 dx, the case) and the \
+         Peacock cavity (Table 1's γ = 1, c0² = 0.01, 20², to 100 s) with the time step forced to a multiple of the \
+         controller's choice (`time.step_factor`). The plate's step is the diffusion limit C = 0.1; its Gershgorin \
+         bound (the guaranteed-stable forward-Euler step) is a diffusion number of 0.215, 2.15 times larger, and \
+         the maximum principle (no temperature outside the initial and wall values, checked every step with 1 % \
+         slack) is broken a little earlier than stability is lost. The cavity's is \
          the CFL limit 0.25 h/(c + |v|).\n\n\
          | scene | factor | status | steps | measure | what stopped it |\n|---|---|---|---|---|---|\n",
     );
