@@ -193,3 +193,26 @@ fn results_do_not_depend_on_the_neighbour_skin() {
         }
     }
 }
+
+/// A period only just over three kernel supports (what the case check demands) leaves
+/// no room for the skin in the cell stencil: the skin shrinks there instead of the run
+/// failing, and the result is still that of fresh lists.
+#[test]
+fn a_short_period_shrinks_the_skin() {
+    let run = |skin: f64| {
+        let overrides: Vec<String> = [
+            "resolution.smoothing_length_ratio=2.2".to_string(), // 3 supports = 0.099 m of the 0.1 m period
+            "time.end=0.02".into(),
+            format!("resolution.neighbour_skin={skin}"),
+        ]
+        .to_vec();
+        let case = Case::load(&repo_root().join("cases/periodic-shear.toml"), &overrides).unwrap();
+        let mut sim = Simulation::new(build_scene::<2>(&case, "short period").unwrap());
+        sim.run(u64::MAX, |_| {});
+        assert!(sim.status.is_completed(), "{}", sim.status.describe());
+        (sim.checkpoint(), sim.step_count)
+    };
+    let fresh = run(0.0);
+    assert!(fresh.1 > 5);
+    assert!(run(0.3) == fresh);
+}

@@ -476,7 +476,12 @@ impl<const D: usize> FluidModel<D> {
         let n_all = positions.len();
         // Taken out of `self` for the evaluation, so the loops below can borrow both.
         let mut workspace = std::mem::take(&mut self.workspace);
-        let skin = scene.neighbour_skin * radius;
+        // A period must hold three search radii (the cell stencil), and the case check
+        // guarantees three supports: the skin gives way where a period is that short.
+        let skin = (0..D)
+            .filter(|&a| space.periodic[a])
+            .fold(scene.neighbour_skin * radius, |skin, a| skin.min(space.length[a] / 3.0 * (1.0 - 1e-12) - radius))
+            .max(0.0);
         if !workspace.built || 2.0 * max_displacement(positions, &workspace.reference, &space) > skin {
             workspace.rebuild(scene, radius + skin);
         }
