@@ -122,9 +122,10 @@ fn a_stably_stratified_boussinesq_cavity_stays_still() {
     assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
 }
 
-/// Under the EOS-driven model at uniform temperature the hydrostatic start (masses on
-/// the column's exact profile for the linear EOS) is a steady state too: gravity on the
-/// true mass, held by a 5 % density gradient, moves nothing.
+/// Under the EOS-driven model at uniform temperature the hydrostatic start (equal
+/// masses on a lattice compressed to the column's exact profile for the linear EOS) is
+/// a steady state too: gravity on the true mass, held by a 5 % density gradient, moves
+/// nothing.
 #[test]
 fn an_isothermal_eos_driven_column_stays_still() {
     let overrides = [
@@ -142,6 +143,30 @@ fn an_isothermal_eos_driven_column_stays_still() {
     assert!(speed < 0.02, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
     let deviation = sim.diagnostics.last().unwrap();
     assert!(deviation.density_deviation_max.unwrap() > 0.02, "the column is compressed by g L/c0² = 5 %");
+}
+
+/// The EOS-driven cavity heated from above: the hydrostatic start compresses the
+/// lattice along g by the column's weight and, on the same axis, by the thermal
+/// expansion (hot fluid on top, 5 % lighter), and that stable state must stay still
+/// while the side-heated box convects at u L/α ≈ 3.6.
+#[test]
+fn a_stably_stratified_eos_driven_cavity_stays_still() {
+    let overrides = [
+        "fluid.equation_of_state={kind=\"linear\", sound_speed=533.0, background_pressure=7810.0}",
+        "fluid.buoyancy.model=\"equation_of_state\"",
+        "fluid.buoyancy.reduced_pressure=false",
+        "walls.x_min={thermal=\"adiabatic\"}",
+        "walls.x_max={thermal=\"adiabatic\"}",
+        "walls.y_min={thermal=\"fixed_temperature\", temperature=0.0}",
+        "walls.y_max={thermal=\"fixed_temperature\", temperature=1.0}",
+        "initial.temperature=0.0",
+        "initial.temperature_gradient=[0.0, 1.0]",
+    ];
+    let sim = small_cavity(&overrides);
+    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
+    assert!(speed < 0.02 * 3.6, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
+    let nusselt = sim.diagnostics.last().unwrap().nusselt["y_max"];
+    assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
 }
 
 /// The cavity case at Ra = 1e3 (g = 14200 m/s², β ΔT = 0.05) on 20 × 20 particles, run

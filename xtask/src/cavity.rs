@@ -12,10 +12,11 @@
 //!   through the largest sample and its neighbours;
 //! - ψ at the centre: ∫_0^½ u(½, y) dy (ψ = 0 on the walls).
 //!
-//! Steady state: the run stops once, over the last 0.05 diffusion times, the Nusselt
-//! numbers of both walls each spread by less than 0.1 % of their means
-//! (`time.steady_tolerance`); a run that reaches its end time first is reported as
-//! not steady. The report also gives the hot/cold imbalance, which vanishes at a true
+//! Steady state: the run stops once the mean Nusselt number of each wall over the
+//! last 0.05 diffusion times differs by less than 0.1 % from its mean over the 0.05
+//! before (`time.steady_tolerance`): a drift test, since the moving particles keep a
+//! noise of about ±0.15 % in Nu about the settled value. A run that reaches its end
+//! time first is reported as not steady. The report also gives the hot/cold imbalance, which vanishes at a true
 //! steady state (what enters leaves).
 
 use std::fmt::Write as _;
@@ -50,7 +51,7 @@ pub const EOS_COMPRESSION: Real = 0.05;
 /// …for the Boussinesq model (reduced pressure) only the buoyancy pressures,
 /// δ = g β ΔT L/c0² (1 %).
 pub const BOUSSINESQ_COMPRESSION: Real = 0.01;
-/// Steady when the Nusselt numbers and kinetic energy spread by less than this…
+/// Steady when the window means of the Nusselt numbers move by less than this…
 pub const STEADY_TOLERANCE: Real = 1e-3;
 /// …over this window, diffusion times.
 pub const STEADY_WINDOW: Real = 0.05;
@@ -218,6 +219,12 @@ pub struct Outcome {
     pub y_umax: Real,
     pub v_max: Real,
     pub x_vmax: Real,
+    /// The centro-symmetric partners: the largest leftward speed |u| on x = ½ and its
+    /// height, the largest downward |v| on y = ½ and its position.
+    pub u_min: Real,
+    pub y_umin: Real,
+    pub v_min: Real,
+    pub x_vmin: Real,
     pub psi_mid: Real,
     /// Largest speed / c0 at the end.
     pub mach: Real,
@@ -231,16 +238,32 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// (u_max, its height, v_max, its position) as compared with de Vahl Davis. The
+    /// Boussinesq problem is centro-symmetric (x → 1 − x, y → 1 − y, T → 1 − T maps the
+    /// flow onto itself, the rising hot layer onto the falling cold one). With the
+    /// density varying by ±ε = β ΔT/2 that symmetry breaks at first order: the same
+    /// mass flux moves the lighter hot fluid faster, so u_max (hot, at the top) rises by
+    /// about ε and its partner |u_min| (cold, at the bottom) falls by as much, while
+    /// their mean differs from the Boussinesq limit only at O(ε²). The EOS-driven model
+    /// is therefore compared through these means, the Boussinesq model (symmetric
+    /// already) through its raw maxima; the tables give both.
+    pub fn compared(&self) -> (Real, Real, Real, Real) {
+        match self.model {
+            Model::Boussinesq => (self.u_max, self.y_umax, self.v_max, self.x_vmax),
+            Model::EquationOfState => (
+                0.5 * (self.u_max + self.u_min),
+                0.5 * (self.y_umax + 1.0 - self.y_umin),
+                0.5 * (self.v_max + self.v_min),
+                0.5 * (self.x_vmax + 1.0 - self.x_vmin),
+            ),
+        }
+    }
+
     /// Relative errors of Nu, u_max, v_max (fractions) and absolute errors of the
-    /// positions (in L), against `r`.
+    /// positions (in L), against `r`, for the values of [`Outcome::compared`].
     pub fn errors(&self, r: &Reference) -> [Real; 5] {
-        [
-            self.nusselt_hot / r.nusselt - 1.0,
-            self.u_max / r.u_max - 1.0,
-            self.v_max / r.v_max - 1.0,
-            self.y_umax - r.y_umax,
-            self.x_vmax - r.x_vmax,
-        ]
+        let (u, y_u, v, x_v) = self.compared();
+        [self.nusselt_hot / r.nusselt - 1.0, u / r.u_max - 1.0, v / r.v_max - 1.0, y_u - r.y_umax, x_v - r.x_vmax]
     }
 
     /// Whether every error is inside the issue's tolerances (2 %, 3 %, 0.02 L) and the run steady.
@@ -305,6 +328,9 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
     let v_line: Vec<Real> = (0..=n).map(|k| at(&v, k as Real / n as Real, 0.5)).collect();
     let (y_umax, u_max) = refined_maximum(&u_line);
     let (x_vmax, v_max) = refined_maximum(&v_line);
+    let negated = |line: &[Real]| line.iter().map(|x| -x).collect::<Vec<Real>>();
+    let (y_umin, u_min) = refined_maximum(&negated(&u_line));
+    let (x_vmin, v_min) = refined_maximum(&negated(&v_line));
     // ψ(½, ½) = ∫_0^½ u dy by the trapezoidal rule; |ψ| as de Vahl Davis tabulates it.
     let half = n / 2;
     let psi_mid = ((0..half).map(|k| 0.5 * (u_line[k] + u_line[k + 1])).sum::<Real>() / n as Real).abs();
@@ -338,6 +364,10 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
         y_umax,
         v_max,
         x_vmax,
+        u_min,
+        y_umin,
+        v_min,
+        x_vmin,
         psi_mid,
         mach: fluid.max_speed(&sim.scene) / sound_speed,
         density_deviation: (0..mc).map(|i| (fluid.density[i] / rho0 - 1.0).abs()).fold(0.0, Real::max),
@@ -352,12 +382,14 @@ fn percent(e: Real) -> String {
     format!("{:+.2} %", 100.0 * e)
 }
 
-/// Our rows beside de Vahl Davis' for each Ra.
+/// Our rows beside de Vahl Davis' for each Ra: the raw maxima with their
+/// centro-symmetric partners, then the values compared ([`Outcome::compared`]) with
+/// their errors in brackets.
 pub fn table(outcomes: &[Outcome]) -> Result<String> {
     let mut s = String::new();
     writeln!(
         s,
-        "| Ra | model | particles | Nu (hot / cold) | u_max | y(u_max) | v_max | x(v_max) | ψ_mid | steady at | steps | wall s | Mach | max \\|ρ/ρ0 − 1\\| |"
+        "| Ra | model | particles | Nu (hot / cold) | u_max at y; \\|u_min\\| at y | compared u_max at y | v_max at x; \\|v_min\\| at x | compared v_max at x | ψ_mid | steady at | steps | wall s | Mach | max \\|ρ/ρ0 − 1\\| |"
     )?;
     writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
     let mut last_ra = 0.0;
@@ -366,15 +398,16 @@ pub fn table(outcomes: &[Outcome]) -> Result<String> {
         if o.rayleigh != last_ra {
             writeln!(
                 s,
-                "| {:.0e} | **de Vahl Davis** | | **{}** | **{}** | **{}** | **{}** | **{}** | **{}** | | | | | |",
+                "| {:.0e} | **de Vahl Davis** | | **{}** | | **{} at {}** | | **{} at {}** | **{}** | | | | | |",
                 r.rayleigh, r.nusselt, r.u_max, r.y_umax, r.v_max, r.x_vmax, r.psi_mid
             )?;
             last_ra = o.rayleigh;
         }
         let e = o.errors(&r);
+        let (u, y_u, v, x_v) = o.compared();
         writeln!(
             s,
-            "| {:.0e} | {} | {}² | {:.4} / {:.4} ({}) | {:.3} ({}) | {:.3} ({:+.3}) | {:.3} ({}) | {:.3} ({:+.3}) | {:.3} ({}) | {} | {} | {:.0} | {:.3} | {:.3} |",
+            "| {:.0e} | {} | {}² | {:.4} / {:.4} ({}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} ({}) | {} | {} | {:.0} | {:.3} | {:.3} |",
             o.rayleigh,
             o.model.label(),
             o.cells,
@@ -382,12 +415,20 @@ pub fn table(outcomes: &[Outcome]) -> Result<String> {
             o.nusselt_cold,
             percent(e[0]),
             o.u_max,
-            percent(e[1]),
             o.y_umax,
+            o.u_min,
+            o.y_umin,
+            u,
+            percent(e[1]),
+            y_u,
             e[3],
             o.v_max,
-            percent(e[2]),
             o.x_vmax,
+            o.v_min,
+            o.x_vmin,
+            v,
+            percent(e[2]),
+            x_v,
             e[4],
             o.psi_mid,
             percent(o.psi_mid / r.psi_mid - 1.0),
@@ -523,12 +564,16 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
                     eprintln!("  failed: {f}");
                 }
                 eprintln!(
-                    "  Nu = {:.4}, u_max = {:.3} at {:.3}, v_max = {:.3} at {:.3}, {}, {:.0} s",
+                    "  Nu = {:.4}, u_max = {:.3} at {:.3} (|u_min| {:.3} at {:.3}), v_max = {:.3} at {:.3} (|v_min| {:.3} at {:.3}), {}, {:.0} s",
                     o.nusselt_hot,
                     o.u_max,
                     o.y_umax,
+                    o.u_min,
+                    o.y_umin,
                     o.v_max,
                     o.x_vmax,
+                    o.v_min,
+                    o.x_vmin,
                     o.steady_time.map_or("not steady".to_string(), |t| format!("steady at {t:.3}")),
                     o.wall_seconds
                 );
@@ -537,19 +582,18 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
         }
     }
     let mut report = String::new();
+    let steady_percent = 100.0 * STEADY_TOLERANCE;
     writeln!(report, "# The differentially heated cavity against de Vahl Davis (1983)\n")?;
     writeln!(
         report,
         "`cargo xtask cavity`: cases/vahl-davis-cavity.toml, Pr = {PRANDTL}, β ΔT = {}, c0 from the \
          compression δ = g L/c0² = {EOS_COMPRESSION} (EOS-driven) and δ = g β ΔT L/c0² = {BOUSSINESQ_COMPRESSION} \
          (Boussinesq, reduced pressure), Wendland C2 at h = {SMOOTHING_RATIO} dx, {} rayon threads. In brackets: the error \
-         against de Vahl Davis (relative for Nu, u_max, v_max, ψ; in L for the positions). Steady: Nu of both walls \
-         within {} % over {} diffusion times. Targets: Nu 2 %, velocity maxima 3 %, \
+         against de Vahl Davis (relative for Nu, u_max, v_max, ψ; in L for the positions). Steady: the mean Nu of each wall \
+         over the last {STEADY_WINDOW} diffusion times within {steady_percent} % of its mean over the {STEADY_WINDOW} before. Targets: Nu 2 %, velocity maxima 3 %, \
          positions 0.02 L.\n",
         expansion(),
         rayon::current_num_threads(),
-        100.0 * STEADY_TOLERANCE,
-        STEADY_WINDOW
     )?;
     report.push_str(&table(&outcomes)?);
     let mut failed = 0;
@@ -578,7 +622,8 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
             serde_json::json!({
                 "rayleigh": o.rayleigh, "model": o.model.key(), "cells": o.cells, "compression": o.compression,
                 "steady_time": o.steady_time, "wall_seconds": o.wall_seconds, "nusselt_hot": o.nusselt_hot,
-                "u_max": o.u_max, "y_umax": o.y_umax, "v_max": o.v_max, "x_vmax": o.x_vmax, "psi_mid": o.psi_mid,
+                "u_max": o.u_max, "y_umax": o.y_umax, "v_max": o.v_max, "x_vmax": o.x_vmax,
+                "u_min": o.u_min, "y_umin": o.y_umin, "v_min": o.v_min, "x_vmin": o.x_vmin, "psi_mid": o.psi_mid,
                 "diagnostics": o.diagnostics,
             })
         })
@@ -592,10 +637,8 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
 
 /// The `cargo xtask verify` section: Ra = 1e3 and 1e4, both models, at the CI
 /// resolution `VERIFY_CELLS`², each measured quantity against de Vahl Davis with the
-/// issue's tolerances (Nu 2 %, velocity maxima 3 %, positions 0.02 L). The EOS-driven
-/// run at Ra = 1e4 does not complete at this resolution (a particle is pushed into the
-/// hot wall at t ≈ 0.09): it runs and is reported under "targets not met", without
-/// failing the report, until that is fixed (cases/README.md, "The de Vahl Davis cavity").
+/// issue's tolerances (Nu 2 %, velocity maxima 3 %, positions 0.02 L); the EOS-driven
+/// maxima through their centro-symmetric means ([`Outcome::compared`]).
 pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
     println!("cavity: de Vahl Davis (1983), Ra = 1e3 and 1e4, both buoyancy models, {VERIFY_CELLS}²");
     let mut outcomes = Vec::new();
@@ -604,14 +647,16 @@ pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
         for model in [Model::Boussinesq, Model::EquationOfState] {
             let o = run(ra, model, VERIFY_CELLS, default_compression(model))?;
             let e = o.errors(&r);
+            let (u, y_u, v, x_v) = o.compared();
             let name = format!("cavity Ra = {ra:.0e}, {}, {VERIFY_CELLS}²", model.label());
-            let known = model == Model::EquationOfState && ra > 1e3;
+            // The EOS-driven maxima are compared through their centro-symmetric means
+            // (`Outcome::compared`).
+            let (u_item, v_item) = match model {
+                Model::Boussinesq => ("u_max on x = ½", "v_max on y = ½"),
+                Model::EquationOfState => ("(u_max + |u_min|)/2 on x = ½", "(v_max + |v_min|)/2 on y = ½"),
+            };
             let mut check = |item: String, measured: String, tolerance: &str, pass: bool| {
-                if known {
-                    report.not_met(&item, measured, tolerance, pass);
-                } else {
-                    report.check(&item, measured, tolerance, pass);
-                }
+                report.check(&item, measured, tolerance, pass);
             };
             check(
                 format!("{name}: completes and reaches steady state"),
@@ -620,7 +665,7 @@ pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
                     (None, Some(t)) => format!("steady at t = {t:.3}"),
                     (None, None) => format!("not steady by t = {:.2}", o.time),
                 },
-                "Nu within 0.1 % over 0.05",
+                "window means of Nu within 0.1 %",
                 o.failure.is_none() && o.steady_time.is_some(),
             );
             if o.failure.is_none() {
@@ -631,14 +676,14 @@ pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
                     e[0].abs() <= 0.02,
                 );
                 check(
-                    format!("{name}: u_max on x = ½"),
-                    format!("{:.3} vs {} ({}) at y = {:.3} vs {}", o.u_max, r.u_max, percent(e[1]), o.y_umax, r.y_umax),
+                    format!("{name}: {u_item}"),
+                    format!("{u:.3} vs {} ({}) at y = {y_u:.3} vs {}", r.u_max, percent(e[1]), r.y_umax),
                     "3 %, 0.02 L",
                     e[1].abs() <= 0.03 && e[3].abs() <= 0.02,
                 );
                 check(
-                    format!("{name}: v_max on y = ½"),
-                    format!("{:.3} vs {} ({}) at x = {:.3} vs {}", o.v_max, r.v_max, percent(e[2]), o.x_vmax, r.x_vmax),
+                    format!("{name}: {v_item}"),
+                    format!("{v:.3} vs {} ({}) at x = {x_v:.3} vs {}", r.v_max, percent(e[2]), r.x_vmax),
                     "3 %, 0.02 L",
                     e[2].abs() <= 0.03 && e[4].abs() <= 0.02,
                 );

@@ -120,20 +120,9 @@ fn real_main() -> Result<i32> {
                 report.checks.len(),
                 failed
             );
-            let rows = |text: &mut String, checks: &[verify::Check], words: (&str, &str)| -> std::fmt::Result {
-                for c in checks {
-                    let result = if c.pass { words.0 } else { words.1 };
-                    writeln!(text, "| {} | {} | {} | {result} |", c.item, c.measured, c.tolerance)?;
-                }
-                Ok(())
-            };
-            rows(&mut text, &report.checks, ("pass", "**FAIL**"))?;
-            if !report.not_met.is_empty() {
-                text.push_str(
-                    "\n### Targets not met (known; they do not fail the report)\n\n\
-                     | item | measured | target | result |\n|---|---|---|---|\n",
-                );
-                rows(&mut text, &report.not_met, ("met", "**not met**"))?;
+            for c in &report.checks {
+                let result = if c.pass { "pass" } else { "**FAIL**" };
+                writeln!(text, "| {} | {} | {} | {result} |", c.item, c.measured, c.tolerance)?;
             }
             text.push('\n');
             text.push_str(&report.body);

@@ -24,8 +24,6 @@ pub struct Check {
 pub struct Report {
     pub dir: PathBuf,
     pub checks: Vec<Check>,
-    /// Targets known not to be met yet: measured and reported, not failing the report.
-    pub not_met: Vec<Check>,
     pub body: String,
 }
 
@@ -34,16 +32,10 @@ impl Report {
         println!("  [{}] {item}: {measured} (tolerance {tolerance})", if pass { "pass" } else { "FAIL" });
         self.checks.push(Check { item: item.into(), measured, tolerance: tolerance.into(), pass });
     }
-
-    /// A target known not to be met yet (named in the report and the issue notes).
-    pub fn not_met(&mut self, item: &str, measured: String, tolerance: &str, pass: bool) {
-        println!("  [{}] {item}: {measured} (tolerance {tolerance}; known miss)", if pass { "pass" } else { "MISS" });
-        self.not_met.push(Check { item: item.into(), measured, tolerance: tolerance.into(), pass });
-    }
 }
 
-/// The kernel and h/dx each kernel is studied at: the default quintic at 1.5,
-/// the cubic at 1.5 and Wendland C2 at 2.0 (shorter Wendland supports are
+/// The kernel and h/dx each kernel is studied at: the default cubic at 1.5,
+/// the quintic at 1.5 and Wendland C2 at 2.0 (shorter Wendland supports are
 /// several percent off on a lattice, see the lattice-factor table).
 pub const STUDY: [(KernelChoice, Real); 3] =
     [(KernelChoice::CubicSpline, 1.5), (KernelChoice::QuinticSpline, 1.5), (KernelChoice::WendlandC2, 2.0)];
@@ -100,7 +92,7 @@ const SECTIONS: [Section; 15] = [
 pub fn verify(dir: &Path, only: Option<&str>) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     plot::register_font()?;
-    let mut report = Report { dir: dir.to_path_buf(), checks: Vec::new(), not_met: Vec::new(), body: String::new() };
+    let mut report = Report { dir: dir.to_path_buf(), checks: Vec::new(), body: String::new() };
     for (name, section) in SECTIONS {
         if only.is_none_or(|o| name.contains(o)) {
             section(&mut report)?;

@@ -38,32 +38,39 @@ pub struct Diagnostics {
     pub nusselt: BTreeMap<String, Real>,
 }
 
-/// Whether the records of the last `window` s (at least three, and the run at least
-/// `window` old) show every Nusselt number spread by less than `tolerance` of its
-/// mean: max − min < tolerance |mean|. Scenes without a fixed-temperature face use the
-/// kinetic energy instead; with one, the kinetic energy is left out: weakly compressible
-/// flow carries acoustic noise of a few per cent in it long after the heat flow has
-/// settled.
+/// Whether the run has stopped drifting: over the last `window` s the mean of every
+/// Nusselt number differs from its mean over the window before by less than
+/// `tolerance` of itself (each window holding at least three records, the run at least
+/// two windows old). Means, not the spread, so that particle noise of a few tenths of
+/// a per cent about a settled value (the de Vahl Davis cavity's Nu) does not count as
+/// unsteady while a drift does. Scenes without a fixed-temperature face use the
+/// kinetic energy instead; with one, the kinetic energy is left out: weakly
+/// compressible flow carries acoustic noise of a few per cent in it long after the
+/// heat flow has settled.
 pub fn is_steady(records: &[Diagnostics], tolerance: Real, window: Real) -> bool {
     let Some(last) = records.last() else { return false };
-    if last.time < window {
+    if last.time < 2.0 * window * (1.0 - 1e-9) {
         return false;
     }
-    let recent: Vec<&Diagnostics> = records.iter().filter(|r| r.time >= last.time - window * (1.0 + 1e-9)).collect();
-    if recent.len() < 3 {
+    let split = last.time - window * (1.0 + 1e-9);
+    let earliest = last.time - 2.0 * window * (1.0 + 1e-9);
+    let recent: Vec<&Diagnostics> = records.iter().filter(|r| r.time >= split).collect();
+    let before: Vec<&Diagnostics> = records.iter().filter(|r| r.time >= earliest && r.time < split).collect();
+    if recent.len() < 3 || before.len() < 3 {
         return false;
     }
-    let settled = |values: Vec<Real>| {
-        let mean = values.iter().sum::<Real>() / values.len() as Real;
-        let (low, high) = values.iter().fold((Real::INFINITY, Real::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
-        high - low < tolerance * mean.abs()
+    let mean = |values: &[Option<Real>]| -> Option<Real> {
+        values.iter().copied().sum::<Option<Real>>().map(|s| s / values.len() as Real)
+    };
+    let settled = |value: &dyn Fn(&Diagnostics) -> Option<Real>| {
+        let now = mean(&recent.iter().map(|r| value(r)).collect::<Vec<_>>());
+        let then = mean(&before.iter().map(|r| value(r)).collect::<Vec<_>>());
+        matches!((now, then), (Some(now), Some(then)) if (now - then).abs() < tolerance * now.abs())
     };
     if last.nusselt.is_empty() {
-        return recent.iter().map(|r| r.kinetic_energy).collect::<Option<Vec<Real>>>().is_some_and(settled);
+        return settled(&|r| r.kinetic_energy);
     }
-    last.nusselt
-        .keys()
-        .all(|face| settled(recent.iter().map(|r| r.nusselt.get(face).copied().unwrap_or(Real::NAN)).collect()))
+    last.nusselt.keys().all(|face| settled(&|r| r.nusselt.get(face).copied()))
 }
 
 impl<const D: usize> Simulation<D> {
@@ -159,18 +166,28 @@ mod tests {
         }
     }
 
-    /// Steady means every Nusselt number settled over the window; noise in the
-    /// kinetic energy does not count when there is a Nusselt number to watch.
+    /// Steady means every Nusselt number stopped drifting between two windows; noise
+    /// about a settled value does not count, nor does noise in the kinetic energy when
+    /// there is a Nusselt number to watch.
     #[test]
-    fn steady_state_is_judged_on_the_nusselt_numbers_over_the_window() {
+    fn steady_state_is_judged_on_the_drift_of_the_nusselt_numbers() {
+        let noise = |k: usize| 0.004 * if k.is_multiple_of(2) { 1.0 } else { -1.0 };
         let approach: Vec<Diagnostics> = (0..=40)
-            .map(|k| record(k as Real * 0.01, 2.0 - (-(k as Real) * 0.2).exp(), 1.0 + 0.05 * (k % 2) as Real))
+            .map(|k| {
+                let t = k as Real * 0.01;
+                record(t, 2.0 - (-t * 20.0).exp() + noise(k), 1.0 + 0.05 * (k % 2) as Real)
+            })
             .collect();
-        // Nu moves by 0.6 % over the last 0.05 at t = 0.2, by 0.03 % at t = 0.4.
+        // Window means: at t = 0.2 they still move by 2 %, at t = 0.4 by 0.002 %,
+        // while each window spreads by 0.4 % (±0.2 % noise).
         assert!(!is_steady(&approach[..=20], 1e-3, 0.05));
         assert!(is_steady(&approach, 1e-3, 0.05));
-        // Younger than the window: never steady.
-        assert!(!is_steady(&approach[..3], 1.0, 0.05));
+        // Younger than two windows: never steady.
+        assert!(!is_steady(&approach[..=9], 1.0, 0.05));
+        // A steady drift of 0.5 % per window is not steady, however smooth.
+        let drift: Vec<Diagnostics> =
+            (0..=40).map(|k| record(k as Real * 0.01, 2.0 + 0.002 * k as Real, 1.0)).collect();
+        assert!(!is_steady(&drift, 1e-3, 0.05));
         // Without a Nusselt number the kinetic energy decides.
         let mut quiet = approach.clone();
         quiet.iter_mut().for_each(|r| r.nusselt.clear());

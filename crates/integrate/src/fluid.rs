@@ -167,38 +167,6 @@ struct Workspace<const D: usize> {
     row_heat: Vec<RowHeat>,
 }
 
-/// Hydrostatic start: in the number-density form ρ_i = m_i n_i, so masses
-/// m_i ∝ exp(g·x_i/c0²) put the lattice in balance, c0² dρ = dp = ρ g·dx (exact for the
-/// linear EOS), scaled to keep the total mass. Under thermal expansion the fluid starts
-/// at ρ_ref(T) too, so hot and cold columns start in balance instead of sloshing at
-/// 2 % of c0. Ghosts take the column profile; `ghost_reference` (their ρ at lattice
-/// number density, m_w n0) follows their masses.
-fn hydrostatic_masses<const D: usize>(
-    p: &mut sph_core::Particles<D>,
-    mc: usize,
-    spec: &sph_setup::FluidSpec<D>,
-    expansion: &ThermalExpansion,
-    ghost_reference: &mut [Real],
-) {
-    let c0 = match spec.equation_of_state {
-        EquationOfStateSpec::Linear { sound_speed, .. } | EquationOfStateSpec::Tait { sound_speed, .. } => sound_speed,
-        EquationOfStateSpec::Temperature { .. } => unreachable!("refused by the case check"),
-    };
-    let profile = |x: &Vector<D>| (spec.gravity.dot(x) / (c0 * c0)).exp();
-    let mean = (0..mc).map(|i| profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
-    let expanded: Vec<Real> = (0..mc).map(|i| expansion.reference_density(1.0, p.temperature[i])).collect();
-    let total = (0..mc).map(|i| expanded[i] * profile(&p.position[i])).sum::<Real>() / mc.max(1) as Real;
-    for i in 0..p.len() {
-        if i < mc {
-            p.mass[i] *= expanded[i] * profile(&p.position[i]) / total;
-        } else {
-            let scale = profile(&p.position[i]) / mean;
-            p.mass[i] *= scale;
-            ghost_reference[i - mc] *= scale;
-        }
-    }
-}
-
 /// The state of a moving scene beyond the particle store.
 pub struct FluidModel<const D: usize> {
     /// Equation of state of each material (ρ0 = the material's density).
@@ -250,9 +218,6 @@ pub struct FluidModel<const D: usize> {
     pub wall_work: Real,
     /// How many lattice particles each ghost stands for, w = ρ_w/ρ0 (module docs).
     pub ghost_weight: Vec<Real>,
-    /// The density of each ghost at lattice number density, m_w n0 (ρ0 unless the
-    /// masses follow a hydrostatic profile), kg/m^D: w = ρ_w/(m_w n0).
-    ghost_reference_density: Vec<Real>,
     /// The weights this evaluation uses everywhere (the density sum, forces and heat):
     /// `ghost_weight` as the previous evaluation left it, so that the forces are the
     /// exact gradient of the elastic energy the density sum defines.
@@ -278,8 +243,8 @@ pub struct FluidModel<const D: usize> {
 
 impl<const D: usize> FluidModel<D> {
     /// Sets fluid masses to m = ρ0/n0 (n0: the lattice's number density), so the
-    /// initial lattice is at ρ0 exactly (or on the hydrostatic profile, with
-    /// `fluid.hydrostatic_start`), and evaluates the forces at t = 0.
+    /// initial lattice is at ρ0 exactly (or, compressed by `fluid.hydrostatic_start`,
+    /// on the column's profile), and evaluates the forces at t = 0.
     pub fn new(scene: &mut Scene<D>, kernel: &Kernel<D>) -> Self {
         let spec = scene.fluid.clone().expect("a fluid scene");
         let n0 = lattice_number_density(kernel, scene.spacing);
@@ -322,11 +287,6 @@ impl<const D: usize> FluidModel<D> {
                 }
             })
             .collect();
-        let mut reference_density: Vec<Real> =
-            (scene.material_count..p.len()).map(|i| scene.materials[p.material[i] as usize].density).collect();
-        if spec.hydrostatic_start && !spec.buoyancy.is_some_and(|b| b.reduced_pressure) {
-            hydrostatic_masses(p, scene.material_count, &spec, &expansion, &mut reference_density);
-        }
         let n = p.len();
         let mc = scene.material_count;
         let viscosity = (0..n).map(|i| scene.materials[p.material[i] as usize].viscosity).collect();
@@ -365,7 +325,6 @@ impl<const D: usize> FluidModel<D> {
             wall_force: vec![Vector::<D>::zeros(); mc],
             wall_work: 0.0,
             ghost_weight: vec![1.0; n - mc],
-            ghost_reference_density: reference_density,
             weight_in_use: vec![1.0; n - mc],
             face_heat_rate: [0.0; 6],
             lattice_number_density: n0,
@@ -665,7 +624,10 @@ impl<const D: usize> FluidModel<D> {
             self.number_density[w] = density / p.mass[w];
             self.viscous_velocity[w] = velocity;
             p.temperature[w] = temperature;
-            self.ghost_weight[g] = density / self.ghost_reference_density[g];
+            // On a compressed lattice (the hydrostatic start) the ghost already stands
+            // for its lattice's number density: the weight carries only the rest.
+            self.ghost_weight[g] =
+                density / (scene.materials[p.material[w] as usize].density * scene.ghost_lattice_density[g]);
         }
         // A ghost counts w times in every pair term: scaling its ∇W carries w into the
         // pressure (both halves), viscous and wall-work terms at once.
@@ -856,10 +818,15 @@ impl<const D: usize> FluidModel<D> {
             // T_w = T(mirror point): zero normal gradient at the face.
             GhostThermal::Mirrored => mirror_temperature().unwrap_or(p.temperature[w]),
         };
-        // The ghost continues the fluid's state, so its density comes from the fluid-side
-        // temperature: the mirrored T_w (which makes the wall flux right) would, in a
-        // temperature EOS, make a hot wall look lighter than the fluid beside it.
-        let fluid_temperature = sums.temperature().unwrap_or(temperature);
+        // The ghost continues the fluid's state. Under eq. 10 its density comes from the
+        // fluid-side temperature: the mirrored T_w (which makes the wall flux right)
+        // would make a hot wall look lighter than the fluid beside it. Under thermal
+        // expansion it comes from T_w itself, the continuation of the fluid's
+        // temperature field: the one-sided mean lags it by about ∇T h, and a ghost
+        // density off by β ∇T h (0.5 % at h = 0.15 L) stirred a stably stratified
+        // cavity at 15 % of its convective speed.
+        let fluid_temperature =
+            if self.smooth_with_ghosts { temperature } else { sums.temperature().unwrap_or(temperature) };
         let background = eos.pressure(eos.reference_density(), fluid_temperature);
         let extrapolated = match eos {
             EquationOfState::Temperature { .. } => sums.pressure_multiplicative(&self.gravity, &Vector::<D>::zeros()),

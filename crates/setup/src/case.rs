@@ -339,10 +339,11 @@ pub struct Fluid {
     pub collapse_fraction: Real,
     /// Thermal buoyancy (default: none beyond what the EOS itself implies).
     pub buoyancy: Option<Buoyancy>,
-    /// Start in hydrostatic balance: particle masses m = (ρ0/n0) exp(−g·x/c0²), scaled
-    /// to the same total mass, so the lattice's summation density already carries the
+    /// Start in hydrostatic balance: equal masses on a lattice compressed to the
+    /// column's density ρ ∝ exp(g·x/c0²) (times ρ_ref(T)/ρ0 under EOS-driven
+    /// buoyancy), the same total mass, so the summation density already carries the
     /// column's weight (linear or Tait EOS; default false: the lattice starts at ρ0
-    /// and settles through acoustic waves).
+    /// and settles through acoustic waves). See [`crate::hydrostatic`].
     #[serde(default)]
     pub hydrostatic_start: bool,
 }
@@ -421,10 +422,10 @@ pub struct Time {
     /// (conduction-only) scenes, whose steps are so cheap that a frame per record would
     /// cost more than the run.
     pub frame_interval: Option<Real>,
-    /// Stop before `end` once the run is steady: over the last `steady_window` s of
-    /// diagnostics records, every fixed-temperature face's Nusselt number (without such
-    /// a face: the kinetic energy) spreads by less than this fraction of its mean
-    /// (default: run to `end`).
+    /// Stop before `end` once the run is steady: the mean of every fixed-temperature
+    /// face's Nusselt number (without such a face: the kinetic energy) over the last
+    /// `steady_window` s of diagnostics records differs from its mean over the window
+    /// before by less than this fraction (default: run to `end`).
     pub steady_tolerance: Option<Real>,
     /// The window of that test, s (default: a tenth of `end`).
     pub steady_window: Option<Real>,
@@ -859,6 +860,9 @@ impl Case {
                     "needs the linear or Tait equation of state (its profile uses their sound speed c0)".into(),
                 );
             }
+            if fluid.hydrostatic_start {
+                self.check_hydrostatic_start(file, fluid)?;
+            }
             if self.reference.solution != ReferenceSolution::None {
                 return err(
                     "reference.solution",
@@ -974,6 +978,55 @@ impl Case {
 
     /// β must be finite and non-negative, and ρ0 (1 − β (T − T0)) positive at every
     /// temperature of the case; eq. 10 carries its own temperature dependence.
+    /// The compressed lattice of `fluid.hydrostatic_start` maps each axis on its own
+    /// (sph_setup::hydrostatic): under EOS-driven buoyancy the initial temperature may
+    /// vary along one axis only, and along g only if g has no other component; no
+    /// compressed axis may be periodic (ρ_ref(T) > 0
+    /// is checked with the buoyancy).
+    fn check_hydrostatic_start(&self, file: &str, fluid: &Fluid) -> Result<(), CaseError> {
+        let key = "fluid.hydrostatic_start";
+        // The Boussinesq reduced pressure carries no column: nothing is compressed.
+        if fluid.buoyancy.is_some_and(|b| b.reduced_pressure) {
+            return Ok(());
+        }
+        let expansion =
+            fluid.buoyancy.filter(|b| b.model == BuoyancyModel::EquationOfState && b.expansion_coefficient > 0.0);
+        let gradient = self.initial.temperature_gradient.clone().unwrap_or_default();
+        let varies = |a: usize| gradient.get(a).is_some_and(|&g| g != 0.0);
+        let periodic = self.periodic_axes();
+        for a in 0..self.case.dimension {
+            let compressed = fluid.gravity.get(a).is_some_and(|&g| g != 0.0) || (expansion.is_some() && varies(a));
+            if compressed && periodic[a] {
+                return Err(CaseError::new(
+                    file,
+                    key,
+                    format!("compresses the lattice along {}, which is periodic", ["x", "y", "z"][a]),
+                ));
+            }
+        }
+        let pulls = |a: usize| fluid.gravity.get(a).is_some_and(|&g| g != 0.0);
+        let d = self.case.dimension;
+        if expansion.is_some() && (0..d).any(|a| varies(a) && pulls(a)) && (0..d).filter(|&a| pulls(a)).count() > 1 {
+            return Err(CaseError::new(
+                file,
+                key,
+                "with EOS-driven buoyancy and the initial temperature varying along gravity, gravity must lie \
+                 along one axis (the compressed lattice maps each axis on its own)"
+                    .into(),
+            ));
+        }
+        if expansion.is_some() && (0..self.case.dimension).filter(|&a| varies(a)).count() > 1 {
+            return Err(CaseError::new(
+                file,
+                key,
+                "with EOS-driven buoyancy the initial temperature may vary along one axis only \
+                 (initial.temperature_gradient): the compressed lattice maps each axis on its own"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
     fn check_buoyancy(&self, file: &str, b: &Buoyancy) -> Result<(), CaseError> {
         let beta = b.expansion_coefficient;
         if !(beta.is_finite() && beta >= 0.0) {

@@ -13,6 +13,7 @@
 //! its second-order mirrored temperature T_g = 2 T_wall − T_image.
 
 pub mod case;
+pub mod hydrostatic;
 
 /// Face names in index order 2 × axis + side (side 0: min, 1: max).
 pub const FACE_NAMES: [&str; 6] = case::Walls::FACE_NAMES;
@@ -140,8 +141,6 @@ pub struct FluidSpec<const D: usize> {
     pub collapse_fraction: Real,
     /// Thermal buoyancy, if any (`[fluid.buoyancy]`).
     pub buoyancy: Option<case::Buoyancy>,
-    /// Masses set for hydrostatic balance at t = 0 (`fluid.hydrostatic_start`).
-    pub hydrostatic_start: bool,
     /// Safety factor on the time-step limits.
     pub safety: Real,
 }
@@ -159,6 +158,9 @@ pub struct Scene<const D: usize> {
     pub ghost_image: Vec<Option<usize>>,
     /// For ghost `material_count + g`: its mirror point (reflection across the faces it lies beyond), m.
     pub ghost_mirror: Vec<Vector<D>>,
+    /// For ghost `material_count + g`: the number density of the lattice around it as a
+    /// multiple of the even lattice's (1 unless `fluid.hydrostatic_start` compressed it).
+    pub ghost_lattice_density: Vec<Real>,
     /// For ghost `material_count + g`: its thermal condition.
     pub ghost_thermal: Vec<GhostThermal>,
     /// For ghost `material_count + g`: its velocity condition.
@@ -218,6 +220,53 @@ impl<const D: usize> Scene<D> {
     }
 }
 
+/// The axes along which `fluid.hydrostatic_start` compresses the lattice
+/// ([`hydrostatic`]), each over the filled extent of the lattice; `None` elsewhere.
+fn compressed_axes<const D: usize>(
+    case: &Case,
+    cells: &[usize],
+    fill_min: &[Real],
+    fill_max: &[Real],
+) -> [Option<hydrostatic::CompressedAxis>; D] {
+    let Some(fluid) = case.fluid.as_ref().filter(|f| f.hydrostatic_start) else {
+        return std::array::from_fn(|_| None);
+    };
+    // The Boussinesq reduced pressure carries no column: nothing to compress.
+    if fluid.buoyancy.is_some_and(|b| b.reduced_pressure) {
+        return std::array::from_fn(|_| None);
+    }
+    let sound_speed = match fluid.equation_of_state {
+        EquationOfStateSpec::Linear { sound_speed, .. } | EquationOfStateSpec::Tait { sound_speed, .. } => sound_speed,
+        EquationOfStateSpec::Temperature { .. } => unreachable!("refused by the case check"),
+    };
+    let expansion = fluid.buoyancy.filter(|b| b.model == BuoyancyModel::EquationOfState);
+    let dx = case.resolution.spacing;
+    let min = &case.domain.min;
+    std::array::from_fn(|a| {
+        let gravity = fluid.gravity[a];
+        let gradient = case.initial.temperature_gradient.as_ref().map_or(0.0, |g| g[a]);
+        let expands = expansion.is_some_and(|b| b.expansion_coefficient * gradient != 0.0);
+        if gravity == 0.0 && !expands {
+            return None;
+        }
+        // The lattice cells whose centres lie in the fill box, and the extent they fill.
+        let centres: Vec<Real> = (0..cells[a])
+            .map(|k| min[a] + (k as Real + 0.5) * dx)
+            .filter(|&x| x >= fill_min[a] && x <= fill_max[a])
+            .collect();
+        let (first, last) = (*centres.first()?, *centres.last()?);
+        let (lo, hi) = (first - 0.5 * dx, last + 0.5 * dx);
+        let beta_gradient = expansion.filter(|_| expands).map_or(0.0, |b| b.expansion_coefficient * gradient);
+        let profile = hydrostatic::profile(gravity / (sound_speed * sound_speed), beta_gradient, lo, hi, |s| {
+            let t = case.initial.temperature + gradient * (s - min[a]);
+            expansion.filter(|_| expands).map_or(1.0, |b| 1.0 - b.expansion_coefficient * (t - b.reference_temperature))
+        });
+        // The table reaches through the wall layers (and a margin for their compression).
+        let margin = 1.5 * (case.wall_layers() + 1) as Real * dx;
+        Some(hydrostatic::CompressedAxis::new(lo, hi, margin, profile))
+    })
+}
+
 /// Builds the particles of a validated case. `D` must equal `case.case.dimension`.
 pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, CaseError> {
     if case.case.dimension != D {
@@ -253,6 +302,8 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         None => Vector::<D>::zeros(),
     };
 
+    let compressed = compressed_axes::<D>(case, &cells, &fill_min, &fill_max);
+
     // Material particles in lexicographic lattice order (x fastest), inside the fill box.
     let cell_count: usize = cells.iter().product();
     let mut particles = Particles::<D>::default();
@@ -267,9 +318,14 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             k[a] = (rest % cells[a]) as i64;
             rest /= cells[a];
         }
-        let x = lattice_position(&k);
+        let mut x = lattice_position(&k);
         if (0..D).any(|a| x[a] < fill_min[a] || x[a] > fill_max[a]) {
             continue;
+        }
+        for (a, axis) in compressed.iter().enumerate() {
+            if let Some(axis) = axis {
+                x[a] = axis.map(x[a]);
+            }
         }
         let background = case.initial.temperature
             + case.initial.temperature_gradient.as_ref().map_or(0.0, |g| (0..D).map(|a| g[a] * (x[a] - min[a])).sum());
@@ -312,6 +368,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
     // Ghosts: the lattice extended by `layers` on every walled face, minus the interior.
     let mut ghost_image = Vec::new();
     let mut ghost_mirror = Vec::new();
+    let mut ghost_lattice_density = Vec::new();
     let mut ghost_thermal = Vec::new();
     let mut ghost_velocity = Vec::new();
     let mut ghost_heat_face = Vec::new();
@@ -345,6 +402,22 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             image_cell[a] = if side == 0 { -1 - k[a] } else { 2 * n - 1 - k[a] };
         }
         let image = particle_of_cell[flat_index(&image_cell)];
+        // Compressed axes carry the map on into the wall, and the mirror point is the
+        // reflection of the compressed ghost across its faces (elsewhere the image cell).
+        let mut position = lattice_position(&k);
+        let mut mirror = lattice_position(&image_cell);
+        let mut lattice_density = 1.0;
+        for (a, axis) in compressed.iter().enumerate() {
+            if let Some(axis) = axis {
+                position[a] = axis.map(position[a]);
+                lattice_density *= axis.lattice_density(position[a]);
+                mirror[a] = match outside.iter().find(|&&(b, _)| b == a) {
+                    Some(&(_, 0)) => 2.0 * min[a] - position[a],
+                    Some(_) => 2.0 * max[a] - position[a],
+                    None => position[a],
+                };
+            }
+        }
         // Corner ghosts take the fixed faces they lie beyond (mean temperature if
         // several); only when all those faces are adiabatic is the ghost adiabatic.
         let fixed_faces: Vec<(usize, Real)> = outside
@@ -406,17 +479,10 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             GhostThermal::Adiabatic => (image_temperature, 0.0),
             GhostThermal::Mirrored => (image_temperature, kappa),
         };
-        particles.push(
-            lattice_position(&k),
-            mass,
-            temperature,
-            heat_capacity,
-            conductivity,
-            material,
-            ParticleKind::Wall,
-        );
+        particles.push(position, mass, temperature, heat_capacity, conductivity, material, ParticleKind::Wall);
         ghost_image.push(image);
-        ghost_mirror.push(lattice_position(&image_cell));
+        ghost_mirror.push(mirror);
+        ghost_lattice_density.push(lattice_density);
         ghost_thermal.push(thermal);
         ghost_velocity.push(velocity);
         ghost_heat_face.push(heat_face);
@@ -457,7 +523,6 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         collapse_fraction: f.collapse_fraction,
         artificial_viscosity_max: f.artificial_viscosity_max,
         buoyancy: f.buoyancy,
-        hydrostatic_start: f.hydrostatic_start,
         safety: case.time.safety,
     });
     // Static scenes never move, whatever the case says about velocities.
@@ -472,6 +537,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
         material_count,
         ghost_image,
         ghost_mirror,
+        ghost_lattice_density,
         ghost_thermal,
         ghost_velocity,
         ghost_heat_face,

@@ -178,7 +178,7 @@ fn cavity_keys_are_checked() {
     }
     assert_eq!(scene.steady, Some((0.001, 0.05)));
     let fluid = scene.fluid.as_ref().unwrap();
-    assert!(fluid.hydrostatic_start && fluid.buoyancy.is_some());
+    assert!(fluid.buoyancy.is_some());
     // Mirrored adiabatic ghosts conduct and copy their image.
     let g = (0..scene.ghost_count()).find(|&g| scene.ghost_thermal[g] == GhostThermal::Mirrored).unwrap();
     assert!(scene.particles.thermal_conductivity[scene.material_count + g] > 0.0);
@@ -211,4 +211,65 @@ fn cavity_keys_are_checked() {
     cavity_refused(&["initial.temperature_gradient=[-1.0]"], "initial.temperature_gradient", "2 coordinates");
     cavity_refused(&["initial.temperature_gradient=[-400.0, 0.0]"], "initial.temperature_gradient", "−273.15");
     cavity_refused(&["walls.adiabatic_ghosts=\"cold\""], "walls.adiabatic_ghosts", "");
+}
+
+/// The hydrostatic start of the EOS-driven cavity: the lattice compressed to
+/// ρ ∝ (1 − β (T − T0)) exp(g y/c0²), each row and column mapped on its own, with the
+/// temperature taken at the compressed positions; the Boussinesq reduced pressure
+/// leaves the lattice alone. Its refusals.
+#[test]
+fn hydrostatic_start_compresses_the_lattice() {
+    let eos = ["fluid.buoyancy.model=\"equation_of_state\"", "fluid.buoyancy.reduced_pressure=false"];
+    let scene = build_scene::<2>(&cavity_with(&eos).unwrap(), "cavity.toml").unwrap();
+    let boussinesq = build_scene::<2>(&cavity_with(&[]).unwrap(), "cavity.toml").unwrap();
+    assert_eq!(scene.material_count, boussinesq.material_count);
+    let (dx, n) = (0.025, 40);
+    let p = &scene.particles.position;
+    for (i, (x, t)) in p.iter().zip(&scene.particles.temperature).take(scene.material_count).enumerate() {
+        assert!((t - (1.0 - x.x)).abs() < 1e-12);
+        let lattice = boussinesq.particles.position[i];
+        assert!((lattice.x - dx * ((i % n) as f64 + 0.5)).abs() < 1e-12, "the Boussinesq lattice is untouched");
+    }
+    // The ghosts continue the map into the walls: their mirror points are their
+    // reflections, inside the box, and below the bottom their lattice is denser than
+    // the even one, above the top sparser.
+    assert!(boussinesq.ghost_lattice_density.iter().all(|&c| c == 1.0));
+    for (g, &c) in scene.ghost_lattice_density.iter().enumerate() {
+        let (ghost, mirror) = (p[scene.material_count + g], scene.ghost_mirror[g]);
+        assert!((0.0..=1.0).contains(&mirror.x) && (0.0..=1.0).contains(&mirror.y), "{mirror:?}");
+        if ghost.x > 0.0 && ghost.x < 1.0 {
+            assert_eq!(mirror.x, ghost.x);
+            assert!((mirror.y + ghost.y - if ghost.y < 0.0 { 0.0 } else { 2.0 }).abs() < 1e-12);
+            assert!(if ghost.y < 0.0 { c > 1.0 } else { c < 1.0 }, "lattice density {c} at {ghost:?}");
+        }
+    }
+    // Spacings ∝ 1/ρ: the hot column (ρ_ref ≈ 0.95 ρ0) against the cold (≈ 1.05 ρ0), and
+    // the top row against the bottom (the case's g L/c0² = 71000/842.6² = 0.1).
+    let gap = |a: usize, b: usize, axis: usize| p[b][axis] - p[a][axis];
+    let (hot, cold) = (gap(0, 1, 0), gap(n - 2, n - 1, 0));
+    let expected = (1.0 + 0.1 * 0.5 - 0.1 * dx) / (1.0 - 0.1 * 0.5 + 0.1 * dx);
+    assert!((hot / cold / expected - 1.0).abs() < 2e-3, "hot/cold spacing {} against {expected}", hot / cold);
+    let (bottom, top) = (gap(0, n, 1), gap(n * (n - 2), n * (n - 1), 1));
+    let column = (71000.0 / (842.6_f64 * 842.6) * (1.0 - 2.0 * dx)).exp();
+    assert!((top / bottom / column - 1.0).abs() < 2e-3, "top/bottom spacing {} against {column}", top / bottom);
+    // The compressed lattice still fills the box: half a local spacing from each wall.
+    assert!((p[0].x - 0.5 * hot).abs() < 0.05 * hot && (p[0].y - 0.5 * bottom).abs() < 0.05 * bottom);
+
+    cavity_refused(
+        &[&eos[..], &["initial.temperature_gradient=[-1.0, -0.5]"]].concat(),
+        "fluid.hydrostatic_start",
+        "one axis only",
+    );
+    cavity_refused(
+        &[&eos[..], &["initial.temperature_gradient=[0.0, 1.0]", "fluid.gravity=[-10.0, -71000.0]"]].concat(),
+        "fluid.hydrostatic_start",
+        "gravity must lie",
+    );
+    // A periodic cavity in y (top and bottom walls removed) cannot be compressed along g.
+    let periodic = CAVITY
+        .replace("y_min = { thermal = \"adiabatic\" }", "periodic = [\"y\"]")
+        .replace("y_max = { thermal = \"adiabatic\" }\n", "");
+    let e = case_with(&periodic, "cavity.toml", &eos).expect_err("refused");
+    assert_eq!(e.key, "fluid.hydrostatic_start", "{e}");
+    assert!(e.reason.contains("along y, which is periodic"), "{e}");
 }
