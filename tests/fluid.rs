@@ -103,20 +103,40 @@ fn still_water_with_no_forces_stays_still() {
 #[test]
 fn a_stably_stratified_boussinesq_cavity_stays_still() {
     let overrides = [
-        "fluid.equation_of_state={kind=\"linear\", sound_speed=266.5, background_pressure=710.0}",
-        "fluid.buoyancy.reduced_pressure=true",
-        "walls.x_min={thermal=\"adiabatic\"}",
-        "walls.x_max={thermal=\"adiabatic\"}",
-        "walls.y_min={thermal=\"fixed_temperature\", temperature=0.0}",
-        "walls.y_max={thermal=\"fixed_temperature\", temperature=1.0}",
-        "initial.temperature=0.0",
-        "initial.temperature_gradient=[0.0, 1.0]",
-    ];
-    let sim = small_cavity(&overrides);
-    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
+        &["fluid.equation_of_state={kind=\"linear\", sound_speed=266.5, background_pressure=710.0}"][..],
+        &["fluid.buoyancy.reduced_pressure=true"],
+        &HEATED_FROM_ABOVE,
+    ]
+    .concat();
     // The lattice starts at ρ0 and compresses by g β ΔT L/c0² ≈ 1 % to hold the buoyancy
     // stratification: the acoustic adjustment stirs it at 1.5 % of the convective speed
-    // (0.054 m/s at 20², h = 3 dx); a convecting cell would reach 3.6.
+    // (0.054 m/s at 20², h = 3 dx).
+    assert_still_and_conducting(&small_cavity(&overrides));
+}
+
+/// Adiabatic sides, the bottom at 0 °C and the top at 1 °C, starting from the
+/// conduction profile T = y: a stable stratification.
+const HEATED_FROM_ABOVE: [&str; 6] = [
+    "walls.x_min={thermal=\"adiabatic\"}",
+    "walls.x_max={thermal=\"adiabatic\"}",
+    "walls.y_min={thermal=\"fixed_temperature\", temperature=0.0}",
+    "walls.y_max={thermal=\"fixed_temperature\", temperature=1.0}",
+    "initial.temperature=0.0",
+    "initial.temperature_gradient=[0.0, 1.0]",
+];
+
+/// The EOS-driven model with the c0 and p_b of `cargo xtask cavity` at this g.
+const EOS_DRIVEN: [&str; 3] = [
+    "fluid.equation_of_state={kind=\"linear\", sound_speed=533.0, background_pressure=7810.0}",
+    "fluid.buoyancy.model=\"equation_of_state\"",
+    "fluid.buoyancy.reduced_pressure=false",
+];
+
+/// Still: the largest speed below 2 % of the 3.6 that the side-heated box reaches; and
+/// conducting only: the top wall's Nu within 1 % of 1.
+#[track_caller]
+fn assert_still_and_conducting(sim: &Simulation<2>) {
+    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
     assert!(speed < 0.02 * 3.6, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
     let nusselt = sim.diagnostics.last().unwrap().nusselt["y_max"];
     assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
@@ -125,21 +145,17 @@ fn a_stably_stratified_boussinesq_cavity_stays_still() {
 /// Under the EOS-driven model at uniform temperature the hydrostatic start (equal
 /// masses on a lattice compressed to the column's exact profile for the linear EOS) is
 /// a steady state too: gravity on the true mass, held by a 5 % density gradient, moves
-/// nothing.
+/// nothing (below 0.02 m/s, a tighter bound than the stratified runs').
 #[test]
 fn an_isothermal_eos_driven_column_stays_still() {
-    let overrides = [
-        "fluid.equation_of_state={kind=\"linear\", sound_speed=533.0, background_pressure=7810.0}",
-        "fluid.buoyancy.model=\"equation_of_state\"",
-        "fluid.buoyancy.reduced_pressure=false",
+    let uniform = [
         "walls.x_min={thermal=\"adiabatic\"}",
         "walls.x_max={thermal=\"adiabatic\"}",
         "initial.temperature=0.5",
         "initial.temperature_gradient=[0.0, 0.0]",
     ];
-    let sim = small_cavity(&overrides);
-    let fluid = sim.fluid().unwrap();
-    let speed = fluid.max_speed(&sim.scene);
+    let sim = small_cavity(&[&EOS_DRIVEN[..], &uniform].concat());
+    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
     assert!(speed < 0.02, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
     let deviation = sim.diagnostics.last().unwrap();
     assert!(deviation.density_deviation_max.unwrap() > 0.02, "the column is compressed by g L/c0² = 5 %");
@@ -147,26 +163,12 @@ fn an_isothermal_eos_driven_column_stays_still() {
 
 /// The EOS-driven cavity heated from above: the hydrostatic start compresses the
 /// lattice along g by the column's weight and, on the same axis, by the thermal
-/// expansion (hot fluid on top, 5 % lighter), and that stable state must stay still
-/// while the side-heated box convects at u L/α ≈ 3.6.
+/// expansion (hot fluid on top, 5 % lighter), and that stable state must stay still.
+/// With the ghosts' density read at the Shepard mean of the fluid's temperatures
+/// instead of the wall's T_w it stirred at 0.59 m/s (cases/README.md).
 #[test]
 fn a_stably_stratified_eos_driven_cavity_stays_still() {
-    let overrides = [
-        "fluid.equation_of_state={kind=\"linear\", sound_speed=533.0, background_pressure=7810.0}",
-        "fluid.buoyancy.model=\"equation_of_state\"",
-        "fluid.buoyancy.reduced_pressure=false",
-        "walls.x_min={thermal=\"adiabatic\"}",
-        "walls.x_max={thermal=\"adiabatic\"}",
-        "walls.y_min={thermal=\"fixed_temperature\", temperature=0.0}",
-        "walls.y_max={thermal=\"fixed_temperature\", temperature=1.0}",
-        "initial.temperature=0.0",
-        "initial.temperature_gradient=[0.0, 1.0]",
-    ];
-    let sim = small_cavity(&overrides);
-    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
-    assert!(speed < 0.02 * 3.6, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
-    let nusselt = sim.diagnostics.last().unwrap().nusselt["y_max"];
-    assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
+    assert_still_and_conducting(&small_cavity(&[&EOS_DRIVEN[..], &HEATED_FROM_ABOVE].concat()));
 }
 
 /// The cavity case at Ra = 1e3 (g = 14200 m/s², β ΔT = 0.05) on 20 × 20 particles, run

@@ -543,9 +543,10 @@ pub fn history_chart(outcomes: &[Outcome], path: &Path) -> Result<()> {
     )
 }
 
-/// The resolutions of the default study at each Ra: 20² and 40² (`--cells 80` adds
-/// 80², about 8 times the 40² cost: 15 min per model at Ra = 1e3 on 2 threads, about
-/// two hours at Ra = 1e5).
+/// The resolutions of the default study at each Ra: 20² and 40², about 10 minutes
+/// on 2 threads (`--cells 20,40,80` adds 80², about 8 times the 40² cost: 3.5 and 4.6
+/// min at Ra = 1e3, 7.5 and ~16 min at Ra = 1e4 for Boussinesq and EOS-driven,
+/// about 1.7 hours per model estimated at Ra = 1e5).
 pub const DEFAULT_CELLS: [usize; 2] = [20, 40];
 
 /// The full study: each Ra × both models × `resolutions` (empty: [`DEFAULT_CELLS`]).
@@ -621,7 +622,9 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
         .map(|o| {
             serde_json::json!({
                 "rayleigh": o.rayleigh, "model": o.model.key(), "cells": o.cells, "compression": o.compression,
+                "failure": o.failure, "time": o.time, "steps": o.steps,
                 "steady_time": o.steady_time, "wall_seconds": o.wall_seconds, "nusselt_hot": o.nusselt_hot,
+                "nusselt_cold": o.nusselt_cold,
                 "u_max": o.u_max, "y_umax": o.y_umax, "v_max": o.v_max, "x_vmax": o.x_vmax,
                 "u_min": o.u_min, "y_umin": o.y_umin, "v_min": o.v_min, "x_vmin": o.x_vmin, "psi_mid": o.psi_mid,
                 "diagnostics": o.diagnostics,
