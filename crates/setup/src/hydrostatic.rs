@@ -52,8 +52,9 @@ pub fn profile(
 const SAMPLES: usize = 4096;
 
 /// One axis of the compressed lattice: the cumulative of its density factor f,
-/// normalised to 0 at `lo` and 1 at `hi` (the filled extent), tabulated from
-/// `lo − margin` to `hi + margin` so that the wall layers map too.
+/// normalised to 0 at `lo` and 1 at `hi` (the filled extent), tabulated over a
+/// reach that holds the whole domain and its wall layers, so that every ghost maps
+/// too (beside an unfilled part of the domain, on the profile continued).
 #[derive(Clone, Debug)]
 pub struct CompressedAxis {
     lo: Real,
@@ -68,12 +69,13 @@ pub struct CompressedAxis {
 
 impl CompressedAxis {
     /// The axis over [lo, hi] with density factor `f` (positive), its table reaching
-    /// `margin` m beyond each end, by the trapezoidal rule.
-    pub fn new(lo: Real, hi: Real, margin: Real, f: impl Fn(Real) -> Real) -> Self {
+    /// from `from` ≤ lo to `to` ≥ hi, by the trapezoidal rule.
+    pub fn new(lo: Real, hi: Real, (from, to): (Real, Real), f: impl Fn(Real) -> Real) -> Self {
         let step = (hi - lo) / SAMPLES as Real;
-        let before = (margin / step).ceil() as usize;
+        let before = ((lo - from).max(0.0) / step).ceil() as usize;
+        let after = ((to - hi).max(0.0) / step).ceil() as usize;
         let start = lo - before as Real * step;
-        let count = before + SAMPLES + before;
+        let count = before + SAMPLES + after;
         let values: Vec<Real> = (0..=count).map(|k| f(start + k as Real * step)).collect();
         let mut cumulative = Vec::with_capacity(count + 1);
         cumulative.push(0.0);
@@ -122,14 +124,14 @@ mod tests {
     /// lattice density is the profile over its mean.
     #[test]
     fn maps_invert_the_cumulative_profile() {
-        let flat = CompressedAxis::new(0.0, 2.0, 0.3, |_| 1.0);
+        let flat = CompressedAxis::new(0.0, 2.0, (-0.3, 2.3), |_| 1.0);
         for x in [-0.25, 0.0, 0.3, 1.0, 1.9, 2.0, 2.25] {
             assert!((flat.map(x) - x).abs() < 1e-12, "{x} -> {}", flat.map(x));
             assert!((flat.lattice_density(x) - 1.0).abs() < 1e-12);
         }
         // f = exp(k s) on [0, 1]: F(x) = (e^{kx} − 1)/(e^k − 1), inverse ln(1 + ξ (e^k − 1))/k.
         let k: Real = -0.5;
-        let column = CompressedAxis::new(0.0, 1.0, 0.2, |s| (k * s).exp());
+        let column = CompressedAxis::new(0.0, 1.0, (-0.2, 1.5), |s| (k * s).exp());
         for xi in [-0.1, 0.0125, 0.2, 0.5, 0.9875, 1.1] {
             let exact = (1.0 + xi * (k.exp() - 1.0)).ln() / k;
             assert!((column.map(xi) - exact).abs() < 1e-8, "{xi}: {} against {exact}", column.map(xi));

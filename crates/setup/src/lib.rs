@@ -261,9 +261,11 @@ fn compressed_axes<const D: usize>(
             let t = case.initial.temperature + gradient * (s - min[a]);
             expansion.filter(|_| expands).map_or(1.0, |b| 1.0 - b.expansion_coefficient * (t - b.reference_temperature))
         });
-        // The table reaches through the wall layers (and a margin for their compression).
+        // The table reaches over the whole domain and through its wall layers (with a
+        // margin for their compression), whatever part of it the fluid fills.
         let margin = 1.5 * (case.wall_layers() + 1) as Real * dx;
-        Some(hydrostatic::CompressedAxis::new(lo, hi, margin, profile))
+        let reach = (case.domain.min[a] - margin, case.domain.max[a] + margin);
+        Some(hydrostatic::CompressedAxis::new(lo, hi, reach, profile))
     })
 }
 

@@ -273,3 +273,24 @@ fn hydrostatic_start_compresses_the_lattice() {
     assert_eq!(e.key, "fluid.hydrostatic_start", "{e}");
     assert!(e.reason.contains("along y, which is periodic"), "{e}");
 }
+
+/// A partly filled box: the still water tank with the hydrostatic start. The water
+/// keeps its extent (surface at H = 0.1 m), its bottom rows closer than its top ones,
+/// and every ghost, beside the water or beside the empty top of the box, stays
+/// outside the box on the continued profile.
+#[test]
+fn hydrostatic_start_in_a_partly_filled_box() {
+    let text = include_str!("../../../cases/hydrostatic-tank.toml");
+    let case = case_with(text, "hydrostatic-tank.toml", &["fluid.hydrostatic_start=true"]).unwrap();
+    let scene = build_scene::<2>(&case, "hydrostatic-tank.toml").unwrap();
+    let p = &scene.particles.position;
+    let fluid = &p[..scene.material_count];
+    let (lowest, highest) = fluid.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x.y), h.max(x.y)));
+    let dx = case.resolution.spacing;
+    // g H/c0² = 9.81 × 0.1/100 ≈ 1 %: half-spacings within 1 % of dx/2 at both ends.
+    assert!((lowest - 0.5 * dx).abs() < 0.01 * dx && (0.1 - highest - 0.5 * dx).abs() < 0.01 * dx);
+    assert!(lowest < 0.5 * dx && 0.1 - highest > 0.5 * dx, "denser at the bottom: {lowest}, {highest}");
+    for x in &p[scene.material_count..] {
+        assert!(x.x < 0.0 || x.x > 0.1 || x.y < 0.0 || x.y > 0.12, "ghost {x:?} inside the box");
+    }
+}
