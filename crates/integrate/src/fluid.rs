@@ -29,7 +29,9 @@
 //! Ghost weights: wall ghosts sit on the lattice, one per dx^D, but stand for fluid
 //! of number density n_w = ρ_w/m. Every sum Σ_j f_j over neighbours approximates
 //! ∫ f n dV, so a ghost counts w = n_w/n0 = ρ_w/ρ0 times in the density sum, the
-//! pressure and viscous terms (through its ∇W) and the conduction coefficient.
+//! pressure and viscous terms (through its ∇W) and the conduction coefficient. Where
+//! `fluid.hydrostatic_start` compressed the lattice, a ghost's own lattice already has
+//! c_g n0 (`Scene::ghost_lattice_density`), and w = ρ_w/(ρ0 c_g).
 //! Without this, fluid compressed to 2.5 ρ0 (the paper's Table 1 runs) sees a wall
 //! of lattice density, i.e. a wall pressure p_w/n_w² · n0 only 0.4 of the fluid's,
 //! and is sucked through all the ghost layers. With it, the wall continues the
@@ -216,7 +218,8 @@ pub struct FluidModel<const D: usize> {
     /// (Adami walls are not derived from an energy) and the elastic energy their changing
     /// weights add to the fluid's summation density.
     pub wall_work: Real,
-    /// How many lattice particles each ghost stands for, w = ρ_w/ρ0 (module docs).
+    /// How many lattice particles each ghost stands for, w = ρ_w/ρ0, or ρ_w/(ρ0 c_g) on
+    /// a lattice compressed to c_g times the even one's number density (module docs).
     pub ghost_weight: Vec<Real>,
     /// The weights this evaluation uses everywhere (the density sum, forces and heat):
     /// `ghost_weight` as the previous evaluation left it, so that the forces are the
