@@ -981,8 +981,7 @@ impl Case {
     /// The compressed lattice of `fluid.hydrostatic_start` maps each axis on its own
     /// (sph_setup::hydrostatic): under EOS-driven buoyancy the initial temperature may
     /// vary along one axis only, and along g only if g has no other component; no
-    /// compressed axis may be periodic (ρ_ref(T) > 0
-    /// is checked with the buoyancy).
+    /// compressed axis may be periodic (ρ_ref(T) > 0 is checked with the buoyancy).
     fn check_hydrostatic_start(&self, file: &str, fluid: &Fluid) -> Result<(), CaseError> {
         let key = "fluid.hydrostatic_start";
         // The Boussinesq reduced pressure carries no column: nothing is compressed.
@@ -993,10 +992,11 @@ impl Case {
             fluid.buoyancy.filter(|b| b.model == BuoyancyModel::EquationOfState && b.expansion_coefficient > 0.0);
         let gradient = self.initial.temperature_gradient.clone().unwrap_or_default();
         let varies = |a: usize| gradient.get(a).is_some_and(|&g| g != 0.0);
+        let pulls = |a: usize| fluid.gravity.get(a).is_some_and(|&g| g != 0.0);
+        let d = self.case.dimension;
         let periodic = self.periodic_axes();
-        for a in 0..self.case.dimension {
-            let compressed = fluid.gravity.get(a).is_some_and(|&g| g != 0.0) || (expansion.is_some() && varies(a));
-            if compressed && periodic[a] {
+        for a in 0..d {
+            if (pulls(a) || (expansion.is_some() && varies(a))) && periodic[a] {
                 return Err(CaseError::new(
                     file,
                     key,
@@ -1004,8 +1004,6 @@ impl Case {
                 ));
             }
         }
-        let pulls = |a: usize| fluid.gravity.get(a).is_some_and(|&g| g != 0.0);
-        let d = self.case.dimension;
         if expansion.is_some() && (0..d).any(|a| varies(a) && pulls(a)) && (0..d).filter(|&a| pulls(a)).count() > 1 {
             return Err(CaseError::new(
                 file,
@@ -1015,7 +1013,7 @@ impl Case {
                     .into(),
             ));
         }
-        if expansion.is_some() && (0..self.case.dimension).filter(|&a| varies(a)).count() > 1 {
+        if expansion.is_some() && (0..d).filter(|&a| varies(a)).count() > 1 {
             return Err(CaseError::new(
                 file,
                 key,

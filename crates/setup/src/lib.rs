@@ -256,10 +256,11 @@ fn compressed_axes<const D: usize>(
             .collect();
         let (first, last) = (*centres.first()?, *centres.last()?);
         let (lo, hi) = (first - 0.5 * dx, last + 0.5 * dx);
-        let beta_gradient = expansion.filter(|_| expands).map_or(0.0, |b| b.expansion_coefficient * gradient);
+        let expanding = expansion.filter(|_| expands);
+        let beta_gradient = expanding.map_or(0.0, |b| b.expansion_coefficient * gradient);
         let profile = hydrostatic::profile(gravity / (sound_speed * sound_speed), beta_gradient, lo, hi, |s| {
             let t = case.initial.temperature + gradient * (s - min[a]);
-            expansion.filter(|_| expands).map_or(1.0, |b| 1.0 - b.expansion_coefficient * (t - b.reference_temperature))
+            expanding.map_or(1.0, |b| 1.0 - b.expansion_coefficient * (t - b.reference_temperature))
         });
         // The table reaches over the whole domain and through its wall layers (with a
         // margin for their compression), whatever part of it the fluid fills.
