@@ -77,6 +77,32 @@ pub enum ConductivityMean {
     Arithmetic,
 }
 
+/// Linear thermal expansion of a fluid's reference density, ρ_ref(T) = ρ0 (1 − β (T − T0)):
+/// the EOS-driven buoyancy model (cases/README.md, "The de Vahl Davis cavity"). Setup
+/// compresses the starting lattice with it and physics puts it in the equation of
+/// state, so it lives here where both stages can call the one formula.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct ThermalExpansion {
+    /// β, 1/°C (0: none).
+    pub coefficient: Real,
+    /// T0, °C, where ρ_ref = ρ0.
+    pub reference_temperature: Real,
+}
+
+impl ThermalExpansion {
+    /// ρ_ref(T)/ρ0 = 1 − β (T − T0), dimensionless.
+    #[inline]
+    pub fn relative_density(&self, temperature: Real) -> Real {
+        1.0 - self.coefficient * (temperature - self.reference_temperature)
+    }
+
+    /// ρ_ref(T) = ρ0 (1 − β (T − T0)), kg/m^D.
+    #[inline]
+    pub fn reference_density(&self, rho0: Real, temperature: Real) -> Real {
+        rho0 * self.relative_density(temperature)
+    }
+}
+
 /// Particle data as structure of arrays. Index `i` addresses the same particle
 /// in every array. Material particles come first, wall ghosts after them, so a
 /// loop over `0..material_count` touches only what evolves.
@@ -195,4 +221,18 @@ impl<const D: usize> Space<D> {
 /// Builds a `Vector<D>` from a slice of exactly `D` components.
 pub fn vector_from_slice<const D: usize>(values: &[Real]) -> Option<Vector<D>> {
     (values.len() == D).then(|| Vector::<D>::from_column_slice(values))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thermal_expansion_is_linear_about_the_reference_temperature() {
+        let e = ThermalExpansion { coefficient: 0.1, reference_temperature: 0.5 };
+        assert_eq!(e.relative_density(0.5), 1.0);
+        assert!((e.relative_density(1.0) - 0.95).abs() < 1e-15);
+        assert!((e.reference_density(2.0, 0.0) - 2.1).abs() < 1e-15);
+        assert_eq!(ThermalExpansion::default().relative_density(37.0), 1.0);
+    }
 }

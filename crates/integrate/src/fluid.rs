@@ -49,7 +49,7 @@ use sph_neighbours::{CellList, ListBuilder, NeighbourLists};
 use sph_physics::Kernel;
 use sph_physics::conduction::{ConductionInputs, RowHeat, heat_flows};
 use sph_physics::density::{lattice_number_density, mass_density_in};
-use sph_physics::eos::{EquationOfState, ThermalExpansion};
+use sph_physics::eos::EquationOfState;
 use sph_physics::geometry::PairGeometry;
 use sph_physics::interpolate::LinearFit;
 use sph_physics::momentum::{self, MomentumInputs, ParticleForces};
@@ -257,13 +257,7 @@ impl<const D: usize> FluidModel<D> {
         }
         // The EOS-driven buoyancy model expands the reference density; Boussinesq
         // scales the body force instead (cases/README.md, "The de Vahl Davis cavity").
-        let expansion = match spec.buoyancy {
-            Some(b) if b.model == BuoyancyModel::EquationOfState => ThermalExpansion {
-                coefficient: b.expansion_coefficient,
-                reference_temperature: b.reference_temperature,
-            },
-            _ => ThermalExpansion::default(),
-        };
+        let expansion = spec.buoyancy.and_then(|b| b.eos_expansion()).unwrap_or_default();
         let boussinesq = spec
             .buoyancy
             .filter(|b| b.model == BuoyancyModel::Boussinesq)

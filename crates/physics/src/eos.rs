@@ -19,22 +19,7 @@
 
 use sph_core::Real;
 
-/// Linear thermal expansion of the reference density: ρ_ref(T) = ρ0 (1 − β (T − T0)).
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct ThermalExpansion {
-    /// β, 1/°C (0: none).
-    pub coefficient: Real,
-    /// T0, °C, where ρ_ref = ρ0.
-    pub reference_temperature: Real,
-}
-
-impl ThermalExpansion {
-    /// ρ_ref(T) = ρ0 (1 − β (T − T0)), kg/m^D.
-    #[inline]
-    pub fn reference_density(&self, rho0: Real, temperature: Real) -> Real {
-        rho0 * (1.0 - self.coefficient * (temperature - self.reference_temperature))
-    }
-}
+pub use sph_core::ThermalExpansion;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum EquationOfState {

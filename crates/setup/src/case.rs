@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use serde::Deserialize;
-use sph_core::{ConductionForm, ConductivityMean, KernelChoice, Real};
+use sph_core::{ConductionForm, ConductivityMean, KernelChoice, Real, ThermalExpansion};
 
 use crate::CaseError;
 
@@ -373,6 +373,19 @@ pub struct Buoyancy {
     /// pressures ρ0 g β ΔT L, not ρ0 g L (default false: the full g (1 − β (T − T0))).
     #[serde(default)]
     pub reduced_pressure: bool,
+}
+
+impl Buoyancy {
+    /// β and T0 as the one formula ρ_ref(T)/ρ0 = 1 − β (T − T0) that setup and physics share.
+    pub fn expansion(&self) -> ThermalExpansion {
+        ThermalExpansion { coefficient: self.expansion_coefficient, reference_temperature: self.reference_temperature }
+    }
+
+    /// The thermal expansion of the EOS reference density: this one under the EOS-driven
+    /// model, none under Boussinesq (which scales the body force instead).
+    pub fn eos_expansion(&self) -> Option<ThermalExpansion> {
+        (self.model == BuoyancyModel::EquationOfState).then(|| self.expansion())
+    }
 }
 
 fn default_collapse_fraction() -> Real {
@@ -1062,7 +1075,7 @@ impl Case {
             ));
         }
         if let Some((key, t)) =
-            self.case_temperatures().into_iter().find(|(_, t)| 1.0 - beta * (t - b.reference_temperature) <= 0.0)
+            self.case_temperatures().into_iter().find(|(_, t)| b.expansion().relative_density(*t) <= 0.0)
         {
             return Err(CaseError::new(
                 file,

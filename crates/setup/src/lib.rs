@@ -239,13 +239,13 @@ fn compressed_axes<const D: usize>(
         EquationOfStateSpec::Linear { sound_speed, .. } | EquationOfStateSpec::Tait { sound_speed, .. } => sound_speed,
         EquationOfStateSpec::Temperature { .. } => unreachable!("refused by the case check"),
     };
-    let expansion = fluid.buoyancy.filter(|b| b.model == BuoyancyModel::EquationOfState);
+    let expansion = fluid.buoyancy.and_then(|b| b.eos_expansion());
     let dx = case.resolution.spacing;
     let min = &case.domain.min;
     std::array::from_fn(|a| {
         let gravity = fluid.gravity[a];
         let gradient = case.initial.temperature_gradient.as_ref().map_or(0.0, |g| g[a]);
-        let expands = expansion.is_some_and(|b| b.expansion_coefficient * gradient != 0.0);
+        let expands = expansion.is_some_and(|e| e.coefficient * gradient != 0.0);
         if gravity == 0.0 && !expands {
             return None;
         }
@@ -257,10 +257,10 @@ fn compressed_axes<const D: usize>(
         let (first, last) = (*centres.first()?, *centres.last()?);
         let (lo, hi) = (first - 0.5 * dx, last + 0.5 * dx);
         let expanding = expansion.filter(|_| expands);
-        let beta_gradient = expanding.map_or(0.0, |b| b.expansion_coefficient * gradient);
+        let beta_gradient = expanding.map_or(0.0, |e| e.coefficient * gradient);
         let profile = hydrostatic::profile(gravity / (sound_speed * sound_speed), beta_gradient, lo, hi, |s| {
             let t = case.initial.temperature + gradient * (s - min[a]);
-            expanding.map_or(1.0, |b| 1.0 - b.expansion_coefficient * (t - b.reference_temperature))
+            expanding.map_or(1.0, |e| e.relative_density(t))
         });
         // The table reaches over the whole domain and through its wall layers (with a
         // margin for their compression), whatever part of it the fluid fills.
