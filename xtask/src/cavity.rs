@@ -308,7 +308,22 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
     let scene = build_scene::<2>(&case, "cases/vahl-davis-cavity.toml")?;
     let mut sim = Simulation::<2>::new(scene);
     let started = Instant::now();
-    sim.run(u64::MAX, |_| {});
+    // A line every tenth of the end time: the Ra = 1e5 runs take an hour or more.
+    let tenth = 0.1 * sim.scene.end_time;
+    let mut next = tenth;
+    sim.run(200, |s| {
+        if s.time >= next && !s.finished() {
+            let nusselt = s.diagnostics.last().and_then(|d| d.nusselt.get("x_min").copied()).unwrap_or(Real::NAN);
+            eprintln!(
+                "  t = {:.3} of {:.3} diffusion times, step {}, hot-wall Nu {nusselt:.4}, {:.0} s",
+                s.time,
+                s.scene.end_time,
+                s.step_count,
+                started.elapsed().as_secs_f64()
+            );
+            next = (s.time / tenth).floor() * tenth + tenth;
+        }
+    });
     // A failed run is a result (reported, with NaN measurements), not an error.
     let failure = (!sim.status.is_completed()).then(|| sim.status.describe());
     let wall_seconds = started.elapsed().as_secs_f64();
