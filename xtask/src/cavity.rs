@@ -14,9 +14,10 @@
 //!
 //! Steady state: the run stops once the mean Nusselt number of each wall over the
 //! last 0.05 diffusion times differs by less than 0.1 % from its mean over the 0.05
-//! before (`time.steady_tolerance`): a drift test, since the moving particles keep a
-//! noise of about ±0.15 % in Nu about the settled value. A run that reaches its end
-//! time first is reported as not steady. The report also gives the hot/cold imbalance, which vanishes at a true
+//! before (`time.steady_tolerance`), and the mean kinetic energy by less than 1 %
+//! (`time.steady_kinetic_energy_tolerance`): a drift test, since the moving particles
+//! keep a noise of about ±0.15 % in Nu about the settled value. A run that reaches its
+//! end time first is reported as not steady. The report also gives the hot/cold imbalance, which vanishes at a true
 //! steady state (what enters leaves).
 
 use std::fmt::Write as _;
@@ -53,8 +54,12 @@ pub const EOS_COMPRESSION: Real = 0.05;
 pub const BOUSSINESQ_COMPRESSION: Real = 0.01;
 /// Steady when the window means of the Nusselt numbers move by less than this…
 pub const STEADY_TOLERANCE: Real = 1e-3;
-/// …over this window, diffusion times.
+/// …over this window, diffusion times…
 pub const STEADY_WINDOW: Real = 0.05;
+/// …and the kinetic energy's by less than this (speeds by about half of it): with Nu
+/// alone the Ra = 1e5 runs at 60² were called steady while their kinetic energy still
+/// swung by 25 % (Boussinesq) and 100 % (EOS-driven) within a window.
+pub const STEADY_KINETIC_TOLERANCE: Real = 0.01;
 
 /// h/dx of the Wendland C2 kernel. With moving, slightly disordered particles the
 /// discrete viscous and conduction operators carry an error that does not shrink
@@ -195,6 +200,7 @@ pub fn overrides(rayleigh: Real, model: Model, cells: usize, compression: Real) 
         "time.output_interval=0.005".into(),
         format!("time.steady_tolerance={STEADY_TOLERANCE}"),
         format!("time.steady_window={STEADY_WINDOW}"),
+        format!("time.steady_kinetic_energy_tolerance={STEADY_KINETIC_TOLERANCE}"),
     ]
 }
 
@@ -465,7 +471,12 @@ pub fn table(outcomes: &[Outcome]) -> Result<String> {
 pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
     let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
     root.fill(&WHITE)?;
-    let title = format!("Ra = {:.0e}, {}, {}², steady T and velocity", o.rayleigh, o.model.label(), o.cells);
+    let state = match (&o.failure, o.steady_time) {
+        (Some(_), _) => format!("T and velocity at failure, t = {:.3}", o.time),
+        (None, Some(_)) => "steady T and velocity".to_string(),
+        (None, None) => format!("T and velocity at t = {:.2}, not steady", o.time),
+    };
+    let title = format!("Ra = {:.0e}, {}, {}², {state}", o.rayleigh, o.model.label(), o.cells);
     let longest = o.arrows.iter().map(|a| a.2.hypot(a.3)).fold(0.0, Real::max).max(1e-300);
     let scale = 0.9 / 16.0 / longest;
     let arrows: Vec<(Real, Real, Real, Real)> =
@@ -599,6 +610,7 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
     }
     let mut report = String::new();
     let steady_percent = 100.0 * STEADY_TOLERANCE;
+    let kinetic_percent = 100.0 * STEADY_KINETIC_TOLERANCE;
     writeln!(report, "# The differentially heated cavity against de Vahl Davis (1983)\n")?;
     writeln!(
         report,
@@ -606,7 +618,8 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
          compression δ = g L/c0² = {EOS_COMPRESSION} (EOS-driven) and δ = g β ΔT L/c0² = {BOUSSINESQ_COMPRESSION} \
          (Boussinesq, reduced pressure), Wendland C2 at h = {SMOOTHING_RATIO} dx, {} rayon threads. In brackets: the error \
          against de Vahl Davis (relative for Nu, u_max, v_max, ψ; in L for the positions). Steady: the mean Nu of each wall \
-         over the last {STEADY_WINDOW} diffusion times within {steady_percent} % of its mean over the {STEADY_WINDOW} before. Targets: Nu 2 %, velocity maxima 3 %, \
+         over the last {STEADY_WINDOW} diffusion times within {steady_percent} % of its mean over the {STEADY_WINDOW} before, and \
+         the mean kinetic energy within {kinetic_percent} %. Targets: Nu 2 %, velocity maxima 3 %, \
          positions 0.02 L.\n",
         expansion(),
         rayon::current_num_threads(),

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 use sph_core::Real;
+use sph_setup::SteadyTest;
 
 use crate::{Limiter, Simulation};
 
@@ -44,10 +45,12 @@ pub struct Diagnostics {
 /// two windows old). Means, not the spread, so that particle noise of a few tenths of
 /// a per cent about a settled value (the de Vahl Davis cavity's Nu) does not count as
 /// unsteady while a drift does. Scenes without a fixed-temperature face use the
-/// kinetic energy instead; with one, the kinetic energy is left out: weakly
-/// compressible flow carries acoustic noise of a few per cent in it long after the
-/// heat flow has settled.
-pub fn is_steady(records: &[Diagnostics], tolerance: Real, window: Real) -> bool {
+/// kinetic energy instead. With one, the kinetic energy counts only under its own
+/// `kinetic_energy_tolerance`: weakly compressible flow carries acoustic noise of a
+/// few per cent in it, but a flow whose wall heat rates have settled can still be
+/// spinning up, or sloshing for good (the de Vahl Davis cavity at Ra = 1e5).
+pub fn is_steady(records: &[Diagnostics], test: &SteadyTest) -> bool {
+    let (tolerance, window) = (test.tolerance, test.window);
     let Some(last) = records.last() else { return false };
     if last.time < 2.0 * window * (1.0 - 1e-9) {
         return false;
@@ -62,15 +65,16 @@ pub fn is_steady(records: &[Diagnostics], tolerance: Real, window: Real) -> bool
     let mean = |values: &[Option<Real>]| -> Option<Real> {
         values.iter().copied().sum::<Option<Real>>().map(|s| s / values.len() as Real)
     };
-    let settled = |value: &dyn Fn(&Diagnostics) -> Option<Real>| {
+    let settled = |value: &dyn Fn(&Diagnostics) -> Option<Real>, tolerance: Real| {
         let now = mean(&recent.iter().map(|r| value(r)).collect::<Vec<_>>());
         let then = mean(&before.iter().map(|r| value(r)).collect::<Vec<_>>());
         matches!((now, then), (Some(now), Some(then)) if (now - then).abs() < tolerance * now.abs())
     };
     if last.nusselt.is_empty() {
-        return settled(&|r| r.kinetic_energy);
+        return settled(&|r| r.kinetic_energy, tolerance);
     }
-    last.nusselt.keys().all(|face| settled(&|r| r.nusselt.get(face).copied()))
+    last.nusselt.keys().all(|face| settled(&|r| r.nusselt.get(face).copied(), tolerance))
+        && test.kinetic_energy_tolerance.is_none_or(|tol| settled(&|r| r.kinetic_energy, tol))
 }
 
 impl<const D: usize> Simulation<D> {
@@ -171,6 +175,7 @@ mod tests {
     /// there is a Nusselt number to watch.
     #[test]
     fn steady_state_is_judged_on_the_drift_of_the_nusselt_numbers() {
+        let test = |tolerance: Real| SteadyTest { tolerance, window: 0.05, kinetic_energy_tolerance: None };
         let noise = |k: usize| 0.004 * if k.is_multiple_of(2) { 1.0 } else { -1.0 };
         let approach: Vec<Diagnostics> = (0..=40)
             .map(|k| {
@@ -180,19 +185,29 @@ mod tests {
             .collect();
         // Window means: at t = 0.2 they still move by 2 %, at t = 0.4 by 0.002 %,
         // while each window spreads by 0.4 % (±0.2 % noise).
-        assert!(!is_steady(&approach[..=20], 1e-3, 0.05));
-        assert!(is_steady(&approach, 1e-3, 0.05));
+        assert!(!is_steady(&approach[..=20], &test(1e-3)));
+        assert!(is_steady(&approach, &test(1e-3)));
         // Younger than two windows: never steady.
-        assert!(!is_steady(&approach[..=9], 1.0, 0.05));
+        assert!(!is_steady(&approach[..=9], &test(1.0)));
         // A steady drift of 0.5 % per window is not steady, however smooth.
         let drift: Vec<Diagnostics> =
             (0..=40).map(|k| record(k as Real * 0.01, 2.0 + 0.002 * k as Real, 1.0)).collect();
-        assert!(!is_steady(&drift, 1e-3, 0.05));
+        assert!(!is_steady(&drift, &test(1e-3)));
         // Without a Nusselt number the kinetic energy decides.
         let mut quiet = approach.clone();
         quiet.iter_mut().for_each(|r| r.nusselt.clear());
-        assert!(!is_steady(&quiet, 1e-3, 0.05));
+        assert!(!is_steady(&quiet, &test(1e-3)));
         quiet.iter_mut().for_each(|r| r.kinetic_energy = Some(3.0));
-        assert!(is_steady(&quiet, 1e-3, 0.05));
+        assert!(is_steady(&quiet, &test(1e-3)));
+        // Settled wall heat with a flow still sloshing by ±20 % (the kinetic energy of
+        // `approach` alternates 1 and 1.05, window means 0.3 % apart; here a slow swing):
+        // steady on Nu alone, not once the kinetic energy is tested too.
+        let mut sloshing = approach.clone();
+        sloshing.iter_mut().for_each(|r| r.kinetic_energy = Some(1.0 + 0.2 * (r.time * 30.0).sin()));
+        assert!(is_steady(&sloshing, &test(1e-3)));
+        let with_kinetic = SteadyTest { kinetic_energy_tolerance: Some(0.01), ..test(1e-3) };
+        assert!(!is_steady(&sloshing, &with_kinetic));
+        // The noise of `approach` itself passes a 1 % kinetic-energy test.
+        assert!(is_steady(&approach, &with_kinetic));
     }
 }

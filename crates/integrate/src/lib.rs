@@ -352,8 +352,8 @@ impl<const D: usize> Simulation<D> {
         if self.time >= self.next_output * (1.0 - 1e-12) || self.finished() {
             self.diagnostics.push(self.diagnostics());
             if self.steady_time.is_none()
-                && let Some((tolerance, window)) = self.scene.steady
-                && diagnostics::is_steady(&self.diagnostics, tolerance, window)
+                && let Some(test) = self.scene.steady
+                && diagnostics::is_steady(&self.diagnostics, &test)
             {
                 self.steady_time = Some(self.time);
             }

@@ -442,6 +442,9 @@ pub struct Time {
     pub steady_tolerance: Option<Real>,
     /// The window of that test, s (default: a tenth of `end`).
     pub steady_window: Option<Real>,
+    /// With `steady_tolerance`: the kinetic energy's window means must also differ by
+    /// less than this fraction (default: not tested where a face has a Nusselt number).
+    pub steady_kinetic_energy_tolerance: Option<Real>,
 }
 
 fn default_safety() -> Real {
@@ -920,6 +923,17 @@ impl Case {
             && !(tol.is_finite() && tol > 0.0 && tol < 1.0)
         {
             return err("time.steady_tolerance", format!("must be a fraction in (0, 1), got {tol}"));
+        }
+        if let Some(tol) = t.steady_kinetic_energy_tolerance {
+            if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+                return err("time.steady_kinetic_energy_tolerance", format!("must be a fraction in (0, 1), got {tol}"));
+            }
+            if t.steady_tolerance.is_none() {
+                return err(
+                    "time.steady_kinetic_energy_tolerance",
+                    "adds to the steady-state test of time.steady_tolerance, which is not set".into(),
+                );
+            }
         }
         if let Some(window) = t.steady_window {
             let every = t.output_interval.unwrap_or(t.end / 100.0);

@@ -145,6 +145,20 @@ pub struct FluidSpec<const D: usize> {
     pub safety: Real,
 }
 
+/// The steady-state test of `time.steady_*` (`sph_integrate::diagnostics::is_steady`):
+/// a drift test between the window means of two consecutive windows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteadyTest {
+    /// Largest relative drift of every fixed-temperature face's Nusselt number (without
+    /// such a face: of the kinetic energy).
+    pub tolerance: Real,
+    /// The window, s.
+    pub window: Real,
+    /// If set, the kinetic energy must also drift by less than this fraction: a flow can
+    /// still be changing (or never settle) while the wall heat rates already have.
+    pub kinetic_energy_tolerance: Option<Real>,
+}
+
 /// A validated scene, ready for the neighbour search and the time loop.
 #[derive(Clone, Debug)]
 pub struct Scene<const D: usize> {
@@ -197,8 +211,8 @@ pub struct Scene<const D: usize> {
     pub output_interval: Real,
     /// Simulated time between output frames, s (`time.frame_interval`).
     pub frame_interval: Real,
-    /// Stop when steady: (relative tolerance, window in s), `time.steady_*`.
-    pub steady: Option<(Real, Real)>,
+    /// Stop when steady (`time.steady_*`).
+    pub steady: Option<SteadyTest>,
     pub probes: Vec<Probe<D>>,
     /// Ghost layers on each walled face.
     pub wall_layers: usize,
@@ -567,7 +581,11 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Scene<D>, 
             let every = case.time.output_interval.unwrap_or(case.time.end / 100.0);
             if case.fluid.is_some() { every } else { every.max(case.time.end / 10.0) }
         }),
-        steady: case.time.steady_tolerance.map(|tol| (tol, case.time.steady_window.unwrap_or(case.time.end / 10.0))),
+        steady: case.time.steady_tolerance.map(|tolerance| SteadyTest {
+            tolerance,
+            window: case.time.steady_window.unwrap_or(case.time.end / 10.0),
+            kinetic_energy_tolerance: case.time.steady_kinetic_energy_tolerance,
+        }),
         probes,
         wall_layers: layers,
         reference,

@@ -176,7 +176,8 @@ fn cavity_keys_are_checked() {
         let x = scene.particles.position[i].x;
         assert!((scene.particles.temperature[i] - (1.0 - x)).abs() < 1e-12);
     }
-    assert_eq!(scene.steady, Some((0.001, 0.05)));
+    let steady = scene.steady.unwrap();
+    assert_eq!((steady.tolerance, steady.window, steady.kinetic_energy_tolerance), (0.001, 0.05, Some(0.01)));
     let fluid = scene.fluid.as_ref().unwrap();
     assert!(fluid.buoyancy.is_some());
     // Mirrored adiabatic ghosts conduct and copy their image.
@@ -184,7 +185,9 @@ fn cavity_keys_are_checked() {
     assert!(scene.particles.thermal_conductivity[scene.material_count + g] > 0.0);
 
     let steady = cavity_with(&["time.steady_tolerance=0.002", "time.steady_window=0.1"]).unwrap();
-    assert_eq!(build_scene::<2>(&steady, "cavity.toml").unwrap().steady, Some((0.002, 0.1)));
+    let test = build_scene::<2>(&steady, "cavity.toml").unwrap().steady.unwrap();
+    assert_eq!((test.tolerance, test.window), (0.002, 0.1));
+    cavity_refused(&["time.steady_kinetic_energy_tolerance=0.0"], "time.steady_kinetic_energy_tolerance", "(0, 1)");
     cavity_refused(&["time.steady_tolerance=2.0"], "time.steady_tolerance", "(0, 1)");
     cavity_refused(&["time.steady_tolerance=0.001", "time.steady_window=0.001"], "time.steady_window", "two output");
     cavity_refused(
