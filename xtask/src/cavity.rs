@@ -31,7 +31,7 @@ use sph_integrate::{Diagnostics, Simulation};
 use sph_neighbours::CellList;
 use sph_physics::Kernel;
 use sph_physics::interpolate;
-use sph_setup::build_scene;
+use sph_setup::{SteadyTest, build_scene};
 
 use crate::plot;
 use crate::verify::{case_path, load};
@@ -52,6 +52,15 @@ pub const EOS_COMPRESSION: Real = 0.05;
 /// …for the Boussinesq model (reduced pressure) only the buoyancy pressures,
 /// δ = g β ΔT L/c0² (1 %).
 pub const BOUSSINESQ_COMPRESSION: Real = 0.01;
+/// The steady-state test the runs use (`time.steady_*` of [`overrides`]).
+pub fn steady_test() -> SteadyTest {
+    SteadyTest {
+        tolerance: STEADY_TOLERANCE,
+        window: STEADY_WINDOW,
+        kinetic_energy_tolerance: Some(STEADY_KINETIC_TOLERANCE),
+    }
+}
+
 /// Steady when the window means of the Nusselt numbers move by less than this…
 pub const STEADY_TOLERANCE: Real = 1e-3;
 /// …over this window, diffusion times…
@@ -399,6 +408,12 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
     })
 }
 
+/// `x` to `digits` decimals, or "–" where a run read back from an older
+/// cavity-runs.json lacks it (NaN).
+fn fixed(x: Real, digits: usize) -> String {
+    if x.is_nan() { "–".into() } else { format!("{x:.digits$}") }
+}
+
 fn percent(e: Real) -> String {
     format!("{:+.2} %", 100.0 * e)
 }
@@ -428,12 +443,12 @@ pub fn table(outcomes: &[Outcome]) -> Result<String> {
         let (u, y_u, v, x_v) = o.compared();
         writeln!(
             s,
-            "| {:.0e} | {} | {}² | {:.4} / {:.4} ({}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} ({}) | {} | {} | {:.0} | {:.3} | {:.3} |",
+            "| {:.0e} | {} | {}² | {:.4} / {} ({}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} ({}) | {} | {} | {:.0} | {} | {} |",
             o.rayleigh,
             o.model.label(),
             o.cells,
             o.nusselt_hot,
-            o.nusselt_cold,
+            fixed(o.nusselt_cold, 4),
             percent(e[0]),
             o.u_max,
             o.y_umax,
@@ -458,10 +473,10 @@ pub fn table(outcomes: &[Outcome]) -> Result<String> {
                 (None, Some(t)) => format!("{t:.3}"),
                 (None, None) => format!("not steady by {:.2}", o.time),
             },
-            o.steps,
+            if o.steps > 0 { o.steps.to_string() } else { "–".into() },
             o.wall_seconds,
-            o.mach,
-            o.density_deviation,
+            fixed(o.mach, 3),
+            fixed(o.density_deviation, 3),
         )?;
     }
     Ok(s)
@@ -608,6 +623,20 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
             }
         }
     }
+    let threads = format!("{} rayon threads", rayon::current_num_threads());
+    write_report(dir, &outcomes, &threads, |o, path| picture(o, path).map(|()| true))?;
+    Ok(0)
+}
+
+/// Writes DIR/cavity.md (the table, pass count, pictures, charts), the Nusselt
+/// history and DIR/cavity-runs.json for `outcomes`; `draw` puts each run's picture at
+/// the path given. `threads` says where the wall times come from.
+fn write_report(
+    dir: &Path,
+    outcomes: &[Outcome],
+    threads: &str,
+    mut draw: impl FnMut(&Outcome, &Path) -> Result<bool>,
+) -> Result<()> {
     let mut report = String::new();
     let steady_percent = 100.0 * STEADY_TOLERANCE;
     let kinetic_percent = 100.0 * STEADY_KINETIC_TOLERANCE;
@@ -616,35 +645,36 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
         report,
         "`cargo xtask cavity`: cases/vahl-davis-cavity.toml, Pr = {PRANDTL}, β ΔT = {}, c0 from the \
          compression δ = g L/c0² = {EOS_COMPRESSION} (EOS-driven) and δ = g β ΔT L/c0² = {BOUSSINESQ_COMPRESSION} \
-         (Boussinesq, reduced pressure), Wendland C2 at h = {SMOOTHING_RATIO} dx, {} rayon threads. In brackets: the error \
+         (Boussinesq, reduced pressure), Wendland C2 at h = {SMOOTHING_RATIO} dx, {threads}. In brackets: the error \
          against de Vahl Davis (relative for Nu, u_max, v_max, ψ; in L for the positions). Steady: the mean Nu of each wall \
          over the last {STEADY_WINDOW} diffusion times within {steady_percent} % of its mean over the {STEADY_WINDOW} before, and \
          the mean kinetic energy within {kinetic_percent} %. Targets: Nu 2 %, velocity maxima 3 %, \
          positions 0.02 L.\n",
         expansion(),
-        rayon::current_num_threads(),
     )?;
-    report.push_str(&table(&outcomes)?);
+    report.push_str(&table(outcomes)?);
     let mut failed = 0;
-    for o in &outcomes {
+    for o in outcomes {
         if !o.passes(&reference(o.rayleigh)?) {
             failed += 1;
         }
     }
     writeln!(report, "\n{} of {} runs inside every tolerance.\n", outcomes.len() - failed, outcomes.len())?;
-    for o in &outcomes {
-        let path = dir.join(format!("cavity-ra{:.0e}-{}-{}.png", o.rayleigh, o.model.key(), o.cells));
-        picture(o, &path)?;
-        let name = path.file_name().unwrap_or_default().to_string_lossy();
-        writeln!(report, "![{name}]({name})")?;
+    for o in outcomes {
+        let path = dir.join(picture_name(o));
+        if draw(o, &path)? {
+            let name = path.file_name().unwrap_or_default().to_string_lossy();
+            writeln!(report, "![{name}]({name})")?;
+        }
     }
-    for path in error_charts(&outcomes, dir)? {
+    for path in error_charts(outcomes, dir)? {
         writeln!(report, "\n![chart]({})", path.file_name().unwrap_or_default().to_string_lossy())?;
     }
     let history = dir.join("cavity-nusselt-history.png");
-    history_chart(&outcomes, &history)?;
+    history_chart(outcomes, &history)?;
     writeln!(report, "\n![history]({})", history.file_name().unwrap_or_default().to_string_lossy())?;
-    // Every run's diagnostics records, for a closer look at the approach to steady state.
+    // Every run's diagnostics records, for a closer look at the approach to steady
+    // state, and what `--merge` reads back.
     let records: Vec<serde_json::Value> = outcomes
         .iter()
         .map(|o| {
@@ -655,6 +685,7 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
                 "nusselt_cold": o.nusselt_cold,
                 "u_max": o.u_max, "y_umax": o.y_umax, "v_max": o.v_max, "x_vmax": o.x_vmax,
                 "u_min": o.u_min, "y_umin": o.y_umin, "v_min": o.v_min, "x_vmin": o.x_vmin, "psi_mid": o.psi_mid,
+                "mach": o.mach, "density_deviation": o.density_deviation,
                 "diagnostics": o.diagnostics,
             })
         })
@@ -663,6 +694,101 @@ pub fn main(dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Mod
     let path = dir.join("cavity.md");
     std::fs::write(&path, report)?;
     println!("cavity report written to {}", path.display());
+    Ok(())
+}
+
+fn picture_name(o: &Outcome) -> String {
+    format!("cavity-ra{:.0e}-{}-{}.png", o.rayleigh, o.model.key(), o.cells)
+}
+
+/// One run read back from a cavity-runs.json record. Fields that older files lack
+/// read as NaN (numbers), 0 (steps) or the last record's time; the particle fields
+/// (positions, temperature, arrows) are not stored, so the picture comes from the
+/// run's own directory. A run that stopped as steady under an earlier, weaker rule
+/// (Nu alone) is judged again on its records by today's ([`steady_test`]) and, if it
+/// fails, reported as not steady when it stopped.
+fn outcome_from_json(v: &serde_json::Value, file: &Path) -> Result<Outcome> {
+    let number = |key: &str| v.get(key).and_then(serde_json::Value::as_f64).unwrap_or(Real::NAN);
+    let model = v
+        .get("model")
+        .and_then(|m| m.as_str())
+        .and_then(Model::parse)
+        .with_context(|| format!("{}: a run without a known `model`", file.display()))?;
+    let diagnostics: Vec<Diagnostics> = serde_json::from_value(v.get("diagnostics").cloned().unwrap_or_default())
+        .with_context(|| format!("{}: unreadable `diagnostics`", file.display()))?;
+    let cells = v.get("cells").and_then(|c| c.as_u64()).with_context(|| format!("{}: a run without `cells`", file.display()))?;
+    let time = v.get("time").and_then(|t| t.as_f64()).or_else(|| diagnostics.last().map(|d| d.time)).unwrap_or(Real::NAN);
+    let steady_time = v
+        .get("steady_time")
+        .and_then(|t| t.as_f64())
+        .filter(|_| sph_integrate::diagnostics::is_steady(&diagnostics, &steady_test()));
+    Ok(Outcome {
+        rayleigh: number("rayleigh"),
+        model,
+        cells: cells as usize,
+        compression: number("compression"),
+        failure: v.get("failure").and_then(|f| f.as_str()).map(String::from),
+        steady_time,
+        time,
+        steps: v.get("steps").and_then(|s| s.as_u64()).unwrap_or(0),
+        wall_seconds: number("wall_seconds"),
+        nusselt_hot: number("nusselt_hot"),
+        nusselt_cold: number("nusselt_cold"),
+        u_max: number("u_max"),
+        y_umax: number("y_umax"),
+        v_max: number("v_max"),
+        x_vmax: number("x_vmax"),
+        u_min: number("u_min"),
+        y_umin: number("y_umin"),
+        v_min: number("v_min"),
+        x_vmin: number("x_vmin"),
+        psi_mid: number("psi_mid"),
+        mach: number("mach"),
+        density_deviation: number("density_deviation"),
+        positions: Vec::new(),
+        temperature: Vec::new(),
+        arrows: Vec::new(),
+        diagnostics,
+    })
+}
+
+/// `cargo xtask cavity --merge DIR,DIR…`: one report from earlier studies' DIR/cavity-runs.json
+/// (a run of the same Ra, model and resolution in a later DIR replaces an earlier one),
+/// ordered by Ra, resolution and model, with each run's picture copied from its DIR.
+/// The long runs (Ra = 1e5 at 80², an hour each) can so be made one at a time.
+pub fn merge(dir: &Path, sources: &[PathBuf]) -> Result<i32> {
+    std::fs::create_dir_all(dir)?;
+    plot::register_font()?;
+    let mut outcomes: Vec<(Outcome, PathBuf)> = Vec::new();
+    for source in sources {
+        let file = source.join("cavity-runs.json");
+        let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+        let runs: Vec<serde_json::Value> =
+            serde_json::from_str(&text).with_context(|| format!("{}: not a list of runs", file.display()))?;
+        for v in &runs {
+            let o = outcome_from_json(v, &file)?;
+            outcomes.retain(|(p, _)| (p.rayleigh, p.model, p.cells) != (o.rayleigh, o.model, o.cells));
+            outcomes.push((o, source.clone()));
+        }
+    }
+    let order = |m: Model| m as u8;
+    outcomes.sort_by(|(a, _), (b, _)| {
+        (a.rayleigh, a.cells, order(a.model)).partial_cmp(&(b.rayleigh, b.cells, order(b.model))).unwrap()
+    });
+    let sources_of: Vec<PathBuf> = outcomes.iter().map(|(_, s)| s.clone()).collect();
+    let outcomes: Vec<Outcome> = outcomes.into_iter().map(|(o, _)| o).collect();
+    let mut k = 0;
+    write_report(dir, &outcomes, "wall times as each study measured them", |o, path| {
+        let from = sources_of[k].join(picture_name(o));
+        k += 1;
+        if !from.exists() {
+            return Ok(false);
+        }
+        if from.canonicalize()? != path.canonicalize().unwrap_or_default() {
+            std::fs::copy(&from, path).with_context(|| format!("copying {}", from.display()))?;
+        }
+        Ok(true)
+    })?;
     Ok(0)
 }
 
@@ -696,7 +822,7 @@ pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
                     (None, Some(t)) => format!("steady at t = {t:.3}"),
                     (None, None) => format!("not steady by t = {:.2}", o.time),
                 },
-                "window means of Nu within 0.1 %",
+                "window means of Nu within 0.1 %, of the kinetic energy within 1 %",
                 o.failure.is_none() && o.steady_time.is_some(),
             );
             if o.failure.is_none() {
@@ -731,4 +857,51 @@ pub fn verify(report: &mut crate::verify::Report) -> Result<()> {
     }
     report.body.push_str(&body);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    fn record(time: Real, nusselt: Real, kinetic_energy: Real) -> Diagnostics {
+        Diagnostics {
+            time,
+            dt: 1e-5,
+            limiter: sph_integrate::Limiter::Cfl,
+            thermal_energy: 0.0,
+            wall_heat: 0.0,
+            kinetic_energy: Some(kinetic_energy),
+            max_speed: None,
+            density_deviation_min: None,
+            density_deviation_max: None,
+            min_spacing_ratio: None,
+            wall_penetration_ratio: None,
+            nusselt: BTreeMap::from([("x_min".to_string(), nusselt), ("x_max".to_string(), -nusselt)]),
+        }
+    }
+
+    /// `--merge` reads runs back: missing fields as NaN, and a steady claim made under
+    /// a weaker rule judged again by today's (Nu flat, kinetic energy swinging: not steady).
+    #[test]
+    fn merged_runs_are_read_back_and_judged_by_the_current_steady_test() {
+        let settled: Vec<Diagnostics> = (0..=20).map(|k| record(k as Real * 0.005, 4.5, 400.0)).collect();
+        let sloshing: Vec<Diagnostics> =
+            (0..=20).map(|k| record(k as Real * 0.005, 4.5, 400.0 * (1.0 + 0.01 * k as Real))).collect();
+        let file = Path::new("cavity-runs.json");
+        let run = |diagnostics: &[Diagnostics]| {
+            serde_json::json!({
+                "rayleigh": 1e5, "model": "boussinesq", "cells": 80, "steady_time": 0.1,
+                "nusselt_hot": 4.5, "u_max": 34.6, "diagnostics": diagnostics,
+            })
+        };
+        let o = outcome_from_json(&run(&settled), file).unwrap();
+        assert_eq!((o.rayleigh, o.model, o.cells, o.steady_time), (1e5, Model::Boussinesq, 80, Some(0.1)));
+        assert_eq!((o.nusselt_hot, o.u_max, o.steps, o.time), (4.5, 34.6, 0, 0.1));
+        assert!(o.nusselt_cold.is_nan() && o.mach.is_nan() && o.failure.is_none());
+        // Kinetic energy rising 1 % a record, 5 % a window: no longer steady.
+        assert_eq!(outcome_from_json(&run(&sloshing), file).unwrap().steady_time, None);
+        let unknown = serde_json::json!({ "model": "magic", "cells": 20 });
+        assert!(outcome_from_json(&unknown, file).unwrap_err().to_string().contains("model"));
+    }
 }

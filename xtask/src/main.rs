@@ -23,9 +23,10 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | benc
           (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
           --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
           --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)\n\
-  cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5
-          at 20² and 40²; write DIR/cavity.md and pictures (default target/verify); --cells N,M,\n\
-          --ra A,B and --model boussinesq|equation_of_state pick the runs
+  cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5 at 20² and 40²;\n\
+          write DIR/cavity.md, pictures and DIR/cavity-runs.json (default target/verify); --cells N,M,\n\
+          --ra A,B and --model boussinesq|equation_of_state pick the runs; --merge DIR,DIR makes one report\n\
+          from earlier studies' cavity-runs.json (a later DIR's run replaces an earlier one's)\n\
   chart   speed against accuracy: the plate over spacing x kernel x h/dx x form, errors against wall time with the\n\
           Pareto front (DIR/chart.md and pictures; also a section of verify)\n\
   bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
@@ -68,6 +69,7 @@ fn real_main() -> Result<i32> {
     let mut cells: Vec<usize> = Vec::new(); // empty: the default study
     let mut rayleighs: Vec<f64> = Vec::new();
     let mut models: Vec<cavity::Model> = Vec::new();
+    let mut merge: Vec<PathBuf> = Vec::new();
     let mut positional: Vec<String> = Vec::new();
     let mut rest = args.iter().skip(1);
     while let Some(a) = rest.next() {
@@ -82,6 +84,7 @@ fn real_main() -> Result<i32> {
                 cells.extend(rest.next().iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<usize>().ok()))
             }
             "--model" => models.extend(rest.next().and_then(|m| cavity::Model::parse(m))),
+            "--merge" => merge.extend(rest.next().iter().flat_map(|c| c.split(',')).map(PathBuf::from)),
             "--ra" => {
                 rayleighs.extend(rest.next().iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<f64>().ok()))
             }
@@ -137,6 +140,9 @@ fn real_main() -> Result<i32> {
         }
         "cavity" => {
             let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
+            if !merge.is_empty() {
+                return cavity::merge(&dir, &merge);
+            }
             if rayleighs.is_empty() {
                 rayleighs = vec![1e3, 1e4, 1e5];
             }
