@@ -510,7 +510,9 @@ pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Error against particles per side and against wall time, both models, for each Ra.
+/// The largest relative error of Nu, u_max and v_max (what decides pass or fail)
+/// against particles per side and against wall time, both models, for each Ra; runs
+/// that failed are left out (they measured nothing).
 pub fn error_charts(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = Vec::new();
     let mut series_cells = Vec::new();
@@ -520,12 +522,16 @@ pub fn error_charts(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
     for &ra in &ras {
         let r = reference(ra)?;
         for model in [Model::Boussinesq, Model::EquationOfState] {
-            let runs: Vec<&Outcome> = outcomes.iter().filter(|o| o.rayleigh == ra && o.model == model).collect();
+            let runs: Vec<&Outcome> =
+                outcomes.iter().filter(|o| o.rayleigh == ra && o.model == model && o.failure.is_none()).collect();
             if runs.is_empty() {
                 continue;
             }
             let label = format!("Ra = {ra:.0e}, {}", model.label());
-            let error = |o: &Outcome| o.errors(&r)[0].abs().max(1e-5);
+            let error = |o: &Outcome| {
+                let e = o.errors(&r);
+                e[0].abs().max(e[1].abs()).max(e[2].abs()).max(1e-5)
+            };
             series_cells.push(plot::Series {
                 label: label.clone(),
                 points: runs.iter().map(|o| (o.cells as Real, error(o))).collect(),
@@ -541,9 +547,9 @@ pub fn error_charts(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
     let path = dir.join("cavity-error-vs-resolution.png");
     plot::line_chart(
         &path,
-        "Hot-wall Nusselt error against de Vahl Davis",
+        "Largest error of Nu, u_max, v_max against de Vahl Davis",
         "particles per side",
-        "|Nu / Nu_ref − 1|",
+        "largest relative error",
         &series_cells,
         true,
         true,
@@ -552,9 +558,9 @@ pub fn error_charts(outcomes: &[Outcome], dir: &Path) -> Result<Vec<PathBuf>> {
     let path = dir.join("cavity-error-vs-time.png");
     plot::line_chart(
         &path,
-        "Nusselt error against wall time (2 threads)",
+        "Largest error of Nu, u_max, v_max against wall time",
         "wall time (s)",
-        "|Nu / Nu_ref − 1|",
+        "largest relative error",
         &series_time,
         true,
         true,
