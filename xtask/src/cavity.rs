@@ -593,7 +593,7 @@ pub fn history_chart(outcomes: &[Outcome], path: &Path) -> Result<()> {
 /// The resolutions of the default study at each Ra: 20² and 40², about 10 minutes
 /// on 2 threads (`--cells 20,40,80` adds 80², about 8 times the 40² cost: 3.5 and 4.6
 /// min at Ra = 1e3, 7.5 and ~16 min at Ra = 1e4 for Boussinesq and EOS-driven,
-/// about 1.7 hours per model estimated at Ra = 1e5).
+/// 30-45 minutes per model at Ra = 1e5).
 pub const DEFAULT_CELLS: [usize; 2] = [20, 40];
 
 /// The full study: each Ra × both models × `resolutions` (empty: [`DEFAULT_CELLS`]).
