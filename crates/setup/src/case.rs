@@ -1015,8 +1015,7 @@ impl Case {
         if fluid.buoyancy.is_some_and(|b| b.reduced_pressure) {
             return Ok(());
         }
-        let expansion =
-            fluid.buoyancy.filter(|b| b.model == BuoyancyModel::EquationOfState && b.expansion_coefficient > 0.0);
+        let expansion = fluid.buoyancy.and_then(|b| b.eos_expansion()).filter(|e| e.coefficient > 0.0);
         let gradient = self.initial.temperature_gradient.clone().unwrap_or_default();
         let varies = |a: usize| gradient.get(a).is_some_and(|&g| g != 0.0);
         let pulls = |a: usize| fluid.gravity.get(a).is_some_and(|&g| g != 0.0);

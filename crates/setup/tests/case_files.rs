@@ -188,6 +188,8 @@ fn cavity_keys_are_checked() {
     let test = build_scene::<2>(&steady, "cavity.toml").unwrap().steady.unwrap();
     assert_eq!((test.tolerance, test.window), (0.002, 0.1));
     cavity_refused(&["time.steady_kinetic_energy_tolerance=0.0"], "time.steady_kinetic_energy_tolerance", "(0, 1)");
+    // The plate sets no steady_tolerance for the kinetic-energy test to add to.
+    refused(&["time.steady_kinetic_energy_tolerance=0.01"], "time.steady_kinetic_energy_tolerance", "not set");
     cavity_refused(&["time.steady_tolerance=2.0"], "time.steady_tolerance", "(0, 1)");
     cavity_refused(&["time.steady_tolerance=0.001", "time.steady_window=0.001"], "time.steady_window", "two output");
     cavity_refused(
