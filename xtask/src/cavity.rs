@@ -777,24 +777,19 @@ pub fn merge(dir: &Path, sources: &[PathBuf]) -> Result<i32> {
             outcomes.push((o, source.clone()));
         }
     }
-    let order = |m: Model| m as u8;
+    // total_cmp: a run read back without its Ra (NaN) sorts last instead of panicking.
     outcomes.sort_by(|(a, _), (b, _)| {
-        (a.rayleigh, a.cells, order(a.model)).partial_cmp(&(b.rayleigh, b.cells, order(b.model))).unwrap()
+        a.rayleigh.total_cmp(&b.rayleigh).then(a.cells.cmp(&b.cells)).then((a.model as u8).cmp(&(b.model as u8)))
     });
-    let sources_of: Vec<PathBuf> = outcomes.iter().map(|(_, s)| s.clone()).collect();
+    // Pictures first, so the report links exactly those that exist in DIR.
+    for (o, source) in &outcomes {
+        let (from, to) = (source.join(picture_name(o)), dir.join(picture_name(o)));
+        if from.exists() && from.canonicalize()? != to.canonicalize().unwrap_or_default() {
+            std::fs::copy(&from, &to).with_context(|| format!("copying {}", from.display()))?;
+        }
+    }
     let outcomes: Vec<Outcome> = outcomes.into_iter().map(|(o, _)| o).collect();
-    let mut k = 0;
-    write_report(dir, &outcomes, "wall times as each study measured them", |o, path| {
-        let from = sources_of[k].join(picture_name(o));
-        k += 1;
-        if !from.exists() {
-            return Ok(false);
-        }
-        if from.canonicalize()? != path.canonicalize().unwrap_or_default() {
-            std::fs::copy(&from, path).with_context(|| format!("copying {}", from.display()))?;
-        }
-        Ok(true)
-    })?;
+    write_report(dir, &outcomes, "wall times as each study measured them", |_, path| Ok(path.exists()))?;
     Ok(0)
 }
 
