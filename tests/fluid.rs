@@ -67,11 +67,11 @@ fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut sim = Simulation::new(build_scene::<2>(&case, "heated-box").unwrap());
-            sim.run(u64::MAX, |_| {});
+            sim.run(&mut []).unwrap();
             assert!(sim.status.is_completed(), "{}", sim.status.describe());
             let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            let positions: Vec<f64> = sim.scene.particles.position.iter().flat_map(|p| [p.x, p.y]).collect();
-            let velocity: Vec<f64> = sim.scene.velocity.iter().flat_map(|v| [v.x, v.y]).collect();
+            let positions: Vec<f64> = sim.particles().position.iter().flat_map(|p| [p.x, p.y]).collect();
+            let velocity: Vec<f64> = sim.particles().velocity.iter().flat_map(|v| [v.x, v.y]).collect();
             (bits(&positions), bits(&velocity), bits(sim.temperature()), sim.step_count)
         })
     };
@@ -90,9 +90,8 @@ fn still_water_with_no_forces_stays_still() {
         .collect();
     let case = Case::load(&path, &overrides).unwrap();
     let mut sim = Simulation::new(build_scene::<2>(&case, "still").unwrap());
-    sim.run(u64::MAX, |_| {});
-    let fluid = sim.fluid().unwrap();
-    assert!(fluid.max_speed(&sim.scene) < 1e-12, "{}", fluid.max_speed(&sim.scene));
+    sim.run(&mut []).unwrap();
+    assert!(sim.max_speed() < 1e-12, "{}", sim.max_speed());
 }
 
 /// A cavity heated from above (T = y, hot lid, cold floor) is stably stratified: with
@@ -136,7 +135,7 @@ const EOS_DRIVEN: [&str; 3] = [
 /// conducting only: the top wall's Nu within 1 % of 1.
 #[track_caller]
 fn assert_still_and_conducting(sim: &Simulation<2>) {
-    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
+    let speed = sim.max_speed();
     assert!(speed < 0.02 * 3.6, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
     let nusselt = sim.diagnostics.last().unwrap().nusselt["y_max"];
     assert!((nusselt - 1.0).abs() < 0.01, "conduction only: Nu = {nusselt}");
@@ -155,7 +154,7 @@ fn an_isothermal_eos_driven_column_stays_still() {
         "initial.temperature_gradient=[0.0, 0.0]",
     ];
     let sim = small_cavity(&[&EOS_DRIVEN[..], &uniform].concat());
-    let speed = sim.fluid().unwrap().max_speed(&sim.scene);
+    let speed = sim.max_speed();
     assert!(speed < 0.02, "largest speed {speed} m/s against ≈ 3.6 when heated from the side");
     let deviation = sim.diagnostics.last().unwrap();
     assert!(deviation.density_deviation_max.unwrap() > 0.02, "the column is compressed by g L/c0² = 5 %");
@@ -186,7 +185,7 @@ fn small_cavity(extra: &[&str]) -> Simulation<2> {
     overrides.extend(extra.iter().map(|s| s.to_string()));
     let case = Case::load(&path, &overrides).unwrap();
     let mut sim = Simulation::new(build_scene::<2>(&case, "small cavity").unwrap());
-    sim.run(u64::MAX, |_| {});
+    sim.run(&mut []).unwrap();
     assert!(sim.status.is_completed(), "{}", sim.status.describe());
     sim
 }
@@ -209,7 +208,7 @@ fn results_do_not_depend_on_the_neighbour_skin() {
             o.push(format!("resolution.neighbour_skin={skin}"));
             let case = Case::load(&repo_root().join("cases").join(file), &o).unwrap();
             let mut sim = Simulation::new(build_scene::<2>(&case, file).unwrap());
-            sim.run(u64::MAX, |_| {});
+            sim.run(&mut []).unwrap();
             assert!(sim.status.is_completed(), "{file}: {}", sim.status.describe());
             (sim.checkpoint(), sim.step_count)
         };
@@ -235,7 +234,7 @@ fn a_short_period_shrinks_the_skin() {
         .to_vec();
         let case = Case::load(&repo_root().join("cases/periodic-shear.toml"), &overrides).unwrap();
         let mut sim = Simulation::new(build_scene::<2>(&case, "short period").unwrap());
-        sim.run(u64::MAX, |_| {});
+        sim.run(&mut []).unwrap();
         assert!(sim.status.is_completed(), "{}", sim.status.describe());
         (sim.checkpoint(), sim.step_count)
     };

@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use sph_end_to_end::{repo_root, scratch_dir, sph_cli};
 use sph_integrate::Simulation;
+use sph_integrate::run::OnStep;
+use sph_integrate::{Control, Stop};
 use sph_io::stream::{KIND_FLUID, KIND_SOLID, KIND_WALL};
 use sph_io::{RunFile, RunMetadata, RunWriter};
 use sph_setup::{Case, build_scene};
@@ -27,27 +29,30 @@ fn write_run<const D: usize>(
     let case = Case::load(Path::new(&case_file), &overrides).expect("shipped case loads");
     let mut sim = Simulation::new(build_scene::<D>(&case, &case_file).expect("scene builds"));
     let meta = RunMetadata {
-        case_name: sim.scene.name.clone(),
+        case_name: sim.scene().name.clone(),
         case_file,
         case_toml: case.resolved_toml.clone(),
         threads: 1,
         dimension: D,
-        spacing: sim.scene.spacing,
+        spacing: sim.scene().spacing,
         temperature_range: (0.0, 100.0),
         resumed_from: None,
     };
     let mut writer = RunWriter::create(path, &meta).expect("file opens");
     let mut saved = Vec::new();
-    for step in 0..=steps {
-        if step > 0 {
-            sim.step();
+    let mut write = |sim: &Simulation<D>| {
+        writer.write_diagnostics(sim, &sim.diagnostics()).unwrap();
+        writer.write_frame(sim).unwrap();
+        saved.push(sim.checkpoint());
+    };
+    write(&sim);
+    let mut frames = OnStep(|sim: &Simulation<D>, _: Option<&sph_integrate::Diagnostics>| {
+        if sim.step_count % every == 0 {
+            write(sim);
         }
-        if step % every == 0 {
-            writer.write_diagnostics(&sim, &sim.diagnostics()).unwrap();
-            writer.write_frame(&sim).unwrap();
-            saved.push(sim.checkpoint());
-        }
-    }
+        if sim.step_count >= steps { Control::Stop(Stop::Requested) } else { Control::Continue }
+    });
+    sim.run(&mut [&mut frames]).unwrap();
     writer.finish().unwrap();
     (sim, saved)
 }
@@ -90,7 +95,7 @@ fn assert_round_trip<const D: usize>(case: &str, overrides: &[&str], fluid: bool
     }
     // The last frame's viewer fields against the simulation's own arrays.
     let frame = file.particle_frame(2).unwrap();
-    let p = &sim.scene.particles;
+    let p = &sim.particles();
     assert_eq!(frame.position.len(), p.len());
     for i in 0..p.len() {
         let mut xyz = [0.0f32; 3];
@@ -99,8 +104,8 @@ fn assert_round_trip<const D: usize>(case: &str, overrides: &[&str], fluid: bool
         }
         assert_eq!(frame.position[i], xyz);
         assert_eq!(frame.temperature[i], p.temperature[i] as f32);
-        assert_eq!(frame.speed[i], sim.scene.velocity[i].norm() as f32);
-        let kind = if i >= sim.scene.material_count {
+        assert_eq!(frame.speed[i], sim.particles().velocity[i].norm() as f32);
+        let kind = if i >= sim.scene().material_count {
             KIND_WALL
         } else if fluid {
             KIND_FLUID

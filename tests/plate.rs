@@ -51,7 +51,7 @@ fn bitwise_identical_on_one_and_two_threads() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             let mut sim = plate(&["resolution.spacing=0.01"]);
-            sim.run(1000, |_| {});
+            sim.run(&mut []).unwrap();
             (sim.temperature().to_vec(), sim.wall_heat)
         })
     };
@@ -65,9 +65,9 @@ fn bitwise_identical_on_one_and_two_threads() {
 fn nform_and_standard_agree_with_equal_masses() {
     let mut a = plate(&["resolution.spacing=0.01"]);
     let mut b = plate(&["resolution.spacing=0.01", "conduction.form=standard"]);
-    a.run(1000, |_| {});
-    b.run(1000, |_| {});
-    let n = a.scene.material_count;
+    a.run(&mut []).unwrap();
+    b.run(&mut []).unwrap();
+    let n = a.scene().material_count;
     for i in 0..n {
         let (x, y) = (a.temperature()[i], b.temperature()[i]);
         assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "particle {i}: {x} vs {y}");
@@ -78,7 +78,7 @@ fn nform_and_standard_agree_with_equal_masses() {
 fn heat_gained_equals_heat_through_the_walls() {
     let mut sim = plate(&["resolution.spacing=0.01"]);
     let e0 = sim.thermal_energy();
-    sim.run(1000, |_| {});
+    sim.run(&mut []).unwrap();
     let gained = sim.thermal_energy() - e0;
     assert!(gained > 0.0);
     assert!((gained - sim.wall_heat).abs() < 1e-10 * gained, "{gained} vs {}", sim.wall_heat);

@@ -16,7 +16,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
-use sph_integrate::Simulation;
+use sph_integrate::run::OnStep;
+use sph_integrate::{Control, Diagnostics, Simulation, Stop};
 use sph_setup::{Case, build_scene};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -96,18 +97,18 @@ pub fn bench_run(args: &[String]) -> Result<()> {
     let started = Instant::now();
     let mut sim = Simulation::new(build_scene::<2>(&case, case_file)?);
     let setup = started.elapsed().as_secs_f64();
-    if steps > 0 {
-        // Run `steps` steps of the case's own time step (the end time only stops it).
-        let dt = sim.time_step_limits().chosen;
-        sim.scene.end_time = dt * (steps as f64 + 0.5);
-    }
+    // Run `steps` steps of the case's own time step (its end time only stops it), or to its end.
+    let until = if steps > 0 { sim.time_step_limits().chosen * (steps as f64 + 0.5) } else { f64::INFINITY };
+    let mut count =
+        OnStep(
+            |s: &Simulation<2>, _: Option<&Diagnostics>| {
+                if steps > 0 && s.step_count >= steps { Control::Stop(Stop::Requested) } else { Control::Continue }
+            },
+        );
     let started = Instant::now();
-    let mut taken = 0;
-    while !sim.finished() && (steps == 0 || taken < steps) {
-        sim.step();
-        taken += 1;
-    }
+    sim.run_until(until, &mut [&mut count]).map_err(|e| anyhow::anyhow!("{e}"))?;
     let wall = started.elapsed().as_secs_f64();
+    let taken = sim.step_count;
     anyhow::ensure!(sim.status.is_completed(), "{case_file}: {}", sim.status.describe());
     let (material, walls) = sim.counts();
     let stages: Vec<Value> = sim.stage_times.ranked().iter().map(|(stage, s)| json!([stage.name(), s])).collect();

@@ -27,9 +27,9 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use sph_core::{Real, Vector};
-use sph_integrate::{Diagnostics, Simulation};
+use sph_integrate::run::OnStep;
+use sph_integrate::{Control, Diagnostics, Simulation};
 use sph_neighbours::CellList;
-use sph_physics::Kernel;
 use sph_physics::interpolate;
 use sph_setup::{SteadyTest, build_scene};
 
@@ -324,30 +324,32 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
     let mut sim = Simulation::<2>::new(scene);
     let started = Instant::now();
     // A line every tenth of the end time: the Ra = 1e5 runs take an hour or more.
-    let tenth = 0.1 * sim.scene.end_time;
+    let tenth = 0.1 * sim.scene().time.end;
     let mut next = tenth;
-    sim.run(200, |s| {
-        if s.time >= next && !s.finished() {
+    let mut progress = OnStep(|s: &Simulation<2>, _: Option<&Diagnostics>| {
+        if s.step_count.is_multiple_of(200) && s.time >= next && !s.finished() {
             let nusselt = s.diagnostics.last().and_then(|d| d.nusselt.get("x_min").copied()).unwrap_or(Real::NAN);
             eprintln!(
                 "  t = {:.3} of {:.3} diffusion times, step {}, hot-wall Nu {nusselt:.4}, {:.0} s",
                 s.time,
-                s.scene.end_time,
+                s.scene().time.end,
                 s.step_count,
                 started.elapsed().as_secs_f64()
             );
             next = (s.time / tenth).floor() * tenth + tenth;
         }
+        Control::Continue
     });
+    sim.run(&mut [&mut progress]).map_err(|e| anyhow::anyhow!("{e}"))?;
     // A failed run is a result (reported, with NaN measurements), not an error.
     let failure = (!sim.status.is_completed()).then(|| sim.status.describe());
     let wall_seconds = started.elapsed().as_secs_f64();
     let fluid = sim.fluid().context("the cavity is a fluid case")?;
-    let mc = sim.scene.material_count;
-    let p = &sim.scene.particles;
-    let kernel = Kernel::<2>::new(sim.scene.kernel, sim.scene.smoothing_length);
-    let cells_all = CellList::build_in(&p.position, kernel.support_radius(), sim.scene.space);
-    let velocity = fluid.viscous_velocity();
+    let mc = sim.scene().material_count;
+    let p = &sim.particles();
+    let kernel = *sim.kernel();
+    let cells_all = CellList::build_in(&p.position, kernel.support_radius(), sim.scene().space);
+    let velocity = &fluid.viscous_velocity;
     let u: Vec<Real> = velocity.iter().map(|v| v.x).collect();
     let v: Vec<Real> = velocity.iter().map(|v| v.y).collect();
     let at = |field: &[Real], x: Real, y: Real| {
@@ -369,7 +371,7 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
     let recent: Vec<&Diagnostics> = sim.diagnostics.iter().filter(|d| d.time >= window_start).collect();
     let mean =
         |face: &str| recent.iter().filter_map(|d| d.nusselt.get(face)).sum::<Real>() / recent.len().max(1) as Real;
-    let rho0 = sim.scene.materials[0].density;
+    let rho0 = sim.scene().materials[0].density;
     let sound_speed = sound_speed(rayleigh, model, compression);
     let grid = 16;
     let arrows = (0..grid * grid)
@@ -399,7 +401,7 @@ pub fn run(rayleigh: Real, model: Model, cells: usize, compression: Real) -> Res
         v_min,
         x_vmin,
         psi_mid,
-        mach: fluid.max_speed(&sim.scene) / sound_speed,
+        mach: sim.max_speed() / sound_speed,
         density_deviation: (0..mc).map(|i| (fluid.density[i] / rho0 - 1.0).abs()).fold(0.0, Real::max),
         positions: (0..mc).map(|i| (p.position[i].x, p.position[i].y)).collect(),
         temperature: p.temperature[..mc].to_vec(),
@@ -722,12 +724,16 @@ fn outcome_from_json(v: &serde_json::Value, file: &Path) -> Result<Outcome> {
         .with_context(|| format!("{}: a run without a known `model`", file.display()))?;
     let diagnostics: Vec<Diagnostics> = serde_json::from_value(v.get("diagnostics").cloned().unwrap_or_default())
         .with_context(|| format!("{}: unreadable `diagnostics`", file.display()))?;
-    let cells = v.get("cells").and_then(|c| c.as_u64()).with_context(|| format!("{}: a run without `cells`", file.display()))?;
-    let time = v.get("time").and_then(|t| t.as_f64()).or_else(|| diagnostics.last().map(|d| d.time)).unwrap_or(Real::NAN);
+    let cells = v
+        .get("cells")
+        .and_then(|c| c.as_u64())
+        .with_context(|| format!("{}: a run without `cells`", file.display()))?;
+    let time =
+        v.get("time").and_then(|t| t.as_f64()).or_else(|| diagnostics.last().map(|d| d.time)).unwrap_or(Real::NAN);
     let steady_time = v
         .get("steady_time")
         .and_then(|t| t.as_f64())
-        .filter(|_| sph_integrate::diagnostics::is_steady(&diagnostics, &steady_test()));
+        .filter(|_| sph_integrate::steady::is_steady(&diagnostics, &steady_test()));
     Ok(Outcome {
         rayleigh: number("rayleigh"),
         model,

@@ -65,7 +65,7 @@ pub fn sweep() -> Result<Vec<Point>> {
                     )?;
                     let mut sim = Simulation::new(build_scene::<2>(&case, "plate")?);
                     let started = Instant::now();
-                    sim.run(u64::MAX, |_| {});
+                    crate::verify::run_to(&mut sim, Real::INFINITY)?;
                     let seconds = started.elapsed().as_secs_f64();
                     anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
                     let reading = &sim.probe_readings()[0];
@@ -75,7 +75,7 @@ pub fn sweep() -> Result<Vec<Point>> {
                         ratio,
                         form,
                         spacing_mm,
-                        particles: sim.scene.material_count,
+                        particles: sim.scene().material_count,
                         steps: sim.step_count,
                         seconds,
                         probe_error: (value - exact).abs() / exact,

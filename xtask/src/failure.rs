@@ -56,7 +56,7 @@ fn time_step(report: &mut Report) -> Result<()> {
         // The plate: probe error at 190 s.
         let case = load("plate-conduction.toml", &set(&[("time.step_factor", factor.to_string())]))?;
         let mut sim = Simulation::new(build_scene::<2>(&case, "plate")?);
-        sim.run(u64::MAX, |_| {});
+        crate::verify::run_to(&mut sim, Real::INFINITY)?;
         let reading = &sim.probe_readings()[0];
         let error = reading.value.zip(reading.reference).map_or(Real::NAN, |(v, r)| v - r);
         plate.push(Forced {
@@ -77,7 +77,7 @@ fn time_step(report: &mut Report) -> Result<()> {
             ]),
         )?;
         let mut sim = Simulation::new(build_scene::<2>(&case, "cavity")?);
-        sim.run(u64::MAX, |_| {});
+        crate::verify::run_to(&mut sim, Real::INFINITY)?;
         let history: Vec<(Real, Real)> = sim
             .diagnostics
             .iter()

@@ -20,7 +20,8 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use sph_core::Real;
-use sph_integrate::{Diagnostics, Simulation};
+use sph_integrate::run::OnStep;
+use sph_integrate::{Control, Diagnostics, Observer, Simulation};
 use sph_setup::build_scene;
 
 use crate::plot;
@@ -132,70 +133,67 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String], output: 
     let case = load("peacock-cavity.toml", &all)?;
     let scene = build_scene::<2>(&case, "cases/peacock-cavity.toml")?;
     let mut sim = Simulation::<2>::new(scene);
-    let end = sim.scene.end_time;
+    let end = sim.scene().time.end;
     let mut writer = match output {
         Some(path) => {
             let meta = sph_io::RunMetadata {
-                case_name: sim.scene.name.clone(),
+                case_name: sim.scene().name.clone(),
                 case_file: "cases/peacock-cavity.toml".into(),
                 case_toml: case.resolved_toml.clone(),
                 threads: rayon::current_num_threads(),
                 dimension: 2,
-                spacing: sim.scene.spacing,
+                spacing: sim.scene().spacing,
                 temperature_range: (40.0, 80.0),
                 resumed_from: None,
             };
             let mut w = sph_io::RunWriter::create(path, &meta)?;
             w.set_frame_interval(end / 10.0);
-            w.begin(&sim, true)?;
             Some(w)
         }
         None => None,
     };
-    let mut write_error = None;
-    let (min, max) = (sim.scene.domain_min, sim.scene.domain_max);
-    let rho0: Vec<Real> = sim.scene.materials.iter().map(|m| m.density).collect();
+    let (min, max) = (sim.scene().domain_min, sim.scene().domain_max);
+    let rho0: Vec<Real> = sim.scene().materials.iter().map(|m| m.density).collect();
     let mut max_deviation: Real = 0.0;
     let mut penetration: Real = 0.0;
     let mut sums = vec![(0.0, 0.0, 0.0); BINS * BINS];
     let started = Instant::now();
     let mut last_time = 0.0;
-    sim.run(1, |s| {
-        if let Some(w) = writer.as_mut()
-            && let Err(e) = w.after_step(s)
-        {
-            write_error.get_or_insert(e);
-        }
+    let mut measure = OnStep(|s: &Simulation<2>, _: Option<&Diagnostics>| {
         let f = s.fluid().expect("a fluid case");
-        let p = &s.scene.particles;
+        let p = &s.particles();
         let dt = s.time - last_time;
         last_time = s.time;
-        for i in 0..s.scene.material_count {
+        for i in 0..s.scene().material_count {
             max_deviation = max_deviation.max((f.density[i] / rho0[p.material[i] as usize] - 1.0).abs());
         }
-        penetration = penetration.max(f.wall_penetration(&s.scene));
+        penetration = penetration.max(s.wall_penetration());
         if s.time > end - MEAN_FLOW_WINDOW {
-            for i in 0..s.scene.material_count {
+            for i in 0..s.scene().material_count {
                 let x = p.position[i];
                 let bin = |a: usize| (((x[a] - min[a]) / (max[a] - min[a]) * BINS as Real) as usize).min(BINS - 1);
                 let cell = &mut sums[bin(1) * BINS + bin(0)];
-                cell.0 += s.scene.velocity[i].x * dt;
-                cell.1 += s.scene.velocity[i].y * dt;
+                cell.0 += s.particles().velocity[i].x * dt;
+                cell.1 += s.particles().velocity[i].y * dt;
                 cell.2 += dt;
             }
         }
+        Control::Continue
     });
-    let wall_seconds = started.elapsed().as_secs_f64();
-    if let Some(e) = write_error {
-        return Err(e.into());
+    let mut observers: Vec<&mut dyn Observer<2>> = vec![&mut measure];
+    if let Some(w) = writer.as_mut() {
+        observers.insert(0, w);
     }
+    sim.run(&mut observers).map_err(|e| anyhow::anyhow!("{e}"))?;
+    drop(observers);
+    let wall_seconds = started.elapsed().as_secs_f64();
     let output = match writer {
         Some(w) => Some(w.finish()?),
         None => None,
     };
     let f = sim.fluid().expect("a fluid case");
-    let mc = sim.scene.material_count;
-    let p = &sim.scene.particles;
+    let mc = sim.scene().material_count;
+    let p = &sim.particles();
     let end_deviation = (0..mc).map(|i| (f.density[i] / rho0[p.material[i] as usize] - 1.0).abs()).fold(0.0, Real::max);
     // Mean flow and its circulation about the centre.
     let centre = (min + max) * 0.5;
@@ -215,16 +213,15 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String], output: 
         speed_max = speed_max.max((u * u + v * v).sqrt());
         bins += 1;
     }
-    let nearest = f.nearest_distances();
-    let clumped = nearest.iter().filter(|&&d| d < CLUMP_DISTANCE * sim.scene.spacing).count();
+    let nearest = f.nearest_distance.clone();
+    let clumped = nearest.iter().filter(|&&d| d < CLUMP_DISTANCE * sim.scene().spacing).count();
     let last = sim.diagnostics.last().cloned().expect("a final record");
     // The conduction-only run of the same box, sampled where the fluid particles ended.
     let mut still = case.clone();
     still.fluid = None;
     let mut conduction = Simulation::<2>::new(build_scene::<2>(&still, "cases/peacock-cavity.toml")?);
-    conduction.scene.end_time = sim.time;
-    conduction.run(u64::MAX, |_| {});
-    let walls: Vec<Real> = sim.scene.face_temperature.iter().flatten().copied().collect();
+    crate::verify::run_to(&mut conduction, sim.time)?;
+    let walls: Vec<Real> = sim.scene().face_temperature.iter().flatten().copied().collect();
     let spread = walls.iter().copied().fold(Real::NEG_INFINITY, Real::max)
         - walls.iter().copied().fold(Real::INFINITY, Real::min);
     anyhow::ensure!(spread > 0.0, "the cavity needs walls at two different temperatures");
@@ -246,14 +243,14 @@ pub fn run_config(gamma: Real, coefficient: Real, overrides: &[String], output: 
         wall_seconds,
         max_density_deviation: 100.0 * max_deviation,
         end_density_deviation: 100.0 * end_deviation,
-        end_max_speed: f.max_speed(&sim.scene),
+        end_max_speed: sim.max_speed(),
         mean_flow_max: speed_max,
         mean_flow_rms: if bins > 0 { (speed2 / bins as Real).sqrt() } else { 0.0 },
         circulation: if arm > 0.0 { moment / arm } else { 0.0 },
         clumped_fraction: clumped as Real / mc as Real,
         thermal_departure,
         min_spacing_ratio: last.min_spacing_ratio.unwrap_or(Real::NAN),
-        wall_penetration: penetration / sim.scene.spacing,
+        wall_penetration: penetration / sim.scene().spacing,
         nusselt_hot: nusselt("x_min"),
         nusselt_conduction,
         nusselt_cold: nusselt("x_max"),

@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use sph_core::{KernelChoice, Real, Vector};
-use sph_integrate::Simulation;
+use sph_integrate::run::OnStep;
+use sph_integrate::{Control, Diagnostics, Simulation};
 use sph_physics::conduction::brookshaw_factor;
 use sph_physics::{Kernel, exact};
 use sph_setup::{Case, build_scene};
@@ -48,11 +49,33 @@ pub fn load(name: &str, overrides: &[String]) -> Result<Case> {
     Ok(Case::load(&case_path(name), overrides)?)
 }
 
+/// Runs `sim` to its end time, calling `each` every `every` steps and at the end.
+pub fn run_sampled<const D: usize>(
+    sim: &mut Simulation<D>,
+    every: u64,
+    mut each: impl FnMut(&Simulation<D>),
+) -> Result<()> {
+    let mut observer = OnStep(|s: &Simulation<D>, _: Option<&Diagnostics>| {
+        if s.step_count.is_multiple_of(every) || s.finished() {
+            each(s);
+        }
+        Control::Continue
+    });
+    sim.run(&mut [&mut observer]).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(())
+}
+
+/// Runs `sim` to time `t`, s (its last step shortened to land there).
+pub fn run_to<const D: usize>(sim: &mut Simulation<D>, t: Real) -> Result<()> {
+    sim.run_until(t, &mut []).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok(())
+}
+
 fn run<const D: usize>(case: &Case) -> Result<(Simulation<D>, f64)> {
     let scene = build_scene::<D>(case, &case.case.name)?;
     let mut sim = Simulation::new(scene);
     let start = Instant::now();
-    sim.run(u64::MAX, |_| {});
+    run_to(&mut sim, Real::INFINITY)?;
     let seconds = start.elapsed().as_secs_f64();
     anyhow::ensure!(sim.status.is_completed(), "{}: {}", case.case.name, sim.status.describe());
     Ok((sim, seconds))
@@ -113,7 +136,7 @@ fn plate_forms(report: &mut Report) -> Result<()> {
     let held = load("plate-conduction.toml", &set(&[("walls.ghost_temperature", "held".into())]))?;
     let (c, _) = run::<2>(&held)?;
     let (vc, _) = probe(&c, 0);
-    let n = a.scene.material_count;
+    let n = a.scene().material_count;
     let max_rel = (0..n)
         .map(|i| ((a.temperature()[i] - b.temperature()[i]) / a.temperature()[i].abs().max(1.0)).abs())
         .fold(0.0, f64::max);
@@ -137,15 +160,15 @@ fn plate_forms(report: &mut Report) -> Result<()> {
         max_rel < 1e-9,
     );
 
-    let positions: Vec<(f64, f64)> = a.scene.particles.position[..n].iter().map(|p| (p.x, p.y)).collect();
+    let positions: Vec<(f64, f64)> = a.particles().position[..n].iter().map(|p| (p.x, p.y)).collect();
     let error: Vec<f64> =
-        (0..n).map(|i| a.temperature()[i] - a.reference_temperature(&a.scene.particles.position[i]).unwrap()).collect();
+        (0..n).map(|i| a.temperature()[i] - a.reference_temperature(&a.particles().position[i]).unwrap()).collect();
     plot::field_picture(
         &report.dir.join("plate-temperature.png"),
         "Plate at 190 s, NForm, 5 mm: temperature",
         &positions,
         &a.temperature()[..n],
-        a.scene.spacing,
+        a.scene().spacing,
         "T (°C)",
     )?;
     plot::field_picture(
@@ -153,7 +176,7 @@ fn plate_forms(report: &mut Report) -> Result<()> {
         "Plate at 190 s: SPH − exact",
         &positions,
         &error,
-        a.scene.spacing,
+        a.scene().spacing,
         "error (°C)",
     )?;
     let threads = rayon::current_num_threads();
@@ -211,7 +234,7 @@ fn convergence(report: &mut Report) -> Result<()> {
                 "| {} | {ratio} | {} | {} | {} | {seconds:.2} | {:+.4} | {probe_order} | {rms:.4} | {rms_order} |",
                 kernel.name(),
                 dx * 1000.0,
-                sim.scene.material_count,
+                sim.scene().material_count,
                 sim.step_count,
                 v - r
             )?;
@@ -358,15 +381,15 @@ fn energy(report: &mut Report) -> Result<()> {
     let e0 = sim.thermal_energy();
     let mut drift: Vec<(f64, f64)> = Vec::new();
     let mut worst: f64 = 0.0;
-    sim.run(100, |s| {
+    run_sampled(&mut sim, 100, |s| {
         let rel = (s.thermal_energy() - e0) / e0;
         worst = worst.max(rel.abs());
         drift.push((s.step_count as f64, rel.abs().max(1e-18)));
-    });
+    })?;
     anyhow::ensure!(sim.status.is_completed());
     let steps = sim.step_count;
     let spread = {
-        let t = &sim.temperature()[..sim.scene.material_count];
+        let t = &sim.temperature()[..sim.scene().material_count];
         t.iter().copied().fold(f64::NEG_INFINITY, f64::max) - t.iter().copied().fold(f64::INFINITY, f64::min)
     };
     report.check(
@@ -388,7 +411,7 @@ fn energy(report: &mut Report) -> Result<()> {
     // Isothermal walls: energy gained equals the heat through the walls; both against the exact gain.
     let plate = load("plate-conduction.toml", &[])?;
     let (sim, _) = run::<2>(&plate)?;
-    let m = &sim.scene.materials[0];
+    let m = &sim.scene().materials[0];
     let e_start = 0.0; // the plate starts at 0 °C
     let gained = sim.thermal_energy() - e_start;
     let balance = (gained - sim.wall_heat).abs() / gained;
@@ -434,9 +457,9 @@ fn energy(report: &mut Report) -> Result<()> {
 /// Temperatures averaged over each lattice column: (x, T) along the bar.
 fn column_profile(sim: &Simulation<2>) -> Vec<(f64, f64)> {
     let mut columns: std::collections::BTreeMap<i64, (f64, f64, usize)> = Default::default();
-    for i in 0..sim.scene.material_count {
-        let x = sim.scene.particles.position[i].x;
-        let key = (x / sim.scene.spacing).floor() as i64;
+    for i in 0..sim.scene().material_count {
+        let x = sim.particles().position[i].x;
+        let key = (x / sim.scene().spacing).floor() as i64;
         let e = columns.entry(key).or_insert((x, 0.0, 0));
         e.1 += sim.temperature()[i];
         e.2 += 1;
@@ -478,19 +501,17 @@ fn two_materials(report: &mut Report) -> Result<()> {
         )?;
         let scene = build_scene::<2>(&case, "bar")?;
         let mut sim = Simulation::new(scene);
-        let end = sim.scene.end_time;
-        sim.scene.end_time = end - 200.0;
-        sim.run(u64::MAX, |_| {});
+        let end = sim.scene().time.end;
+        run_to(&mut sim, end - 200.0)?;
         let before = sim.temperature().to_vec();
-        sim.scene.end_time = end;
-        sim.run(u64::MAX, |_| {});
+        run_to(&mut sim, end)?;
         anyhow::ensure!(sim.status.is_completed());
         let change =
-            (0..sim.scene.material_count).map(|i| (sim.temperature()[i] - before[i]).abs()).fold(0.0, f64::max);
+            (0..sim.scene().material_count).map(|i| (sim.temperature()[i] - before[i]).abs()).fold(0.0, f64::max);
         let profile = column_profile(&sim);
         // The interface temperature from the insulator's straight profile, away from the
         // interface and the wall by one kernel support.
-        let support = sim.kernel.support_radius();
+        let support = sim.kernel().support_radius();
         let far: Vec<(f64, f64)> =
             profile.iter().copied().filter(|p| p.0 > x_i + support && p.0 < 0.1 - support).collect();
         let interface = line_fit_at(&far, x_i);
@@ -556,7 +577,7 @@ fn cube(report: &mut Report) -> Result<()> {
         report.body,
         "## 5. 3D from the same code\n\n`cases/cube-conduction.toml`: 0.1 m steel cube, faces at 1000 °C, 60 s, 5 mm spacing \
          ({} particles, {} steps, {seconds:.2} s). RMS error over the cube {:.3} °C.\n\n{rows}",
-        sim.scene.material_count,
+        sim.scene().material_count,
         sim.step_count,
         sim.rms_error().unwrap()
     )?;

@@ -10,7 +10,7 @@ use sph_physics::exact;
 use sph_setup::build_scene;
 
 use crate::plot::{self, Series};
-use crate::verify::{Report, load};
+use crate::verify::{Report, load, run_sampled, run_to};
 
 pub fn poiseuille(report: &mut Report) -> Result<()> {
     startup_flow(report, "poiseuille.toml", "Poiseuille")
@@ -29,9 +29,9 @@ fn fluid_picture(
     field: &[Real],
     unit: &str,
 ) -> Result<()> {
-    let n = sim.scene.material_count;
-    let positions: Vec<(Real, Real)> = sim.scene.particles.position[..n].iter().map(|p| (p.x, p.y)).collect();
-    Ok(plot::field_picture(&report.dir.join(file), title, &positions, &field[..n], sim.scene.spacing, unit)?)
+    let n = sim.scene().material_count;
+    let positions: Vec<(Real, Real)> = sim.particles().position[..n].iter().map(|p| (p.x, p.y)).collect();
+    Ok(plot::field_picture(&report.dir.join(file), title, &positions, &field[..n], sim.scene().spacing, unit)?)
 }
 
 /// Item 1: a still column settles to hydrostatic pressure.
@@ -40,24 +40,24 @@ pub fn hydrostatic(report: &mut Report) -> Result<()> {
     let case = load("hydrostatic-tank.toml", &[])?;
     let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "hydrostatic")?);
     let started = Instant::now();
-    let end = sim.scene.end_time;
+    let end = sim.scene().time.end;
     advance(&mut sim, end)?;
     let seconds = started.elapsed().as_secs_f64();
     let fluid = sim.fluid().expect("a fluid case");
     let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[1]);
-    let (rho, g) = (sim.scene.materials[0].density, 9.81);
+    let (rho, g) = (sim.scene().materials[0].density, 9.81);
     let scale = rho * g * depth;
-    let p = &sim.scene.particles;
-    let width = sim.scene.domain_max.x - sim.scene.domain_min.x;
+    let p = &sim.particles();
+    let width = sim.scene().domain_max.x - sim.scene().domain_min.x;
     // The row of particles nearest mid-depth, and the weight of the fluid above it:
     // hydrostatic balance says its pressure carries that weight per unit width.
-    let mid_y = (0..sim.scene.material_count)
+    let mid_y = (0..sim.scene().material_count)
         .map(|i| p.position[i].y)
         .min_by(|a, b| (a - 0.5 * depth).abs().total_cmp(&(b - 0.5 * depth).abs()))
         .unwrap_or(0.5 * depth);
-    let in_row = |y: Real| (y - mid_y).abs() < 0.5 * sim.scene.spacing;
+    let in_row = |y: Real| (y - mid_y).abs() < 0.5 * sim.scene().spacing;
     let (mut sum, mut count, mut above) = (0.0, 0, 0.0);
-    for i in 0..sim.scene.material_count {
+    for i in 0..sim.scene().material_count {
         let y = p.position[i].y;
         if in_row(y) {
             sum += fluid.pressure[i];
@@ -71,7 +71,7 @@ pub fn hydrostatic(report: &mut Report) -> Result<()> {
     let expected = above * g / width;
     let pressure_error = (mid - expected).abs() / scale;
     let nominal = rho * g * (depth - mid_y);
-    let speed = fluid.max_speed(&sim.scene);
+    let speed = sim.max_speed();
     let speed_limit = 1e-3 * (g * depth).sqrt();
     report.check(
         "fluid 1. hydrostatic pressure at mid-depth",
@@ -122,7 +122,7 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
     let g = 9.81;
     let time_scale = (a / (2.0 * g)).sqrt();
     let reference = martin_moyce()?;
-    let end = sim.scene.end_time;
+    let end = sim.scene().time.end;
     let started = Instant::now();
     let mut front: Vec<(Real, Real)> = Vec::new();
     let mut snapshot = None;
@@ -130,19 +130,20 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
     while sim.time < end * (1.0 - 1e-12) {
         t_next = (t_next + 0.1 * time_scale).min(end);
         advance(&mut sim, t_next)?;
-        let p = &sim.scene.particles;
+        let p = &sim.particles();
         // The front: the farthest fluid particle along the floor, plus half a spacing.
-        let z = (0..sim.scene.material_count).map(|i| p.position[i].x).fold(0.0, Real::max) + 0.5 * sim.scene.spacing;
+        let z =
+            (0..sim.scene().material_count).map(|i| p.position[i].x).fold(0.0, Real::max) + 0.5 * sim.scene().spacing;
         front.push((sim.time / time_scale, z / a));
         if snapshot.is_none() && sim.time / time_scale >= 2.5 {
-            let speed: Vec<Real> = sim.scene.velocity.iter().map(|v| v.norm()).collect();
+            let speed: Vec<Real> = sim.particles().velocity.iter().map(|v| v.norm()).collect();
             let title = format!("Dam break at T = {:.2}: speed", sim.time / time_scale);
             fluid_picture(report, &sim, "dam-break.png", &title, &speed, "|v| (m/s)")?;
             snapshot = Some(sim.time);
         }
     }
     let seconds = started.elapsed().as_secs_f64();
-    let rate = sim.scene.material_count as Real * sim.step_count as Real / seconds;
+    let rate = sim.scene().material_count as Real * sim.step_count as Real / seconds;
     // Deviation at each experimental point inside the simulated range.
     let interpolate = |t: Real| -> Option<Real> {
         front
@@ -186,7 +187,8 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
          continuity density, free-slip walls. {} steps in {seconds:.1} s on {threads} thread(s): {rate:.3e} particle-steps/s. \
          Front position z (farthest particle + dx/2) against the experiment; SPH fronts commonly lead the experiment because the \
          real gate takes time to lift.\n\n{table}\n![front](dam-break-front.png)\n![dam break](dam-break.png)\n",
-        sim.scene.material_count, sim.step_count
+        sim.scene().material_count,
+        sim.step_count
     )?;
     Ok(())
 }
@@ -196,12 +198,12 @@ pub fn momentum(report: &mut Report) -> Result<()> {
     println!("fluid: momentum conservation");
     let case = load("periodic-shear.toml", &[])?;
     let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "periodic-shear")?);
-    let p0 = sim.fluid().unwrap().momentum(&sim.scene);
+    let p0 = sim.momentum();
     let mut worst: Real = 0.0;
-    sim.run(100, |s| {
-        let p = s.fluid().unwrap().momentum(&s.scene);
+    run_sampled(&mut sim, 100, |s| {
+        let p = s.momentum();
         worst = worst.max((p - p0).norm() / p0.norm());
-    });
+    })?;
     anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
     report.check(
         "fluid 5. periodic box: total momentum",
@@ -226,27 +228,21 @@ pub fn energy(report: &mut Report) -> Result<()> {
     let case = load("heated-box.toml", &["time.safety=0.1".to_string()])?;
     let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "heated-box")?);
     let parts = |s: &Simulation<2>| {
-        let f = s.fluid().unwrap();
-        (
-            f.kinetic_energy(&s.scene),
-            f.potential_energy(&s.scene),
-            f.elastic_energy(&s.scene),
-            s.thermal_energy(),
-            f.wall_work,
-        )
+        let wall_work = s.fluid().map_or(0.0, |f| f.wall_work);
+        (s.kinetic_energy(), s.potential_energy(), s.elastic_energy(), s.thermal_energy(), wall_work)
     };
     let (k0, v0, e0, u0, _) = parts(&sim);
     let total0 = k0 + v0 + e0 + u0;
     let mut history = Vec::new();
     let (mut worst, mut worst_wall): (Real, Real) = (0.0, 0.0);
-    sim.run(50, |s| {
+    run_sampled(&mut sim, 50, |s| {
         let (k, v, e, u, w) = parts(s);
         let change = (k + v + e + u - total0) / k0;
         let balance = change - w / k0;
         worst = worst.max(balance.abs());
         worst_wall = worst_wall.max((w / k0).abs());
         history.push((s.time, k / k0, (u - u0) / k0, change, w / k0));
-    });
+    })?;
     anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
     let (k, _, _, u, _) = parts(&sim);
     let curve = |label: &str, pick: fn(&(Real, Real, Real, Real, Real)) -> Real| Series {
@@ -300,9 +296,8 @@ pub fn energy(report: &mut Report) -> Result<()> {
 
 /// Runs `sim` up to time `t` (s).
 fn advance<const D: usize>(sim: &mut Simulation<D>, t: Real) -> Result<()> {
-    sim.scene.end_time = t;
-    sim.run(u64::MAX, |_| {});
-    anyhow::ensure!(sim.status.is_completed(), "{}: {}", sim.scene.name, sim.status.describe());
+    run_to(sim, t)?;
+    anyhow::ensure!(sim.status.is_completed(), "{}: {}", sim.scene().name, sim.status.describe());
     Ok(())
 }
 
@@ -311,8 +306,8 @@ fn startup_flow(report: &mut Report, file: &str, title: &str) -> Result<()> {
     println!("fluid: {title} start-up flow");
     let case = load(file, &[])?;
     let mut sim = Simulation::<2>::new(build_scene::<2>(&case, file)?);
-    let width = sim.scene.domain_max.y - sim.scene.domain_min.y;
-    let water = &sim.scene.materials[0];
+    let width = sim.scene().domain_max.y - sim.scene().domain_min.y;
+    let water = &sim.scene().materials[0];
     let nu = water.viscosity / water.density;
     let poiseuille = title == "Poiseuille";
     let force = case.fluid.as_ref().map_or(0.0, |f| f.gravity[0]);
@@ -326,26 +321,28 @@ fn startup_flow(report: &mut Report, file: &str, title: &str) -> Result<()> {
     };
     let peak = if poiseuille { force * width * width / (8.0 * nu) } else { lid };
     let viscous_time = width * width / nu;
-    let end = sim.scene.end_time;
+    let end = sim.scene().time.end;
     let started = Instant::now();
     let mut table = String::from("| t (s) | t ν/L² | L∞ error / steady peak |\n|---|---|---|\n");
     let (mut series, mut worst) = (Vec::new(), 0.0 as Real);
     for (k, fraction) in [0.0225, 0.045, 0.1125, 0.225, end / viscous_time].into_iter().enumerate() {
         let t = fraction * viscous_time;
         advance(&mut sim, t)?;
-        let p = &sim.scene.particles;
-        let error = (0..sim.scene.material_count)
-            .map(|i| (sim.scene.velocity[i].x - exact(p.position[i].y - sim.scene.domain_min.y, sim.time)).abs())
+        let p = &sim.particles();
+        let error = (0..sim.scene().material_count)
+            .map(|i| {
+                (sim.particles().velocity[i].x - exact(p.position[i].y - sim.scene().domain_min.y, sim.time)).abs()
+            })
             .fold(0.0, Real::max)
             / peak;
         worst = worst.max(error);
         writeln!(table, "| {:.4} | {fraction:.4} | {:.3} % |", sim.time, 100.0 * error)?;
         // Row averages for the chart.
         let mut rows: std::collections::BTreeMap<i64, (Real, Real, usize)> = Default::default();
-        for i in 0..sim.scene.material_count {
+        for i in 0..sim.scene().material_count {
             let y = p.position[i].y;
-            let e = rows.entry((y / sim.scene.spacing).floor() as i64).or_insert((y, 0.0, 0));
-            e.1 += sim.scene.velocity[i].x;
+            let e = rows.entry((y / sim.scene().spacing).floor() as i64).or_insert((y, 0.0, 0));
+            e.1 += sim.particles().velocity[i].x;
             e.2 += 1;
         }
         series.push(Series {

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use sph_integrate::{Simulation, Status};
+use sph_integrate::{Control, Diagnostics, End, Observer, ObserverError, Simulation, Status, Stop};
 use sph_io::picture::{FrameStyle, frame_picture};
 use sph_io::{RunFile, RunMetadata, RunSummary, RunWriter, write_summary};
 use sph_setup::{Case, build_scene};
@@ -207,34 +207,35 @@ fn check(args: &CaseArgs, out: &mut dyn Write) -> anyhow::Result<i32> {
 }
 
 fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn Write) -> std::io::Result<()> {
-    let s = &sim.scene;
+    let s = sim.scene();
     let (material, walls) = sim.counts();
     let limits = sim.time_step_limits();
+    let kernel = &s.kernel;
     writeln!(out, "{file}: case `{}` is valid ({D}D)", s.name)?;
     writeln!(out, "  particles: {material} material + {walls} wall ghosts ({} layers)", s.wall_layers)?;
     writeln!(
         out,
         "  kernel: {} with h = {:.4e} m ({} x spacing {:.4e} m), {} neighbour pairs",
-        s.kernel.name(),
-        s.smoothing_length,
-        s.smoothing_length / s.spacing,
+        kernel.choice.name(),
+        kernel.smoothing_length,
+        kernel.smoothing_length / s.spacing,
         s.spacing,
         sim.pair_count()
     )?;
-    writeln!(out, "  conduction: {:?} form, {:?} conductivity mean", s.conduction_form, s.conductivity_mean)?;
-    match &s.fluid {
+    writeln!(out, "  conduction: {:?} form, {:?} conductivity mean", s.conduction.form, s.conduction.mean)?;
+    match s.fluid() {
         Some(f) => writeln!(
             out,
             "  fluid: {:?}, {:?} density, free surface {}, gravity {:?} m/s²",
-            f.equation_of_state,
+            f.equations_of_state[0],
             f.density,
-            f.free_surface,
-            f.gravity.as_slice()
+            f.pressure.free_surface,
+            f.body_force.gravity.as_slice()
         )?,
         None => writeln!(out, "  static: particles never move (no pressure, viscosity or gravity)")?,
     }
     writeln!(out, "  time-step limits:")?;
-    writeln!(out, "    diffusion  C h² ρ c / κ (C = {}): {:.6e} s", s.diffusion_number, limits.diffusion)?;
+    writeln!(out, "    diffusion  C h² ρ c / κ (C = {}): {:.6e} s", s.time.diffusion_number, limits.diffusion)?;
     if s.moving() {
         writeln!(out, "    cfl        0.25 h / (c + |v|)_max: {:.6e} s", limits.cfl)?;
         writeln!(out, "    viscous    0.125 h² / ν_max: {:.6e} s", limits.viscous)?;
@@ -251,7 +252,7 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
     }
     writeln!(out, "  chosen dt = {:.6e} s ({})", limits.chosen, limits.limiter.name())?;
     let note = if s.moving() { " at the initial step" } else { "" };
-    writeln!(out, "  end time {} s: about {} steps{note}", s.end_time, sim.estimated_steps())?;
+    writeln!(out, "  end time {} s: about {} steps{note}", s.time.end, sim.estimated_steps())?;
     Ok(())
 }
 
@@ -301,7 +302,7 @@ fn run(
             temperatures.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         ),
     };
-    with_dimension!(case, &file, |scene| run_scene(scene, &plan, &pool, out))
+    with_dimension!(case, &file, |setup| run_scene(setup, &plan, &pool, out))
 }
 
 /// Loads the file to resume from and checks that it was run with this very case.
@@ -321,113 +322,137 @@ fn resume_source(path: &Path, plan: &RunPlan) -> anyhow::Result<(RunFile, sph_in
     Ok((file, saved))
 }
 
+/// The progress bar, in simulated time (steps per unit time change as the run goes).
+struct Progress {
+    bar: ProgressBar,
+    end: f64,
+}
+
+impl Progress {
+    /// Thousandths of the end time, so the bar moves smoothly on long runs.
+    const TICKS: u64 = 1000;
+
+    fn new(end: f64) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(Self::TICKS), ProgressDrawTarget::stderr());
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} t = {msg}  eta {eta}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        Progress { bar, end }
+    }
+}
+
+impl<const D: usize> Observer<D> for Progress {
+    fn step(&mut self, sim: &Simulation<D>, _: Option<&Diagnostics>) -> Result<Control, ObserverError> {
+        let tick = ((sim.time / self.end) * Self::TICKS as f64).floor() as u64;
+        if tick > self.bar.position() {
+            self.bar.set_position(tick.min(Self::TICKS));
+            self.bar.set_message(format!("{:.4e} of {:.4e} s (step {})", sim.time, self.end, sim.step_count));
+        }
+        Ok(Control::Continue)
+    }
+
+    fn finish(&mut self, _: &Simulation<D>, _: &End) -> Result<(), ObserverError> {
+        self.bar.finish_and_clear();
+        Ok(())
+    }
+}
+
+/// Ctrl-C: stops the run after the step in progress.
+struct Interrupt;
+
+impl<const D: usize> Observer<D> for Interrupt {
+    fn step(&mut self, _: &Simulation<D>, _: Option<&Diagnostics>) -> Result<Control, ObserverError> {
+        Ok(if INTERRUPTED.load(Ordering::SeqCst) { Control::Stop(Stop::Interrupted) } else { Control::Continue })
+    }
+}
+
+/// The MCAP file of a run, opened (and for a resumed run, holding the frames it
+/// continues from), and the path it ends up at.
+fn open_output<const D: usize>(
+    sim: &Simulation<D>,
+    plan: &RunPlan,
+    threads: usize,
+    resume: Option<&(RunFile, sph_integrate::Checkpoint)>,
+) -> anyhow::Result<Option<(RunWriter, PathBuf)>> {
+    let Some(path) = &plan.mcap else { return Ok(None) };
+    // Resuming into the file being read: write beside it and rename at the end.
+    let same = plan.resume.as_deref().is_some_and(|r| same_file(r, path));
+    let target = if same { path.with_extension("mcap.partial") } else { path.clone() };
+    let meta = RunMetadata {
+        case_name: sim.scene().name.clone(),
+        case_file: plan.case_file.clone(),
+        case_toml: plan.case_toml.clone(),
+        threads,
+        dimension: D,
+        spacing: sim.scene().spacing,
+        temperature_range: plan.temperature_range,
+        resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
+    };
+    let mut writer = RunWriter::create(&target, &meta)?;
+    if let Some((file, saved)) = resume {
+        // Keep the frames the run continues from.
+        let until = sph_io::stream::log_time(saved.time);
+        for m in file.messages.iter().filter(|m| m.log_time <= until) {
+            writer.copy_message(&file.channels[m.channel].topic, m.log_time, &m.data)?;
+        }
+    }
+    Ok(Some((writer, path.clone())))
+}
+
 fn run_scene<const D: usize>(
-    scene: sph_setup::Scene<D>,
+    setup: sph_setup::Setup<D>,
     plan: &RunPlan,
     pool: &rayon::ThreadPool,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
     let threads = pool.current_num_threads();
     let resume = plan.resume.as_deref().map(|p| resume_source(p, plan)).transpose()?;
-    let mut sim = pool.install(|| Simulation::new(scene));
+    let mut sim = pool.install(|| Simulation::new(setup));
     let (material, walls) = sim.counts();
-    let mut writer = match &plan.mcap {
-        Some(path) => {
-            // Resuming into the file being read: write beside it and rename at the end.
-            let same = plan.resume.as_deref().is_some_and(|r| same_file(r, path));
-            let target = if same { path.with_extension("mcap.partial") } else { path.clone() };
-            let meta = RunMetadata {
-                case_name: sim.scene.name.clone(),
-                case_file: plan.case_file.clone(),
-                case_toml: plan.case_toml.clone(),
-                threads,
-                dimension: D,
-                spacing: sim.scene.spacing,
-                temperature_range: plan.temperature_range,
-                resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
-            };
-            Some((RunWriter::create(&target, &meta)?, path.clone()))
-        }
-        None => None,
-    };
-    if let Some((file, saved)) = &resume {
+    if let Some((_, saved)) = &resume {
         sim.restore(saved)?;
-        if let Some((w, _)) = writer.as_mut() {
-            // Keep the frames the run continues from.
-            let until = sph_io::stream::log_time(saved.time);
-            for m in file.messages.iter().filter(|m| m.log_time <= until) {
-                w.copy_message(&file.channels[m.channel].topic, m.log_time, &m.data)?;
-            }
-        }
-        writeln!(
-            out,
-            "resuming from {} at t = {} s (step {}, frame {} of the file)",
-            file.path.display(),
-            sim.time,
-            sim.step_count,
-            file.frame_times().iter().filter(|&&t| t <= sph_io::stream::log_time(saved.time)).count()
-        )?;
     }
-    if let Some((w, _)) = writer.as_mut() {
-        w.begin(&sim, resume.is_none())?;
+    let mut writer = open_output(&sim, plan, threads, resume.as_ref())?;
+    if let Some((file, saved)) = &resume {
+        let until = sph_io::stream::log_time(saved.time);
+        let frame = file.frame_times().iter().filter(|&&t| t <= until).count();
+        let (path, time, step) = (file.path.display(), sim.time, sim.step_count);
+        writeln!(out, "resuming from {path} at t = {time} s (step {step}, frame {frame} of the file)")?;
     }
     let limits = sim.time_step_limits();
     writeln!(
         out,
         "case `{}` ({D}D): {material} material + {walls} wall particles, {} kernel, dt = {:.4e} s ({}), about {} steps",
-        sim.scene.name,
-        sim.scene.kernel.name(),
+        sim.scene().name,
+        sim.kernel().choice.name(),
         limits.chosen,
         limits.limiter.name(),
         sim.estimated_steps()
     )?;
     if let Some((w, _)) = &writer {
+        let time = &sim.scene().time;
         writeln!(
             out,
             "writing {} (a frame every {} s, time.frame_interval; diagnostics every {} s)",
             w.path().display(),
-            sim.scene.frame_interval,
-            sim.scene.output_interval
+            time.frame_interval,
+            time.output_interval
         )?;
     }
-    let bar = ProgressBar::with_draw_target(Some(sim.estimated_steps()), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} steps  t = {msg}  eta {eta}")
-            .expect("static template")
-            .progress_chars("=> "),
-    );
+    let (mut progress, mut interrupt) = (Progress::new(sim.scene().time.end), Interrupt);
     let started = Instant::now();
     let first_step = sim.step_count;
-    let every = (sim.estimated_steps() / 200).max(1);
-    let mut interrupted = false;
     pool.install(|| -> anyhow::Result<()> {
-        while !sim.finished() {
-            if INTERRUPTED.load(Ordering::SeqCst) {
-                interrupted = true;
-                break;
-            }
-            sim.step();
-            if let Some((w, _)) = writer.as_mut() {
-                w.after_step(&sim)?;
-            }
-            if sim.step_count.is_multiple_of(every) {
-                bar.set_position(sim.step_count);
-                bar.set_message(format!("{:.3} s", sim.time));
-            }
+        let mut observers: Vec<&mut dyn Observer<D>> = vec![&mut interrupt, &mut progress];
+        if let Some((w, _)) = writer.as_mut() {
+            observers.push(w);
         }
-        if interrupted && let Some((w, _)) = writer.as_mut() {
-            // The state after the last complete step, off the output schedule, so a
-            // resumed run loses no work.
-            w.write_diagnostics(&sim, &sim.diagnostics())?;
-            w.write_frame(&sim)?;
-        }
+        sim.run(&mut observers).map_err(|e| anyhow::anyhow!(e))?;
         Ok(())
     })?;
     let wall_seconds = started.elapsed().as_secs_f64();
-    bar.finish_and_clear();
-    if interrupted {
-        sim.status = Status::Interrupted { time: sim.time, step: sim.step_count };
-    }
     let output = match writer {
         Some((w, path)) => {
             let written = w.finish()?;
@@ -439,16 +464,50 @@ fn run_scene<const D: usize>(
         }
         None => None,
     };
-
     let steps_taken = sim.step_count - first_step;
-    let steps_per_second = material as f64 * steps_taken as f64 / wall_seconds.max(1e-9);
+    let rates = Rates {
+        wall_seconds,
+        particle_steps_per_second: material as f64 * steps_taken as f64 / wall_seconds.max(1e-9),
+        initial_limits: limits,
+    };
+    report_run(&sim, &rates, threads, out)?;
+    if let Some(path) = &output {
+        writeln!(out, "run written to {} (sph-cli inspect / replay / export read it)", path.display())?;
+    }
+    if let Some(path) = &plan.summary {
+        write_summary(path, &summary(&sim, plan, &rates, threads, output.as_deref()))?;
+        writeln!(out, "summary written to {}", path.display())?;
+    }
+    Ok(match sim.status {
+        Status::Completed => 0,
+        Status::Interrupted { .. } => 130,
+        _ => 1,
+    })
+}
+
+/// How fast a run went, and the time-step limits it started from.
+struct Rates {
+    wall_seconds: f64,
+    particle_steps_per_second: f64,
+    initial_limits: sph_integrate::TimeStepLimits,
+}
+
+/// What a finished run prints: its status, speed and stages, the steady time and the
+/// probes against their exact values.
+fn report_run<const D: usize>(
+    sim: &Simulation<D>,
+    rates: &Rates,
+    threads: usize,
+    out: &mut dyn Write,
+) -> anyhow::Result<()> {
     writeln!(
         out,
-        "{}: {} steps to t = {} s in {wall_seconds:.3} s on {threads} thread(s), {:.3e} particle-steps/s",
+        "{}: {} steps to t = {} s in {:.3} s on {threads} thread(s), {:.3e} particle-steps/s",
         sim.status.describe(),
         sim.step_count,
         sim.time,
-        steps_per_second
+        rates.wall_seconds,
+        rates.particle_steps_per_second
     )?;
     let ranked = sim.stage_times.ranked();
     let staged: f64 = ranked.iter().map(|r| r.1).sum();
@@ -458,10 +517,9 @@ fn run_scene<const D: usize>(
         writeln!(out, "time by stage: {}", top.join(", "))?;
     }
     if let Some(t) = sim.steady_time {
-        writeln!(out, "steady at t = {t} s (time.steady_tolerance), before time.end = {} s", sim.scene.end_time)?;
+        writeln!(out, "steady at t = {t} s (time.steady_tolerance), before time.end = {} s", sim.scene().time.end)?;
     }
-    let probes = sim.probe_readings();
-    for p in &probes {
+    for p in &sim.probe_readings() {
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.4} °C"));
         writeln!(
             out,
@@ -474,52 +532,52 @@ fn run_scene<const D: usize>(
             fmt(p.error)
         )?;
     }
-    let rms_error = sim.rms_error();
-    if let Some(rms) = rms_error {
+    if let Some(rms) = sim.rms_error() {
         writeln!(out, "RMS error over the material against the exact field: {rms:.4} °C")?;
     }
-    if let Some(path) = &output {
-        writeln!(out, "run written to {} (sph-cli inspect / replay / export read it)", path.display())?;
+    Ok(())
+}
+
+/// The JSON summary of a finished run.
+fn summary<const D: usize>(
+    sim: &Simulation<D>,
+    plan: &RunPlan,
+    rates: &Rates,
+    threads: usize,
+    output: Option<&Path>,
+) -> RunSummary {
+    let (material, walls) = sim.counts();
+    let ranked = sim.stage_times.ranked();
+    RunSummary {
+        case: sim.scene().name.clone(),
+        case_file: plan.case_file.clone(),
+        dimension: D,
+        particles: material,
+        wall_particles: walls,
+        steps: sim.step_count,
+        end_time: sim.time,
+        wall_seconds: rates.wall_seconds,
+        particle_steps_per_second: rates.particle_steps_per_second,
+        pair_interactions: sim.pair_interactions,
+        pair_interactions_per_second: sim.pair_interactions as f64 / rates.wall_seconds.max(1e-9),
+        peak_memory_bytes: sph_io::peak_resident_bytes(),
+        threads,
+        stage_seconds: ranked.iter().map(|(stage, s)| (stage.name().to_string(), *s)).collect(),
+        status: sim.status.word().into(),
+        message: (!sim.status.is_completed()).then(|| sim.status.describe()),
+        failure: (!sim.status.is_completed()).then(|| sim.status.clone()),
+        time_step: rates.initial_limits,
+        limiter_steps: sim.limiter_steps.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
+        thermal_energy_initial: sim.diagnostics.first().map_or(sim.thermal_energy(), |d| d.thermal_energy),
+        thermal_energy_final: sim.thermal_energy(),
+        wall_heat: sim.wall_heat,
+        rms_error: sim.rms_error(),
+        probes: sim.probe_readings(),
+        steady_time: sim.steady_time,
+        output: output.map(|p| p.display().to_string()),
+        resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
+        diagnostics: sim.diagnostics.clone(),
     }
-    if let Some(path) = &plan.summary {
-        let summary = RunSummary {
-            case: sim.scene.name.clone(),
-            case_file: plan.case_file.clone(),
-            dimension: D,
-            particles: material,
-            wall_particles: walls,
-            steps: sim.step_count,
-            end_time: sim.time,
-            wall_seconds,
-            particle_steps_per_second: steps_per_second,
-            pair_interactions: sim.pair_interactions,
-            pair_interactions_per_second: sim.pair_interactions as f64 / wall_seconds.max(1e-9),
-            peak_memory_bytes: sph_io::peak_resident_bytes(),
-            threads,
-            stage_seconds: ranked.iter().map(|(stage, s)| (stage.name().to_string(), *s)).collect(),
-            status: sim.status.word().into(),
-            message: (!sim.status.is_completed()).then(|| sim.status.describe()),
-            failure: (!sim.status.is_completed()).then(|| sim.status.clone()),
-            time_step: limits,
-            limiter_steps: sim.limiter_steps.iter().map(|(k, v)| (k.to_string(), *v)).collect(),
-            thermal_energy_initial: sim.diagnostics.first().map_or(sim.thermal_energy(), |d| d.thermal_energy),
-            thermal_energy_final: sim.thermal_energy(),
-            wall_heat: sim.wall_heat,
-            rms_error,
-            probes,
-            steady_time: sim.steady_time,
-            output: output.as_ref().map(|p| p.display().to_string()),
-            resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
-            diagnostics: sim.diagnostics.clone(),
-        };
-        write_summary(path, &summary)?;
-        writeln!(out, "summary written to {}", path.display())?;
-    }
-    Ok(match sim.status {
-        Status::Completed => 0,
-        Status::Interrupted { .. } => 130,
-        _ => 1,
-    })
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {

@@ -1,10 +1,14 @@
 //! Shared vocabulary of the pipeline: math type aliases, the structure-of-arrays
-//! particle store, and the small enums every stage agrees on (particle kind,
-//! kernel choice, conduction form).
+//! particle store, the small enums every stage agrees on (particle kind, kernel
+//! choice, conduction form) and the stage profile ([`profile`]).
 //!
 //! Everything is generic over the spatial dimension `D` (2 or 3) through const
 //! generics, so a 2D scene stores two coordinates per particle and pays nothing
 //! for 3D.
+
+pub mod profile;
+
+pub use profile::{Stage, StageTimes};
 
 use serde::{Deserialize, Serialize};
 
@@ -103,13 +107,16 @@ impl ThermalExpansion {
     }
 }
 
-/// Particle data as structure of arrays. Index `i` addresses the same particle
-/// in every array. Material particles come first, wall ghosts after them, so a
-/// loop over `0..material_count` touches only what evolves.
+/// Particle data as structure of arrays: the live state of every particle. Index `i`
+/// addresses the same particle in every array. Material particles come first, wall
+/// ghosts after them, so a loop over `0..material_count` touches only what evolves.
 #[derive(Clone, Debug, Default)]
 pub struct Particles<const D: usize> {
     /// Position in m.
     pub position: Vec<Vector<D>>,
+    /// Velocity in m/s (zero in static scenes; wall ghosts keep their wall's motion out
+    /// of it: the fluid model gives them a velocity of their own where a term needs one).
+    pub velocity: Vec<Vector<D>>,
     /// Mass in kg (2D: kg per metre of depth).
     pub mass: Vec<Real>,
     /// Temperature in °C.
@@ -138,6 +145,7 @@ impl<const D: usize> Particles<D> {
     pub fn push(
         &mut self,
         position: Vector<D>,
+        velocity: Vector<D>,
         mass: Real,
         temperature: Real,
         heat_capacity: Real,
@@ -146,6 +154,7 @@ impl<const D: usize> Particles<D> {
         kind: ParticleKind,
     ) {
         self.position.push(position);
+        self.velocity.push(velocity);
         self.mass.push(mass);
         self.temperature.push(temperature);
         self.heat_capacity.push(heat_capacity);

@@ -14,6 +14,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 use sph_core::{Real, Vector};
+use sph_physics::FluidFields;
 
 use crate::{Diagnostics, Limiter, Simulation, Status, TimeStepLimits};
 
@@ -82,16 +83,12 @@ pub struct FluidState {
 #[error("the saved state does not fit this case: {0}")]
 pub struct MismatchError(pub String);
 
-pub(crate) fn flatten<const D: usize>(values: &[Vector<D>]) -> Vec<Real> {
+fn flatten<const D: usize>(values: &[Vector<D>]) -> Vec<Real> {
     values.iter().flat_map(|v| v.iter().copied()).collect()
 }
 
 /// Copies `saved` (flattened) into `target`, checking the length.
-pub(crate) fn unflatten_into<const D: usize>(
-    name: &str,
-    saved: &[Real],
-    target: &mut [Vector<D>],
-) -> Result<(), MismatchError> {
+fn unflatten_into<const D: usize>(name: &str, saved: &[Real], target: &mut [Vector<D>]) -> Result<(), MismatchError> {
     if saved.len() != D * target.len() {
         return Err(MismatchError(format!("{name}: {} values saved, {} expected", saved.len(), D * target.len())));
     }
@@ -101,7 +98,7 @@ pub(crate) fn unflatten_into<const D: usize>(
     Ok(())
 }
 
-pub(crate) fn copy_into(name: &str, saved: &[Real], target: &mut [Real]) -> Result<(), MismatchError> {
+fn copy_into(name: &str, saved: &[Real], target: &mut [Real]) -> Result<(), MismatchError> {
     if saved.len() != target.len() {
         return Err(MismatchError(format!("{name}: {} values saved, {} expected", saved.len(), target.len())));
     }
@@ -112,11 +109,11 @@ pub(crate) fn copy_into(name: &str, saved: &[Real], target: &mut [Real]) -> Resu
 impl<const D: usize> Simulation<D> {
     /// The state after the last complete step.
     pub fn checkpoint(&self) -> Checkpoint {
-        let p = &self.scene.particles;
-        let moving = self.scene.moving();
+        let p = self.particles();
+        let moving = self.scene().moving();
         Checkpoint {
             dimension: D,
-            material_count: self.scene.material_count,
+            material_count: self.scene().material_count,
             time: self.time,
             step_count: self.step_count,
             wall_heat: self.wall_heat,
@@ -129,10 +126,10 @@ impl<const D: usize> Simulation<D> {
             diagnostics: self.diagnostics.clone(),
             // Static scenes never move: their state is the temperatures alone.
             position: if moving { flatten(&p.position) } else { Vec::new() },
-            velocity: if moving { flatten(&self.scene.velocity) } else { Vec::new() },
+            velocity: if moving { flatten(&p.velocity) } else { Vec::new() },
             temperature: p.temperature.clone(),
             mass: if moving { p.mass.clone() } else { Vec::new() },
-            fluid: self.fluid().map(|f| f.save_state()),
+            fluid: self.fluid().map(FluidState::of),
         }
     }
 
@@ -140,30 +137,33 @@ impl<const D: usize> Simulation<D> {
     /// particle layout); the next [`Simulation::step`] continues exactly where the
     /// saving run would have.
     pub fn restore(&mut self, saved: &Checkpoint) -> Result<(), MismatchError> {
-        let s = &mut self.scene;
-        if saved.dimension != D || saved.material_count != s.material_count {
+        let mc = self.scene.material_count;
+        if saved.dimension != D || saved.material_count != mc {
             return Err(MismatchError(format!(
-                "{}D with {} material particles saved, the case has {D}D with {}",
-                saved.dimension, saved.material_count, s.material_count
+                "{}D with {} material particles saved, the case has {D}D with {mc}",
+                saved.dimension, saved.material_count
             )));
         }
-        let moving = s.moving();
-        let p = &mut s.particles;
+        let moving = self.scene.moving();
+        let p = &mut self.particles;
         if moving {
             unflatten_into("position", &saved.position, &mut p.position)?;
-            unflatten_into("velocity", &saved.velocity, &mut s.velocity)?;
+            unflatten_into("velocity", &saved.velocity, &mut p.velocity)?;
             copy_into("mass", &saved.mass, &mut p.mass)?;
         }
         copy_into("temperature", &saved.temperature, &mut p.temperature)?;
-        let mc = s.material_count;
         for (hm, (m, c)) in self.heat_capacity_mass.iter_mut().zip(p.mass.iter().zip(&p.heat_capacity).take(mc)) {
             *hm = m * c;
         }
-        match (self.fluid_mut(), &saved.fluid) {
-            (Some(f), Some(state)) => f.restore_state(state)?,
-            (None, None) => {}
-            (Some(_), None) => return Err(MismatchError("the case moves, the saved state is static".into())),
-            (None, Some(_)) => return Err(MismatchError("the case is static, the saved state moves".into())),
+        match (&mut self.solver, &saved.fluid) {
+            (crate::Solver::Fluid(f), Some(state)) => state.restore_into(&mut f.fields)?,
+            (crate::Solver::Static(_), None) => {}
+            (crate::Solver::Fluid(_), None) => {
+                return Err(MismatchError("the case moves, the saved state is static".into()));
+            }
+            (crate::Solver::Static(_), Some(_)) => {
+                return Err(MismatchError("the case is static, the saved state moves".into()));
+            }
         }
         self.time = saved.time;
         self.step_count = saved.step_count;
@@ -174,7 +174,7 @@ impl<const D: usize> Simulation<D> {
             Ok(status) => status,
             Err(e) => return Err(MismatchError(format!("status `{}`: {e}", saved.status))),
         };
-        self.limiter_steps = saved.limiter_steps.iter().map(|(k, v)| (limiter_name(k), *v)).collect();
+        self.limiter_steps = saved.limiter_steps.iter().map(|(k, v)| (Limiter::static_name(k), *v)).collect();
         self.last_step = saved.last_step;
         self.limits = saved.limits;
         self.next_output = saved.next_output;
@@ -184,16 +184,40 @@ impl<const D: usize> Simulation<D> {
     }
 }
 
-/// The static name of a limiter written by [`Limiter::name`].
-fn limiter_name(name: &str) -> &'static str {
-    const ALL: [Limiter; 7] = [
-        Limiter::Diffusion,
-        Limiter::Stability,
-        Limiter::Cfl,
-        Limiter::Viscous,
-        Limiter::Force,
-        Limiter::Fixed,
-        Limiter::EndTime,
-    ];
-    ALL.iter().map(|l| l.name()).find(|n| *n == name).unwrap_or("unknown")
+impl FluidState {
+    /// The carried arrays of a fluid's fields.
+    pub fn of<const D: usize>(fields: &FluidFields<D>) -> Self {
+        FluidState {
+            acceleration: flatten(&fields.acceleration),
+            number_density: fields.number_density.clone(),
+            density: fields.density.clone(),
+            pressure: fields.pressure.clone(),
+            sound_speed: fields.sound_speed.clone(),
+            eos_temperature: fields.eos_temperature.clone(),
+            alpha: fields.alpha.clone(),
+            ghost_weight: fields.ghost_weight.clone(),
+            weight_in_use: fields.weight_in_use.clone(),
+            wall_force: flatten(&fields.wall_force),
+            wall_work: fields.wall_work,
+        }
+    }
+
+    /// Puts the saved arrays back, checking every length.
+    pub fn restore_into<const D: usize>(&self, fields: &mut FluidFields<D>) -> Result<(), MismatchError> {
+        unflatten_into("acceleration", &self.acceleration, &mut fields.acceleration)?;
+        copy_into("number_density", &self.number_density, &mut fields.number_density)?;
+        copy_into("density", &self.density, &mut fields.density)?;
+        copy_into("pressure", &self.pressure, &mut fields.pressure)?;
+        copy_into("sound_speed", &self.sound_speed, &mut fields.sound_speed)?;
+        copy_into("eos_temperature", &self.eos_temperature, &mut fields.eos_temperature)?;
+        copy_into("alpha", &self.alpha, &mut fields.alpha)?;
+        copy_into("ghost_weight", &self.ghost_weight, &mut fields.ghost_weight)?;
+        copy_into("weight_in_use", &self.weight_in_use, &mut fields.weight_in_use)?;
+        if fields.wall_force.len() != fields.acceleration.len() {
+            fields.wall_force = vec![Vector::<D>::zeros(); fields.acceleration.len()];
+        }
+        unflatten_into("wall_force", &self.wall_force, &mut fields.wall_force)?;
+        fields.wall_work = self.wall_work;
+        Ok(())
+    }
 }

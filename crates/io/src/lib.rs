@@ -60,6 +60,7 @@ pub struct RunSummary {
     pub message: Option<String>,
     /// Machine-readable details of a failure; null when completed.
     pub failure: Option<Status>,
+    /// The time-step limits at the start of the run (of this process, for a resumed run), s.
     pub time_step: TimeStepLimits,
     /// Steps limited by each criterion (`cfl`, `viscous`, `force`, `diffusion`, `stability`, `fixed`, `end_time`).
     pub limiter_steps: std::collections::BTreeMap<String, u64>,

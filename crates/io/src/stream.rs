@@ -38,7 +38,7 @@ use foxglove::messages::{
 };
 use rayon::prelude::*;
 use serde::Serialize;
-use sph_integrate::{Diagnostics, Simulation};
+use sph_integrate::{Control, Diagnostics, End, Observer, ObserverError, Simulation, Stop};
 
 use crate::OutputError;
 
@@ -152,7 +152,10 @@ struct DiagnosticsMessage<'a> {
     probes: BTreeMap<String, Option<f64>>,
 }
 
-/// An open MCAP file that a run writes its frames into.
+/// An open MCAP file that a run writes its frames into: an observer of the run loop
+/// (`sph_integrate::run`), which writes every diagnostics record, a frame every
+/// `time.frame_interval` and at the end, and on Ctrl-C a last record and frame of the
+/// state after the last complete step.
 ///
 /// Messages are encoded on the caller's thread and handed to a writer thread that
 /// compresses and writes them, so the time loop does not wait for zstd or the disk.
@@ -171,8 +174,9 @@ pub struct RunWriter {
     /// The frame schedule: every `frame_interval` s of simulated time, at diagnostics records.
     frame_interval: Option<f64>,
     next_frame: f64,
-    /// Diagnostics records already written.
-    recorded: usize,
+    /// Whether the run starts here (its first record and frame are written at the
+    /// start) rather than resuming frames copied from an earlier file.
+    fresh: bool,
 }
 
 /// Work for the writer thread.
@@ -266,7 +270,7 @@ impl RunWriter {
             frames: 0,
             frame_interval: None,
             next_frame: 0.0,
-            recorded: 0,
+            fresh: meta.resumed_from.is_none(),
         })
     }
 
@@ -303,12 +307,11 @@ impl RunWriter {
         self.frame_interval = Some(seconds);
     }
 
-    /// Starts the schedule at the simulation's current time. A fresh run (`write_now`)
-    /// gets its first record and frame now; a resumed one already has them (copied).
-    pub fn begin<const D: usize>(&mut self, sim: &Simulation<D>, write_now: bool) -> Result<(), OutputError> {
-        let interval = *self.frame_interval.get_or_insert(sim.scene.frame_interval);
-        self.recorded = sim.diagnostics.len();
-        if write_now {
+    /// Starts the schedule at the simulation's current time. A fresh run gets its first
+    /// record and frame now; a resumed one already has them (copied).
+    fn begin<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), OutputError> {
+        let interval = *self.frame_interval.get_or_insert(sim.scene().time.frame_interval);
+        if self.fresh {
             if let Some(record) = sim.diagnostics.last() {
                 self.write_diagnostics(sim, record)?;
             }
@@ -320,17 +323,13 @@ impl RunWriter {
         Ok(())
     }
 
-    /// After a step: the new diagnostics record, if one was taken, and a frame when
-    /// one is due (or the run has ended).
-    pub fn after_step<const D: usize>(&mut self, sim: &Simulation<D>) -> Result<(), OutputError> {
-        if sim.diagnostics.len() <= self.recorded {
-            return Ok(());
-        }
-        self.recorded = sim.diagnostics.len();
-        self.write_diagnostics(sim, sim.diagnostics.last().expect("just recorded"))?;
+    /// After a step that took a diagnostics record: the record, and a frame when one
+    /// is due (or the run has ended).
+    fn after_record<const D: usize>(&mut self, sim: &Simulation<D>, record: &Diagnostics) -> Result<(), OutputError> {
+        self.write_diagnostics(sim, record)?;
         if sim.time >= self.next_frame * (1.0 - 1e-12) || sim.finished() {
             self.write_frame(sim)?;
-            self.schedule_after(sim.time, self.frame_interval.unwrap_or(sim.scene.frame_interval));
+            self.schedule_after(sim.time, self.frame_interval.unwrap_or(sim.scene().time.frame_interval));
         }
         Ok(())
     }
@@ -349,7 +348,7 @@ impl RunWriter {
         record: &Diagnostics,
     ) -> Result<(), OutputError> {
         // The sampled values only: the exact solution beside them can cost more than a step.
-        let probes = sim.scene.probes.iter().map(|p| (p.name.clone(), sim.sample_temperature(&p.position))).collect();
+        let probes = sim.scene().probes.iter().map(|p| (p.name.clone(), sim.sample_temperature(&p.position))).collect();
         let json = serde_json::to_vec(&DiagnosticsMessage { record, probes }).expect("diagnostics serialise");
         self.write(self.diagnostics, log_time(record.time), json)
     }
@@ -400,6 +399,29 @@ impl RunWriter {
     }
 }
 
+impl<const D: usize> Observer<D> for RunWriter {
+    fn start(&mut self, sim: &Simulation<D>) -> Result<(), ObserverError> {
+        Ok(self.begin(sim)?)
+    }
+
+    fn step(&mut self, sim: &Simulation<D>, record: Option<&Diagnostics>) -> Result<Control, ObserverError> {
+        if let Some(record) = record {
+            self.after_record(sim, record)?;
+        }
+        Ok(Control::Continue)
+    }
+
+    /// On Ctrl-C: the state after the last complete step, off the output schedule, so a
+    /// resumed run loses no work.
+    fn finish(&mut self, sim: &Simulation<D>, end: &End) -> Result<(), ObserverError> {
+        if *end == End::Stopped(Stop::Interrupted) {
+            self.write_diagnostics(sim, &sim.diagnostics())?;
+            self.write_frame(sim)?;
+        }
+        Ok(())
+    }
+}
+
 impl Drop for RunWriter {
     /// An early return (an error elsewhere) still leaves a closed, readable file.
     fn drop(&mut self) {
@@ -413,8 +435,8 @@ impl Drop for RunWriter {
 /// length-delimited) is appended after them and filled in place: protobuf accepts
 /// fields in any order, and the points are built once, straight into the message.
 fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f64, f64)) -> Vec<u8> {
-    let s = &sim.scene;
-    let p = &s.particles;
+    let s = sim.scene();
+    let p = sim.particles();
     let fluid = sim.fluid();
     let length = p.len() * POINT_STRIDE as usize;
     let header = PointCloud {
@@ -450,7 +472,7 @@ fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f6
         let material = i < s.material_count;
         let density = fluid.map_or(s.materials[p.material[i] as usize].density, |f| f.density[i]);
         let pressure = fluid.map_or(0.0, |f| f.pressure[i]);
-        let speed = s.velocity.get(i).map_or(0.0, |v| v.norm());
+        let speed = p.velocity[i].norm();
         let kind = match (material, fluid.is_some()) {
             (false, _) => KIND_WALL,
             (true, true) => KIND_FLUID,

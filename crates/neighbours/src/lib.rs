@@ -6,10 +6,16 @@
 //! neighbours in the same order whatever the thread count: loops in which
 //! each particle sums over its own neighbours ("gather") are deterministic
 //! under rayon without any reduction tricks.
+//!
+//! Moving scenes keep [`VerletLists`]: lists with a skin, rebuilt only when some
+//! particle has moved half of it, whose results do not depend on the skin.
+
+pub mod verlet;
 
 use rayon::prelude::*;
 pub use sph_core::Space;
 use sph_core::{Real, Vector};
+pub use verlet::VerletLists;
 
 /// Particles binned by cell.
 #[derive(Clone, Debug)]

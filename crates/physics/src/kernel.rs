@@ -1,6 +1,6 @@
 //! Smoothing kernels W(r, h) = σ_D / h^D · f(q), q = r/h.
 //!
-//! Shapes and normalisations as in `shared/notes/physics.md`, each checked by
+//! Shapes and normalisations as in the project formula sheet, each checked by
 //! numerical integration in the tests below:
 //! cubic spline (Monaghan 1992), quintic spline (Morris, Fox & Zhu 1997),
 //! Wendland C2 (Wendland 1995; Dehnen & Aly 2012 normalisation).

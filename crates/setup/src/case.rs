@@ -322,6 +322,9 @@ pub struct Fluid {
     /// (dn_i/dt = Σ_j v_ij·∇_i W_ij from the lattice value; for free surfaces).
     #[serde(default)]
     pub density: DensityModel,
+    /// δ of the density diffusion of Molteni & Colagrossi (2009) in the continuity
+    /// equation (continuity density, linear or Tait EOS; default: off). 0.1 is theirs.
+    pub density_diffusion: Option<Real>,
     /// η²/h² of the viscous denominator |r|² + η² (Morris et al. 1997: 0.01).
     #[serde(default = "default_viscous_regularisation")]
     pub viscosity_regularisation: Real,
@@ -859,6 +862,9 @@ impl Case {
                     ),
                 );
             }
+            if let Some(delta) = fluid.density_diffusion {
+                self.check_density_diffusion(file, fluid, delta)?;
+            }
             let collapse = fluid.collapse_fraction;
             if !(collapse.is_finite() && (0.0..1.0).contains(&collapse)) {
                 return err("fluid.collapse_fraction", format!("must lie in [0, 1), got {collapse}"));
@@ -1046,6 +1052,35 @@ impl Case {
                 "with EOS-driven buoyancy the initial temperature may vary along one axis only \
                  (initial.temperature_gradient): the compressed lattice maps each axis on its own"
                     .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// δ-SPH diffuses the density of the continuity equation at δ h c0, with the c0 of
+    /// the linear or Tait form: summation density has no equation to diffuse, and eq. 10
+    /// has no sound speed of its own.
+    fn check_density_diffusion(&self, file: &str, fluid: &Fluid, delta: Real) -> Result<(), CaseError> {
+        let key = "fluid.density_diffusion";
+        if !(delta.is_finite() && (0.0..=1.0).contains(&delta)) {
+            return Err(CaseError::new(
+                file,
+                key,
+                format!("δ must lie in [0, 1] (Molteni & Colagrossi use 0.1), got {delta}"),
+            ));
+        }
+        if fluid.density != DensityModel::Continuity {
+            return Err(CaseError::new(
+                file,
+                key,
+                "diffuses the continuity equation's density: it needs fluid.density = \"continuity\"".into(),
+            ));
+        }
+        if matches!(fluid.equation_of_state, EquationOfStateSpec::Temperature { .. }) {
+            return Err(CaseError::new(
+                file,
+                key,
+                "needs the sound speed c0 of the linear or Tait equation of state; eq. 10 has none".into(),
             ));
         }
         Ok(())

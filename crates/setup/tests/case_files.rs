@@ -2,7 +2,8 @@
 //! particle layout the exact solutions assume.
 
 use sph_core::ParticleKind;
-use sph_setup::{Case, CaseError, GhostThermal, build_scene};
+use sph_physics::walls::GhostThermal;
+use sph_setup::{Case, CaseError, Setup, build_scene};
 
 const PLATE: &str = include_str!("../../../cases/plate-conduction.toml");
 const BAR: &str = include_str!("../../../cases/two-material-bar.toml");
@@ -102,8 +103,8 @@ fn references_are_refused_where_their_assumptions_fail() {
 #[test]
 fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
     let case = plate_with(&[]).unwrap();
-    let scene = build_scene::<2>(&case, "plate.toml").unwrap();
-    let p = &scene.particles;
+    let Setup { scene, particles: scene_particles } = build_scene::<2>(&case, "plate.toml").unwrap();
+    let p = &scene_particles;
     assert_eq!(scene.material_count, 9600);
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for i in 0..scene.material_count {
@@ -113,10 +114,10 @@ fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
     }
     assert!((lo - 0.0025).abs() < 1e-12 && (hi - 0.5975).abs() < 1e-12);
     // Every ghost mirrors a material particle across the faces it lies beyond.
-    for (g, &image) in scene.ghost_image.iter().enumerate() {
+    for (g, &image) in scene.walls.image.iter().enumerate() {
         let ghost = p.position[scene.material_count + g];
         let mirror = p.position[image.expect("the plate is filled")];
-        assert_eq!(mirror, scene.ghost_mirror[g]);
+        assert_eq!(mirror, scene.walls.mirror[g]);
         for a in 0..2 {
             let (min, max) = (scene.domain_min[a], scene.domain_max[a]);
             let expected = if ghost[a] < min {
@@ -128,7 +129,7 @@ fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
             };
             assert!((mirror[a] - expected).abs() < 1e-12);
         }
-        assert_eq!(scene.ghost_thermal[g], GhostThermal::Fixed { wall_temperature: 1000.0 });
+        assert_eq!(scene.walls.thermal[g], GhostThermal::Fixed { wall_temperature: 1000.0 });
         assert_eq!(p.temperature[scene.material_count + g], 2000.0);
     }
     assert_eq!(scene.ghost_count(), (120 + 6) * (80 + 6) - 9600);
@@ -137,8 +138,8 @@ fn plate_lattice_puts_the_edge_half_a_spacing_outside() {
 #[test]
 fn regions_set_material_and_adiabatic_ghosts_do_not_conduct() {
     let case = Case::from_toml(BAR, "bar.toml", &[]).unwrap();
-    let scene = build_scene::<2>(&case, "bar.toml").unwrap();
-    let p = &scene.particles;
+    let Setup { scene, particles: scene_particles } = build_scene::<2>(&case, "bar.toml").unwrap();
+    let p = &scene_particles;
     for i in 0..scene.material_count {
         let expected = if p.position[i].x > 0.05 { 1.0 } else { 100.0 };
         assert_eq!(p.thermal_conductivity[i], expected);
@@ -147,7 +148,7 @@ fn regions_set_material_and_adiabatic_ghosts_do_not_conduct() {
         let x = p.position[scene.material_count + g];
         let side_only = x.x > 0.0 && x.x < 0.1;
         if side_only {
-            assert_eq!(scene.ghost_thermal[g], GhostThermal::Adiabatic);
+            assert_eq!(scene.walls.thermal[g], GhostThermal::Adiabatic);
             assert_eq!(p.thermal_conductivity[scene.material_count + g], 0.0);
         }
     }
@@ -170,22 +171,23 @@ fn cavity_refused(overrides: &[&str], key: &str, reason: &str) {
 /// cavity case, and what each refuses.
 #[test]
 fn cavity_keys_are_checked() {
-    let scene = build_scene::<2>(&cavity_with(&[]).unwrap(), "cavity.toml").unwrap();
+    let Setup { scene, particles: scene_particles } =
+        build_scene::<2>(&cavity_with(&[]).unwrap(), "cavity.toml").unwrap();
     // T = 1 − x on the lattice: the conduction profile the runs start from.
     for i in 0..scene.material_count {
-        let x = scene.particles.position[i].x;
-        assert!((scene.particles.temperature[i] - (1.0 - x)).abs() < 1e-12);
+        let x = scene_particles.position[i].x;
+        assert!((scene_particles.temperature[i] - (1.0 - x)).abs() < 1e-12);
     }
-    let steady = scene.steady.unwrap();
+    let steady = scene.time.steady.unwrap();
     assert_eq!((steady.tolerance, steady.window, steady.kinetic_energy_tolerance), (0.001, 0.05, Some(0.01)));
-    let fluid = scene.fluid.as_ref().unwrap();
-    assert!(fluid.buoyancy.is_some());
+    let fluid = scene.fluid().unwrap();
+    assert!(fluid.body_force.boussinesq.is_some());
     // Mirrored adiabatic ghosts conduct and copy their image.
-    let g = (0..scene.ghost_count()).find(|&g| scene.ghost_thermal[g] == GhostThermal::Mirrored).unwrap();
-    assert!(scene.particles.thermal_conductivity[scene.material_count + g] > 0.0);
+    let g = (0..scene.ghost_count()).find(|&g| scene.walls.thermal[g] == GhostThermal::Mirrored).unwrap();
+    assert!(scene_particles.thermal_conductivity[scene.material_count + g] > 0.0);
 
     let steady = cavity_with(&["time.steady_tolerance=0.002", "time.steady_window=0.1"]).unwrap();
-    let test = build_scene::<2>(&steady, "cavity.toml").unwrap().steady.unwrap();
+    let test = build_scene::<2>(&steady, "cavity.toml").unwrap().scene.time.steady.unwrap();
     assert_eq!((test.tolerance, test.window), (0.002, 0.1));
     cavity_refused(&["time.steady_kinetic_energy_tolerance=0.0"], "time.steady_kinetic_energy_tolerance", "(0, 1)");
     // The plate sets no steady_tolerance for the kinetic-energy test to add to.
@@ -225,22 +227,24 @@ fn cavity_keys_are_checked() {
 #[test]
 fn hydrostatic_start_compresses_the_lattice() {
     let eos = ["fluid.buoyancy.model=\"equation_of_state\"", "fluid.buoyancy.reduced_pressure=false"];
-    let scene = build_scene::<2>(&cavity_with(&eos).unwrap(), "cavity.toml").unwrap();
-    let boussinesq = build_scene::<2>(&cavity_with(&[]).unwrap(), "cavity.toml").unwrap();
+    let Setup { scene, particles: scene_particles } =
+        build_scene::<2>(&cavity_with(&eos).unwrap(), "cavity.toml").unwrap();
+    let Setup { scene: boussinesq, particles: boussinesq_particles } =
+        build_scene::<2>(&cavity_with(&[]).unwrap(), "cavity.toml").unwrap();
     assert_eq!(scene.material_count, boussinesq.material_count);
     let (dx, n) = (0.025, 40);
-    let p = &scene.particles.position;
-    for (i, (x, t)) in p.iter().zip(&scene.particles.temperature).take(scene.material_count).enumerate() {
+    let p = &scene_particles.position;
+    for (i, (x, t)) in p.iter().zip(&scene_particles.temperature).take(scene.material_count).enumerate() {
         assert!((t - (1.0 - x.x)).abs() < 1e-12);
-        let lattice = boussinesq.particles.position[i];
+        let lattice = boussinesq_particles.position[i];
         assert!((lattice.x - dx * ((i % n) as f64 + 0.5)).abs() < 1e-12, "the Boussinesq lattice is untouched");
     }
     // The ghosts continue the map into the walls: their mirror points are their
     // reflections, inside the box, and below the bottom their lattice is denser than
     // the even one, above the top sparser.
-    assert!(boussinesq.ghost_lattice_density.iter().all(|&c| c == 1.0));
-    for (g, &c) in scene.ghost_lattice_density.iter().enumerate() {
-        let (ghost, mirror) = (p[scene.material_count + g], scene.ghost_mirror[g]);
+    assert!(boussinesq.walls.lattice_density.iter().all(|&c| c == 1.0));
+    for (g, &c) in scene.walls.lattice_density.iter().enumerate() {
+        let (ghost, mirror) = (p[scene.material_count + g], scene.walls.mirror[g]);
         assert!((0.0..=1.0).contains(&mirror.x) && (0.0..=1.0).contains(&mirror.y), "{mirror:?}");
         if ghost.x > 0.0 && ghost.x < 1.0 {
             assert_eq!(mirror.x, ghost.x);
@@ -287,8 +291,8 @@ fn hydrostatic_start_compresses_the_lattice() {
 fn hydrostatic_start_in_a_partly_filled_box() {
     let text = include_str!("../../../cases/hydrostatic-tank.toml");
     let case = case_with(text, "hydrostatic-tank.toml", &["fluid.hydrostatic_start=true"]).unwrap();
-    let scene = build_scene::<2>(&case, "hydrostatic-tank.toml").unwrap();
-    let p = &scene.particles.position;
+    let Setup { scene, particles: scene_particles } = build_scene::<2>(&case, "hydrostatic-tank.toml").unwrap();
+    let p = &scene_particles.position;
     let fluid = &p[..scene.material_count];
     let (lowest, highest) = fluid.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| (l.min(x.y), h.max(x.y)));
     let dx = case.resolution.spacing;

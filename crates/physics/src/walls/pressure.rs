@@ -1,12 +1,12 @@
-//! Wall ghosts for fluids (Adami, Hu & Adams 2012): pressure extrapolated from
-//! the fluid including the hydrostatic and acceleration term.
+//! The wall pressure of Adami, Hu & Adams (2012): each ghost's pressure extrapolated
+//! from its fluid neighbours, the hydrostatic and acceleration term included:
 //!
 //! p_w = [Σ_f p_f W_wf + (g − a_w)·Σ_f ρ_f r_wf W_wf] / Σ_f W_wf, r_wf = r_w − r_f.
-//! Adami's no-slip ghost velocity 2 v_wall − Σ_f v_f W_wf / Σ_f W_wf is not used: the
-//! fluid model takes the fluid velocity at the ghost's mirror point by a linear fit
-//! (`sph_physics::interpolate::LinearFit`), which puts each ghost layer at its own depth.
+//!
 //! Under a Boussinesq body force g (1 − β (T_f − T0)) each fluid density in the
-//! hydrostatic sum carries its factor (1 − β (T_f − T0)) (`body_force_factor`).
+//! hydrostatic sum carries its factor (1 − β (T_f − T0)) ([`crate::body_force`]). The
+//! gas-like EOS of eq. 10 extrapolates multiplicatively
+//! ([`WallSums::pressure_multiplicative`]).
 //!
 //! Fluid that runs into a wall at u_n = max(ũ·n, 0) raises the wall pressure by
 //! ρ̃ (c̃ + u_n) u_n: the pressure behind a shock of speed c + u_n (the linear shock
@@ -18,6 +18,8 @@
 //! normal: [`WallSums::impact_pressure`].
 
 use sph_core::{Real, Vector};
+
+use crate::eos::EquationOfState;
 
 /// Running sums over one wall particle's fluid neighbours.
 #[derive(Clone, Copy, Debug)]
@@ -107,6 +109,39 @@ impl<const D: usize> WallSums<D> {
     pub fn temperature(&self) -> Option<Real> {
         (self.weight > 0.0).then(|| self.temperature / self.weight)
     }
+}
+
+/// A ghost's pressure, Pa, from the sums over its fluid neighbours: Adami's
+/// extrapolation (multiplicative for a gas-like EOS), the background pressure at the
+/// fluid-side temperature where no fluid is near, the impact term for fluid running into
+/// the wall, and the free-surface clamp. `outward` points from the ghost's mirror point
+/// to the ghost (into the wall); `fluid_temperature` is the temperature its EOS reads.
+#[allow(clippy::too_many_arguments)]
+pub fn ghost_pressure<const D: usize>(
+    sums: &WallSums<D>,
+    eos: &EquationOfState,
+    gravity: &Vector<D>,
+    outward: &Vector<D>,
+    wall_velocity: &Vector<D>,
+    fluid_temperature: Real,
+    free_surface: bool,
+) -> Real {
+    let background = eos.pressure(eos.reference_density(), fluid_temperature);
+    let extrapolated = if eos.is_gas_like() {
+        sums.pressure_multiplicative(gravity, &Vector::<D>::zeros())
+    } else {
+        sums.pressure(gravity, &Vector::<D>::zeros())
+    };
+    let mut pressure = extrapolated.unwrap_or(background);
+    // Fluid running into the wall: the impact term (module docs). Without it the soft
+    // gas-like EOS of eq. 10 lets an impact at Mach 0.4 through the wall.
+    if let Some(density) = sums.density()
+        && outward.norm() > 0.0
+    {
+        let c = eos.sound_speed_squared(density, fluid_temperature).max(0.0).sqrt();
+        pressure += sums.impact_pressure(&outward.normalize(), wall_velocity, c);
+    }
+    if free_surface { pressure.max(0.0) } else { pressure }
 }
 
 #[cfg(test)]

@@ -16,9 +16,10 @@ pub enum Stage {
     Density,
     /// Wall ghost states (pressure extrapolation, mirror-point fits).
     Walls,
-    /// Pressure, viscous and artificial-viscosity forces.
+    /// The fused interaction pass of a moving scene: pressure, viscous and
+    /// artificial-viscosity forces, and the conduction heat of the same pairs.
     Forces,
-    /// Conduction: assembly of the pair coefficients and the heat rates.
+    /// Conduction of a static scene: the sparse product of its assembled operator.
     Conduction,
     /// Time-step limits, stability checks and diagnostics records.
     Bookkeeping,

@@ -1,12 +1,32 @@
-//! Number density n_i = Σ_j W_ij (paper, after eq. 1) and the standard mass
-//! density ρ_i = Σ_j m_j W_ij used by the standard conduction form (eq. 7).
-//! With particle-number-density SPH, ρ_i = m_i n_i.
+//! Density: number density n_i = Σ_j W_ij (paper, after eq. 1) and the standard mass
+//! density ρ_i = Σ_j m_j W_ij used by the standard conduction form (eq. 7). With
+//! particle-number-density SPH, ρ_i = m_i n_i.
+//!
+//! A moving fluid finds its number density one of two ways, each a density-pass term
+//! ([`crate::terms::DensityTerm`]):
+//! - [`summation`]: n_i = Σ_j w_j W_ij (Hu & Adams 2006), exact mass bookkeeping, but
+//!   deficient where a free surface cuts the support;
+//! - [`continuity`]: dn_i/dt = Σ_j w_j v_ij·∇_i W_ij from the lattice value n0, with no
+//!   surface deficit (free surfaces).
+
+pub mod continuity;
+pub mod summation;
 
 use rayon::prelude::*;
 use sph_core::{Real, Space, Vector};
 use sph_neighbours::NeighbourLists;
 
+pub use continuity::Continuity;
+pub use summation::Summation;
+
 use crate::kernel::Kernel;
+
+/// How a moving fluid obtains its number density.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DensityModel {
+    Summation(Summation),
+    Continuity(Continuity),
+}
 
 /// n_i = Σ_j W_ij (self included) for each query particle of `lists`, 1/m^D.
 pub fn number_density<const D: usize>(

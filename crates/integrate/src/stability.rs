@@ -1,0 +1,109 @@
+//! The checks after each step that stop a run which has gone wrong, with what, where
+//! and when: a non-finite state, a particle through a wall, a collapsed pair, or a
+//! static scene's temperature outside what conduction allows.
+
+use sph_core::{Particles, Real};
+use sph_physics::FluidFields;
+use sph_setup::Scene;
+
+use crate::{Limiter, Status};
+
+/// A failure status if a fluid step left the state unusable: a non-finite position or
+/// velocity, a particle beyond a wall's first ghost layer, or a pair closer than
+/// `fluid.collapse_fraction` of dx. The first failing particle by index, so the same on
+/// any thread count.
+pub fn fluid_check<const D: usize>(
+    scene: &Scene<D>,
+    particles: &Particles<D>,
+    fields: &FluidFields<D>,
+    time: Real,
+    step: u64,
+    limiter: Limiter,
+) -> Option<Status> {
+    let at = |i: usize| particles.position[i].iter().copied().collect::<Vec<Real>>();
+    for i in 0..scene.material_count {
+        let bad = if !particles.position[i].iter().all(|v| v.is_finite()) {
+            Some("position")
+        } else if !particles.velocity[i].iter().all(|v| v.is_finite()) {
+            Some("velocity")
+        } else {
+            None
+        };
+        if let Some(quantity) = bad {
+            return Some(Status::NonFinite {
+                quantity: quantity.into(),
+                particle: i,
+                position: at(i),
+                time,
+                step,
+                limiter,
+            });
+        }
+        if let Some(face) = beyond_wall(scene, particles, i) {
+            return Some(Status::LeftDomain { particle: i, position: at(i), face, time, step, limiter });
+        }
+    }
+    let (distance, i, j) = fields.nearest;
+    if distance < scene.collapse_fraction * scene.spacing {
+        return Some(Status::Collapsed { particle: i, other: j, distance, position: at(i), time, step, limiter });
+    }
+    None
+}
+
+/// The face particle `i` has crossed, if any. The ghosts fill the wall from the face
+/// outwards, their first layer centred dx/2 beyond it: a particle has entered the wall
+/// once its centre passes that layer. Shallower excursions are reported by
+/// [`wall_penetration`].
+fn beyond_wall<const D: usize>(scene: &Scene<D>, particles: &Particles<D>, i: usize) -> Option<String> {
+    let depth = 0.5 * scene.spacing;
+    for a in (0..D).filter(|&a| !scene.space.periodic[a]) {
+        let axis = ["x", "y", "z"][a];
+        let x = particles.position[i][a];
+        if x < scene.domain_min[a] - depth {
+            return Some(format!("{axis}_min"));
+        }
+        if x > scene.domain_max[a] + depth {
+            return Some(format!("{axis}_max"));
+        }
+    }
+    None
+}
+
+/// How far the deepest material particle lies beyond a (non-periodic) face, m; 0 if
+/// every particle is inside the domain.
+pub fn wall_penetration<const D: usize>(scene: &Scene<D>, particles: &Particles<D>) -> Real {
+    let mut deepest: Real = 0.0;
+    for i in 0..scene.material_count {
+        for a in (0..D).filter(|&a| !scene.space.periodic[a]) {
+            let x = particles.position[i][a];
+            deepest = deepest.max(scene.domain_min[a] - x).max(x - scene.domain_max[a]);
+        }
+    }
+    deepest
+}
+
+/// The first material particle (lowest index, on any thread count) whose temperature
+/// is not finite or, in a static scene (`bounds`), lies outside the range of the
+/// initial and wall temperatures widened by 1 % (forward Euler within its stability
+/// limit overshoots by far less), as a status. Fluid scenes are not range-checked:
+/// viscous heating may leave the range. `at` is (time, step, limiter).
+pub fn temperature_check<const D: usize>(
+    particles: &Particles<D>,
+    material_count: usize,
+    bounds: Option<[Real; 2]>,
+    (time, step, limiter): (Real, u64, Limiter),
+) -> Option<Status> {
+    let (low, high) = match bounds {
+        Some([low, high]) => (low - 0.01 * (high - low), high + 0.01 * (high - low)),
+        None => (Real::NEG_INFINITY, Real::INFINITY),
+    };
+    let t = &particles.temperature[..material_count];
+    // One sequential pass: a few microseconds, less than a parallel one costs to start.
+    let i = t.iter().position(|&t| !(t.is_finite() && t >= low && t <= high))?;
+    let position = particles.position[i].iter().copied().collect();
+    if !t[i].is_finite() {
+        return Some(Status::NonFinite { quantity: "temperature".into(), particle: i, position, time, step, limiter });
+    }
+    let range = bounds.expect("only static scenes are range-checked");
+    Some(Status::OutOfRange { particle: i, temperature: t[i], range, position, time, step, limiter })
+}

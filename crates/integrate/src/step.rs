@@ -1,0 +1,87 @@
+//! One step of each model: forward Euler over a static scene's assembled operator, and
+//! kick-drift-kick leapfrog around a fluid's evaluation.
+
+use std::time::Instant;
+
+use sph_core::{Particles, Real, Stage, StageTimes};
+use sph_physics::conduction::operator::StaticConduction;
+use sph_physics::fluid::Workspace;
+use sph_physics::walls::WallGhosts;
+use sph_physics::{FluidFields, FluidModel};
+use sph_setup::Scene;
+
+/// Static conduction: the rates of the operator, T ← T + dt q/(m c), then the wall
+/// ghosts from their images ([`sph_physics::walls::thermal`]).
+pub(crate) fn static_step<const D: usize>(
+    scene: &Scene<D>,
+    particles: &mut Particles<D>,
+    st: &mut StaticConduction<D>,
+    heat_capacity_mass: &[Real],
+    dt: Real,
+    wall_heat: &mut Real,
+    times: &mut StageTimes,
+) {
+    let started = Instant::now();
+    let first_ghost = scene.material_count;
+    // Heat rates, and the part of each that crosses a wall (for the energy balance).
+    st.operator.heat_rates(&particles.temperature, first_ghost, &mut st.heat_rate, &mut st.wall_rate);
+    let started = times.lap(Stage::Conduction, started);
+    let t = &mut particles.temperature;
+    for i in 0..first_ghost {
+        t[i] += dt * st.heat_rate[i] / heat_capacity_mass[i];
+    }
+    // Sequential sum: the same order on any thread count.
+    *wall_heat += dt * st.wall_rate.iter().sum::<Real>();
+    for (g, (&image, thermal)) in scene.walls.image.iter().zip(&scene.walls.thermal).enumerate() {
+        let interior = image.map(|k| t[k]);
+        t[first_ghost + g] = thermal.temperature(interior, t[first_ghost + g]);
+    }
+    times.lap(Stage::Integrate, started);
+}
+
+/// What a fluid step reads besides the state it advances.
+pub(crate) struct FluidStep<'a, const D: usize> {
+    pub model: &'a FluidModel<D>,
+    pub walls: &'a WallGhosts<D>,
+    /// m_i c_i of each fluid particle, J/°C.
+    pub heat_capacity_mass: &'a [Real],
+}
+
+impl<const D: usize> FluidStep<'_, D> {
+    /// One kick-drift-kick step of size `dt`: v ← v + ½ dt a; x ← x + dt v (wrapped on
+    /// periodic axes); the evaluation at the new positions; v ← v + ½ dt a;
+    /// T ← T + dt q/(m c); then the viscosity switch's α, the walls' work (trapezoidal,
+    /// second order) and their heat.
+    pub(crate) fn leapfrog(
+        &self,
+        particles: &mut Particles<D>,
+        fields: &mut FluidFields<D>,
+        work: &mut Workspace<D>,
+        dt: Real,
+        wall_heat: &mut Real,
+        times: &mut StageTimes,
+    ) {
+        let started = Instant::now();
+        let mc = self.model.material_count;
+        let space = self.model.space;
+        for i in 0..mc {
+            particles.velocity[i] += fields.acceleration[i] * (0.5 * dt);
+            let v = particles.velocity[i];
+            particles.position[i] += v * dt;
+            space.wrap(&mut particles.position[i]);
+        }
+        let before = std::mem::take(&mut fields.wall_force);
+        times.lap(Stage::Integrate, started);
+        self.model.evaluate(self.walls, particles, fields, work, dt, times);
+        let started = Instant::now();
+        let v = &particles.velocity;
+        fields.wall_work += dt * (0..mc).map(|i| 0.5 * (before[i] + fields.wall_force[i]).dot(&v[i])).sum::<Real>();
+        for i in 0..mc {
+            particles.velocity[i] += fields.acceleration[i] * (0.5 * dt);
+            particles.temperature[i] += dt * fields.heat[i] / self.heat_capacity_mass[i];
+        }
+        self.model.update_switch(fields, dt);
+        *wall_heat += dt * fields.wall_heat_rate;
+        times.lap(Stage::Integrate, started);
+    }
+}

@@ -1,0 +1,270 @@
+//! The assembled conduction operator of a scene whose particles never move: the pair
+//! coefficients C_ij are built once, and each step is one sparse product
+//! q_i = Σ_j C_ij (T_i − T_j) ([`StaticConduction`]).
+
+use rayon::prelude::*;
+use sph_core::{Real, Space, Vector};
+use sph_neighbours::{CellList, NeighbourLists, neighbour_lists_in};
+
+use super::{Conduction, Side};
+use crate::density::{mass_density_in, number_density_in};
+use crate::kernel::Kernel;
+
+/// Inputs to assemble the conduction operator for particles `0..query_count`.
+pub struct ConductionInputs<'a, const D: usize> {
+    pub positions: &'a [Vector<D>],
+    pub mass: &'a [Real],
+    pub thermal_conductivity: &'a [Real],
+    /// n_i for every particle (ghosts included), 1/m^D.
+    pub number_density: &'a [Real],
+    /// ρ_i = Σ_j m_j W_ij for every particle, kg/m^D; used by the standard form.
+    pub mass_density: &'a [Real],
+    pub conduction: Conduction,
+    /// Periodic axes (minimum-image distances).
+    pub space: Space<D>,
+}
+
+impl<const D: usize> ConductionInputs<'_, D> {
+    fn side(&self, i: usize) -> Side {
+        Side {
+            conductivity: self.thermal_conductivity[i],
+            number_density: self.number_density[i],
+            mass: self.mass[i],
+            density: self.mass_density[i],
+        }
+    }
+}
+
+/// C_ij for one pair, per the chosen form (see the module docs of [`super`]).
+#[inline]
+pub fn pair_coefficient<const D: usize>(
+    inputs: &ConductionInputs<'_, D>,
+    kernel: &Kernel<D>,
+    i: usize,
+    j: usize,
+) -> Real {
+    let r = inputs.space.delta(&inputs.positions[i], &inputs.positions[j]).norm();
+    inputs.conduction.coefficient(kernel, r, &inputs.side(i), &inputs.side(j))
+}
+
+/// The assembled conduction operator of a static scene (CSR rows for the
+/// evolving particles; columns may be ghosts).
+#[derive(Clone, Debug)]
+pub struct ConductionOperator {
+    pub offsets: Vec<usize>,
+    pub neighbours: Vec<u32>,
+    /// C_ij in W/°C (2D: W/(m °C)), self pairs dropped.
+    pub coefficient: Vec<Real>,
+}
+
+impl ConductionOperator {
+    pub fn assemble<const D: usize>(
+        inputs: &ConductionInputs<'_, D>,
+        lists: &NeighbourLists,
+        kernel: &Kernel<D>,
+    ) -> Self {
+        let rows: Vec<(Vec<u32>, Vec<Real>)> = (0..lists.offsets.len() - 1)
+            .into_par_iter()
+            .map(|i| {
+                let mut cols = Vec::with_capacity(lists.of(i).len());
+                let mut coef = Vec::with_capacity(lists.of(i).len());
+                for &j in lists.of(i) {
+                    let j = j as usize;
+                    if j == i {
+                        continue;
+                    }
+                    let c = pair_coefficient(inputs, kernel, i, j);
+                    cols.push(j as u32);
+                    coef.push(c);
+                }
+                (cols, coef)
+            })
+            .collect();
+        let mut op = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        for (cols, coef) in rows {
+            op.neighbours.extend_from_slice(&cols);
+            op.coefficient.extend_from_slice(&coef);
+            op.offsets.push(op.neighbours.len());
+        }
+        op
+    }
+
+    pub fn rows(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Orders each row by column, so a static scene's repeated products read the
+    /// temperature array in ascending order (cache friendly). One-time cost.
+    pub fn sort_rows(&mut self) {
+        for i in 0..self.rows() {
+            let range = self.offsets[i]..self.offsets[i + 1];
+            let mut row: Vec<(u32, Real)> = self.neighbours[range.clone()]
+                .iter()
+                .copied()
+                .zip(self.coefficient[range.clone()].iter().copied())
+                .collect();
+            row.sort_unstable_by_key(|&(j, _)| j);
+            for (k, (j, c)) in row.into_iter().enumerate() {
+                self.neighbours[range.start + k] = j;
+                self.coefficient[range.start + k] = c;
+            }
+        }
+    }
+
+    /// The ghost columns (`first_ghost..`) alone, the same rows in the same order: the
+    /// face heat of each diagnostics record reads these, a few per cent of the pairs.
+    pub fn ghost_columns(&self, first_ghost: usize) -> ConductionOperator {
+        let mut part = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        for i in 0..self.rows() {
+            let range = self.offsets[i]..self.offsets[i + 1];
+            for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
+                if j as usize >= first_ghost {
+                    part.neighbours.push(j);
+                    part.coefficient.push(c);
+                }
+            }
+            part.offsets.push(part.neighbours.len());
+        }
+        part
+    }
+
+    /// Heat flowing into each row particle, W (2D: W/m): q_i = Σ_j C_ij (T_i − T_j),
+    /// and the part of it that comes from columns `first_ghost..` (the walls).
+    /// Gather-style: bitwise identical for any thread count.
+    pub fn heat_rates(&self, temperature: &[Real], first_ghost: usize, total: &mut [Real], from_walls: &mut [Real]) {
+        total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate().for_each(|(i, (q, w))| {
+            (*q, *w) = self.row_flows(i, temperature, first_ghost);
+        });
+    }
+
+    /// (q_i, the part of q_i from columns `first_ghost..`) for one row.
+    #[inline]
+    pub fn row_flows(&self, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
+        let ti = temperature[i];
+        let range = self.offsets[i]..self.offsets[i + 1];
+        let (mut total, mut wall) = (0.0, 0.0);
+        for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
+            let flow = c * (ti - temperature[j as usize]);
+            total += flow;
+            if j as usize >= first_ghost {
+                wall += flow;
+            }
+        }
+        (total, wall)
+    }
+
+    /// Conduction heat into the material through each fixed-temperature face (indexed as
+    /// the case's face names), W (2D: W/m): the ghost columns of each row, grouped by the
+    /// face whose heat they carry. Rows in parallel, summed in row order.
+    pub fn face_heat_rates(&self, temperature: &[Real], first_ghost: usize, heat_face: &[Option<u8>]) -> [Real; 6] {
+        let per_row: Vec<[Real; 6]> = (0..self.rows())
+            .into_par_iter()
+            .with_min_len(256)
+            .map(|i| {
+                let mut faces = [0.0; 6];
+                let range = self.offsets[i]..self.offsets[i + 1];
+                for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
+                    let j = j as usize;
+                    if j >= first_ghost
+                        && let Some(face) = heat_face[j - first_ghost]
+                    {
+                        faces[face as usize] += c * (temperature[i] - temperature[j]);
+                    }
+                }
+                faces
+            })
+            .collect();
+        per_row.iter().fold([0.0; 6], |mut sum, row| {
+            for (s, r) in sum.iter_mut().zip(row) {
+                *s += r;
+            }
+            sum
+        })
+    }
+
+    /// A forward-Euler step that is guaranteed stable, s (Gershgorin discs of
+    /// dT/dt = −A T: each eigenvalue lies in a disc of centre −c_i, radius ρ_i ≤ c_i,
+    /// so dt ≤ min_i 2/(c_i + ρ_i) keeps |1 + dt λ| ≤ 1). `image_of(j)` gives, for a
+    /// ghost column, the material row it mirrors (T_g = 2 T_w − T_image).
+    pub fn gershgorin_time_step(
+        &self,
+        heat_capacity_mass: &[Real],
+        image_of: impl Fn(usize) -> Option<usize> + Sync,
+    ) -> Real {
+        (0..self.rows())
+            .into_par_iter()
+            .map(|i| {
+                let mut centre = 0.0;
+                let mut radius = 0.0;
+                let range = self.offsets[i]..self.offsets[i + 1];
+                for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
+                    let j = j as usize;
+                    centre += c.abs();
+                    // A mirrored ghost of i itself adds to the diagonal, others to the radius.
+                    match image_of(j) {
+                        Some(k) if k == i => centre += c.abs(),
+                        _ => radius += c.abs(),
+                    }
+                }
+                let mc = heat_capacity_mass[i];
+                if centre + radius > 0.0 { 2.0 * mc / (centre + radius) } else { Real::INFINITY }
+            })
+            .reduce(|| Real::INFINITY, Real::min)
+    }
+}
+
+/// Conduction in a scene whose particles never move: the operator, its ghost columns,
+/// the cell list probes sample through, and the rate buffers each step refills.
+pub struct StaticConduction<const D: usize> {
+    pub operator: ConductionOperator,
+    /// The ghost columns of `operator` alone ([`ConductionOperator::ghost_columns`]).
+    pub wall_part: ConductionOperator,
+    pub cells: CellList<D>,
+    /// q_i and its part from the walls, W (2D: W/m).
+    pub heat_rate: Vec<Real>,
+    pub wall_rate: Vec<Real>,
+}
+
+impl<const D: usize> StaticConduction<D> {
+    /// Assembles the operator of particles `0..material_count` among all `positions`.
+    /// Ghosts mirror the material, so they take the densities of their images
+    /// (`ghost_image`); their own sums would be truncated at the outer edge of the wall.
+    pub fn assemble(
+        positions: &[Vector<D>],
+        mass: &[Real],
+        thermal_conductivity: &[Real],
+        material_count: usize,
+        ghost_image: &[Option<usize>],
+        kernel: &Kernel<D>,
+        space: Space<D>,
+        conduction: Conduction,
+    ) -> Self {
+        let lists = neighbour_lists_in(positions, material_count, kernel.support_radius(), space);
+        let mirror = |mut own: Vec<Real>| {
+            let bulk = own.iter().copied().fold(0.0, Real::max);
+            let ghosts: Vec<Real> = ghost_image.iter().map(|k| k.map_or(bulk, |k| own[k])).collect();
+            own.extend(ghosts);
+            own
+        };
+        let n = mirror(number_density_in(positions, &lists, kernel, &space));
+        let rho = mirror(mass_density_in(positions, mass, &lists, kernel, &space));
+        let inputs = ConductionInputs {
+            positions,
+            mass,
+            thermal_conductivity,
+            number_density: &n,
+            mass_density: &rho,
+            conduction,
+            space,
+        };
+        let mut operator = ConductionOperator::assemble(&inputs, &lists, kernel);
+        operator.sort_rows();
+        StaticConduction {
+            wall_part: operator.ghost_columns(material_count),
+            operator,
+            cells: CellList::build_in(positions, kernel.support_radius(), space),
+            heat_rate: vec![0.0; material_count],
+            wall_rate: vec![0.0; material_count],
+        }
+    }
+}

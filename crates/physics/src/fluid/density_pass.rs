@@ -1,0 +1,143 @@
+//! The density pass: one loop over each fluid particle's neighbours for every
+//! density-pass term of the scene, then the equation of state of each particle.
+//!
+//! Terms ([`crate::terms::DensityTerm`]): the density model ([`crate::density`]), the
+//! smoothed EOS temperature ([`crate::eos::smoothed_temperature`]), the viscosity
+//! switch's ∇·v ([`crate::viscosity::monaghan`]) and density diffusion
+//! ([`crate::density_diffusion`], continuity only).
+
+use rayon::prelude::*;
+use sph_core::{Particles, Real};
+
+use super::{FluidFields, FluidModel, Workspace};
+use crate::density::DensityModel;
+use crate::eos::TemperatureSmoothing;
+use crate::geometry::Pairs;
+use crate::kernel::Kernel;
+use crate::terms::{DensityInputs, DensitySums, DensityTerm, Neighbour};
+use crate::viscosity::ViscositySwitch;
+use crate::walls::{WallGhosts, weights};
+use crate::with_term;
+
+/// Every fluid particle's sums over its neighbours (self included), in parallel; each
+/// particle's own loop, so the result does not depend on the thread count.
+fn sum_pairs<const D: usize, T: DensityTerm<D>>(
+    terms: &T,
+    inputs: &DensityInputs<'_, D>,
+    pairs: &Pairs<'_, D>,
+    kernel: &Kernel<D>,
+    fluid: usize,
+) -> Vec<DensitySums> {
+    (0..fluid)
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|i| {
+            let mut sums = DensitySums::default();
+            for (j, r_ij, gradient_over_r) in pairs.of(i) {
+                let r2 = r_ij.norm_squared();
+                let w = if T::KERNEL_VALUE { kernel.value(r2.sqrt()) } else { 0.0 };
+                terms.pair(inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, w, &mut sums);
+            }
+            sums
+        })
+        .collect()
+}
+
+impl<const D: usize> FluidModel<D> {
+    /// n, the EOS temperature, ρ and p of every fluid particle, the viscosity switch's
+    /// ∇·v and sound speeds, and the walls' work from changed ghost weights.
+    pub(super) fn density_pass(
+        &self,
+        walls: &WallGhosts<D>,
+        particles: &Particles<D>,
+        fields: &mut FluidFields<D>,
+        work: &Workspace<D>,
+        dt: Real,
+    ) {
+        let sums = self.pair_sums(walls, particles, fields, work);
+        let mc = self.material_count;
+        let smoothing = self.temperature_smoothing.is_some();
+        for i in 0..mc {
+            fields.eos_temperature[i] =
+                if smoothing { TemperatureSmoothing::temperature(&sums[i]) } else { particles.temperature[i] };
+        }
+        self.particle_states(particles, fields, &sums, dt);
+        if let DensityModel::Summation(_) = self.density {
+            let change: Vec<Real> = sums.iter().map(|s| s.weight_change).collect();
+            let eos = |i: usize| *self.eos_of(particles, i);
+            fields.wall_work +=
+                weights::weight_change_work(&change, &particles.mass, &fields.density, &fields.eos_temperature, eos);
+        }
+        fields.weight_in_use.clone_from(&fields.ghost_weight);
+        if !fields.alpha.is_empty() {
+            let (density, eos_temperature) = (&fields.density, &fields.eos_temperature);
+            fields.sound_speed.par_iter_mut().enumerate().with_min_len(1024).for_each(|(i, c)| {
+                let c2 = self.eos_of(particles, i).sound_speed_squared(density[i], eos_temperature[i]);
+                *c = c2.max(0.0).sqrt();
+            });
+        }
+        if self.artificial_viscosity.and_then(|a| a.switch()).is_some() {
+            fields.divergence =
+                (0..mc).map(|i| ViscositySwitch::divergence(&sums[i], fields.number_density[i])).collect();
+        }
+    }
+
+    /// The pass itself, over the terms this scene composes.
+    fn pair_sums(
+        &self,
+        walls: &WallGhosts<D>,
+        particles: &Particles<D>,
+        fields: &FluidFields<D>,
+        work: &Workspace<D>,
+    ) -> Vec<DensitySums> {
+        let inputs = DensityInputs {
+            kernel: &self.kernel,
+            first_ghost: self.material_count,
+            velocity: &particles.velocity,
+            ghost_velocity: &walls.velocity,
+            ghost_weight: &fields.ghost_weight,
+            previous_weight: &fields.weight_in_use,
+            temperature: &particles.temperature,
+            number_density: &fields.number_density,
+            density: &fields.density,
+        };
+        let pairs = work.pairs(self, &particles.position);
+        let (kernel, mc) = (&self.kernel, self.material_count);
+        let switch = self.artificial_viscosity.and_then(|a| a.switch());
+        with_term!(self.temperature_smoothing, |smoothing| with_term!(switch, |switch| match &self.density {
+            DensityModel::Summation(summation) =>
+                sum_pairs(&(summation, (smoothing, switch)), &inputs, &pairs, kernel, mc),
+            DensityModel::Continuity(continuity) => with_term!(self.density_diffusion, |diffusion| {
+                sum_pairs(&(continuity, (smoothing, (switch, diffusion))), &inputs, &pairs, kernel, mc)
+            }),
+        }))
+    }
+
+    /// n, ρ = m n and p = p(ρ, T) of each fluid particle, in parallel (the EOS, a power
+    /// law for Tait and eq. 10, is the costly part).
+    fn particle_states(&self, particles: &Particles<D>, fields: &mut FluidFields<D>, sums: &[DensitySums], dt: Real) {
+        let mc = self.material_count;
+        let eos_temperature = &fields.eos_temperature;
+        fields.number_density[..mc]
+            .par_iter_mut()
+            .zip(&mut fields.density[..mc])
+            .zip(&mut fields.pressure[..mc])
+            .zip(&mut fields.viscous_velocity[..mc])
+            .enumerate()
+            .with_min_len(1024)
+            .for_each(|(i, (((n, rho), pressure), viscous_velocity))| {
+                *n = match self.density {
+                    DensityModel::Summation(_) => sums[i].number,
+                    DensityModel::Continuity(_) => match &self.density_diffusion {
+                        None => *n + dt * sums[i].number,
+                        Some(d) => {
+                            *n + dt * (sums[i].number + d.rate(&sums[i], particles.material[i], particles.mass[i]))
+                        }
+                    },
+                };
+                *rho = particles.mass[i] * *n;
+                *pressure = self.pressure.clamp(self.eos_of(particles, i).pressure(*rho, eos_temperature[i]));
+                *viscous_velocity = particles.velocity[i];
+            });
+    }
+}
