@@ -16,10 +16,10 @@ fn every_shipped_case_passes_check() {
 
 #[test]
 fn bad_input_exits_2_naming_file_and_key() {
-    let o = sph_cli(&["check", "cases/does-not-exist.toml"]);
+    let o = sph_cli(&["check", "cases/does-not-exist/does-not-exist.toml"]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("does-not-exist.toml") && o.stderr.contains("cannot read"), "{}", o.stderr);
-    let plate = sph_end_to_end::repo_root().join("cases/plate-conduction.toml");
+    let plate = sph_end_to_end::repo_root().join("cases/plate-conduction/plate-conduction.toml");
     let o = sph_cli(&["run", plate.to_str().unwrap(), "--set", "resolution.spacing=-1"]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("plate-conduction.toml") && o.stderr.contains("resolution.spacing"), "{}", o.stderr);
@@ -143,7 +143,7 @@ fn mutated_cases_never_panic() {
 /// at or below it is refused, naming the key.
 #[test]
 fn temperature_eos_refuses_temperatures_at_or_below_zero_celsius() {
-    let cavity = sph_end_to_end::repo_root().join("cases/peacock-cavity.toml");
+    let cavity = sph_end_to_end::repo_root().join("cases/peacock-cavity/peacock-cavity.toml");
     let cavity = cavity.to_str().unwrap();
     for (set, key) in [
         ("walls.x_max.temperature=0.0", "walls.x_max.temperature"),

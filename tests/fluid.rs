@@ -61,7 +61,7 @@ fn a_blown_up_temperature_stops_the_run() {
 
 #[test]
 fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
-    let path = repo_root().join("cases/heated-box.toml");
+    let path = repo_root().join("cases/heated-box/heated-box.toml");
     let case = Case::load(&path, &["time.end=0.01".into(), "resolution.spacing=0.005".into()]).unwrap();
     let run = |threads| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -83,7 +83,7 @@ fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
 #[test]
 fn still_water_with_no_forces_stays_still() {
     // A lattice at ρ0 without gravity has zero pressure everywhere: nothing may move.
-    let path = repo_root().join("cases/periodic-shear.toml");
+    let path = repo_root().join("cases/periodic-shear/periodic-shear.toml");
     let overrides: Vec<String> = ["fluid.initial_velocity=[0.0, 0.0]", "region.0.velocity=[0.0, 0.0]", "time.end=0.05"]
         .iter()
         .map(|s| s.to_string())
@@ -173,7 +173,7 @@ fn a_stably_stratified_eos_driven_cavity_stays_still() {
 /// The cavity case at Ra = 1e3 (g = 14200 m/s², β ΔT = 0.05) on 20 × 20 particles, run
 /// 0.02 diffusion times.
 fn small_cavity(extra: &[&str]) -> Simulation<2> {
-    let path = repo_root().join("cases/vahl-davis-cavity.toml");
+    let path = repo_root().join("cases/vahl-davis-cavity/vahl-davis-cavity.toml");
     let mut overrides: Vec<String> = [
         "resolution.spacing=0.05",
         "fluid.gravity=[0.0, -14200.0]",
@@ -206,7 +206,7 @@ fn results_do_not_depend_on_the_neighbour_skin() {
         let run = |skin: f64| {
             let mut o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
             o.push(format!("resolution.neighbour_skin={skin}"));
-            let case = Case::load(&repo_root().join("cases").join(file), &o).unwrap();
+            let case = Case::load(&sph_end_to_end::case_file(file), &o).unwrap();
             let mut sim = Simulation::new(build_scene::<2>(&case, file).unwrap());
             sim.run(&mut []).unwrap();
             assert!(sim.status.is_completed(), "{file}: {}", sim.status.describe());
@@ -232,7 +232,7 @@ fn a_short_period_shrinks_the_skin() {
             format!("resolution.neighbour_skin={skin}"),
         ]
         .to_vec();
-        let case = Case::load(&repo_root().join("cases/periodic-shear.toml"), &overrides).unwrap();
+        let case = Case::load(&repo_root().join("cases/periodic-shear/periodic-shear.toml"), &overrides).unwrap();
         let mut sim = Simulation::new(build_scene::<2>(&case, "short period").unwrap());
         sim.run(&mut []).unwrap();
         assert!(sim.status.is_completed(), "{}", sim.status.describe());

@@ -7,14 +7,25 @@ pub fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ has a parent").to_path_buf()
 }
 
-/// Every shipped case file.
+/// The case file of shipped case `name`: `cases/<name>/<name>.toml`.
+pub fn case_file(name: &str) -> PathBuf {
+    let stem = name.strip_suffix(".toml").unwrap_or(name);
+    repo_root().join("cases").join(stem).join(format!("{stem}.toml"))
+}
+
+/// Every shipped case file: each folder of `cases/` holds one, named after it.
 pub fn shipped_cases() -> Vec<PathBuf> {
     let mut cases: Vec<PathBuf> = std::fs::read_dir(repo_root().join("cases"))
         .expect("cases/ exists")
         .map(|e| e.expect("readable entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .filter(|p| p.is_dir())
+        .map(|dir| {
+            let name = dir.file_name().expect("a folder name").to_string_lossy().to_string();
+            dir.join(format!("{name}.toml"))
+        })
         .collect();
     cases.sort();
+    assert!(cases.iter().all(|c| c.exists()), "every case folder holds its case file: {cases:?}");
     cases
 }
 
@@ -47,7 +58,7 @@ pub fn scratch_dir(name: &str) -> PathBuf {
 pub fn run_case_with_summary(case: &str, overrides: &[&str], extra: &[&str]) -> (Outcome, serde_json::Value) {
     let dir = scratch_dir(&format!("summary-{}", SUMMARY_COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed)));
     let summary = dir.join("summary.json");
-    let case = repo_root().join("cases").join(case);
+    let case = case_file(case);
     let mut args = vec!["run".to_string(), case.display().to_string()];
     for o in overrides {
         args.extend(["--set".to_string(), o.to_string()]);

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use sph_end_to_end::{repo_root, scratch_dir, sph_cli};
+use sph_end_to_end::{scratch_dir, sph_cli};
 use sph_integrate::Simulation;
 use sph_integrate::run::OnStep;
 use sph_integrate::{Control, Stop};
@@ -12,7 +12,7 @@ use sph_io::{RunFile, RunMetadata, RunWriter};
 use sph_setup::{Case, build_scene};
 
 fn case_path(name: &str) -> String {
-    repo_root().join("cases").join(name).display().to_string()
+    sph_end_to_end::case_file(name).display().to_string()
 }
 
 /// Runs a scene in-process, writing a frame after every `every` steps; returns the

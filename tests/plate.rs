@@ -5,7 +5,7 @@ use sph_integrate::Simulation;
 use sph_setup::{Case, build_scene};
 
 fn plate(overrides: &[&str]) -> Simulation<2> {
-    let path = repo_root().join("cases/plate-conduction.toml");
+    let path = repo_root().join("cases/plate-conduction/plate-conduction.toml");
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let case = Case::load(&path, &overrides).unwrap();
     Simulation::new(build_scene::<2>(&case, "plate").unwrap())

@@ -4,7 +4,7 @@
 //! memory of each run; `target/bench/report.md` and `target/bench/bench.json`.
 //!
 //! Whole runs, not micro-benchmarks, because particle-steps per second of a complete
-//! case is what peers report (shared/notes/ecosystem.md). Each run is a fresh child
+//! case is what peers report (the project's ecosystem notes). Each run is a fresh child
 //! process (`xtask bench-run`), so its peak resident memory (VmHWM) is its own; the
 //! kernels and the neighbour search have divan micro-benchmarks
 //! (`cargo bench -p sph-physics`), whose table the report includes.
@@ -44,7 +44,7 @@ struct Config {
 fn dam_break(n: u32, size: &'static str, steps: u64) -> Config {
     Config {
         scene: "dam break",
-        case: "dam-break.toml",
+        case: "dam-break",
         size,
         sets: vec![
             format!("resolution.spacing={}", 0.05715 / n as f64),
@@ -57,20 +57,20 @@ fn dam_break(n: u32, size: &'static str, steps: u64) -> Config {
 fn configs() -> Vec<Config> {
     let plate = |dx_mm: f64, size, steps| Config {
         scene: "plate",
-        case: "plate-conduction.toml",
+        case: "plate-conduction",
         size,
         sets: vec![format!("resolution.spacing={}", dx_mm / 1000.0)],
         steps: Some(steps),
     };
     let cavity = |cells: u32, size, steps| Config {
         scene: "Peacock cavity",
-        case: "peacock-cavity.toml",
+        case: "peacock-cavity",
         size,
         sets: vec![format!("resolution.spacing={}", 1.0 / cells as f64)],
         steps: Some(steps),
     };
     vec![
-        Config { scene: "plate to 190 s", case: "plate-conduction.toml", size: "5 mm", sets: vec![], steps: None },
+        Config { scene: "plate to 190 s", case: "plate-conduction", size: "5 mm", sets: vec![], steps: None },
         plate(10.0, "2.5k", 400),
         plate(5.0, "10k", 400),
         plate(2.5, "40k", 200),
@@ -164,7 +164,7 @@ impl Row {
 }
 
 fn run_child(config: &Config, threads: usize) -> Result<Value> {
-    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases").join(config.case);
+    let case = sph_verification::CaseFolder::new(&crate::workspace_root(), config.case).case_file();
     let mut command = Command::new(std::env::current_exe()?);
     command.args(["--threads".to_string(), threads.to_string(), "bench-run".into()]);
     command.arg(&case).arg(config.steps.unwrap_or(0).to_string());
@@ -455,18 +455,17 @@ fn time_cli(case: &Path, sets: &[&str], threads: usize, output: Option<&Path>) -
 /// the default output interval; medians of interleaved repeats (A, B, A, B, ...).
 pub fn output_overhead(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)?;
-    let cases = Path::new(env!("CARGO_MANIFEST_DIR")).join("../cases");
     let scenes = [
-        OutputScene { label: "plate, 5 mm, to 190 s (static)", case: "plate-conduction.toml", sets: &[], repeats: 15 },
+        OutputScene { label: "plate, 5 mm, to 190 s (static)", case: "plate-conduction", sets: &[], repeats: 15 },
         OutputScene {
             label: "Table 1 cavity γ = 1, 40², to 150 s (fluid)",
-            case: "peacock-cavity.toml",
+            case: "peacock-cavity",
             sets: &["resolution.spacing=0.025", "time.end=150"],
             repeats: 5,
         },
         OutputScene {
             label: "de Vahl Davis cavity, 40², to 0.02 (fluid)",
-            case: "vahl-davis-cavity.toml",
+            case: "vahl-davis-cavity",
             sets: &["time.end=0.02"],
             repeats: 5,
         },
@@ -480,7 +479,7 @@ pub fn output_overhead(dir: &Path) -> Result<()> {
     );
     let mut rows = Vec::new();
     for scene in &scenes {
-        let case = cases.join(scene.case);
+        let case = sph_verification::CaseFolder::new(&crate::workspace_root(), scene.case).case_file();
         for threads in [1, cores.min(2)] {
             let (mut with, mut without) = (Vec::new(), Vec::new());
             for _ in 0..scene.repeats {

@@ -10,13 +10,13 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use sph_core::{KernelChoice, Real};
-use sph_integrate::Simulation;
-use sph_setup::build_scene;
+use sph_verification::analysis::statistics;
+use sph_verification::{CaseFolder, run_completed, set, simulation};
 
 use crate::plot::{self, Series};
-use crate::verify::{Report, load, set};
+use crate::report::Report;
 
 /// One plate run of the sweep.
 #[derive(Clone, Debug)]
@@ -48,26 +48,22 @@ pub const FORMS: [&str; 2] = ["nform", "standard"];
 pub const SPACINGS_MM: [Real; 4] = [20.0, 10.0, 5.0, 2.5];
 
 /// Runs the whole sweep (72 plate runs, about two minutes on 2 cores).
-pub fn sweep() -> Result<Vec<Point>> {
+pub fn sweep(folder: &CaseFolder) -> Result<Vec<Point>> {
     let mut points = Vec::new();
     for kernel in KERNELS {
         for ratio in RATIOS {
             for form in FORMS {
                 for spacing_mm in SPACINGS_MM {
-                    let case = load(
-                        "plate-conduction.toml",
-                        &set(&[
-                            ("resolution.spacing", (spacing_mm / 1000.0).to_string()),
-                            ("resolution.kernel", kernel.name().into()),
-                            ("resolution.smoothing_length_ratio", ratio.to_string()),
-                            ("conduction.form", form.into()),
-                        ]),
-                    )?;
-                    let mut sim = Simulation::new(build_scene::<2>(&case, "plate")?);
+                    let case = folder.load(&set(&[
+                        ("resolution.spacing", (spacing_mm / 1000.0).to_string()),
+                        ("resolution.kernel", kernel.name().into()),
+                        ("resolution.smoothing_length_ratio", ratio.to_string()),
+                        ("conduction.form", form.into()),
+                    ]))?;
+                    let mut sim = simulation::<2>(&case)?;
                     let started = Instant::now();
-                    crate::verify::run_to(&mut sim, Real::INFINITY)?;
+                    run_completed(&mut sim)?;
                     let seconds = started.elapsed().as_secs_f64();
-                    anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
                     let reading = &sim.probe_readings()[0];
                     let (value, exact) = (reading.value.unwrap_or(Real::NAN), reading.reference.unwrap_or(Real::NAN));
                     let point = Point {
@@ -96,28 +92,21 @@ pub fn sweep() -> Result<Vec<Point>> {
     Ok(points)
 }
 
-/// Indices of the points no other point beats in both time and `error`, by time. An
-/// error counts as better only by more than 1e-9 relative, so runs whose results agree
-/// to rounding (the two forms on a one-material plate) are not both on the front.
+/// Indices of the points no other point beats in both time and `error`, by time
+/// ([`statistics::pareto_front`]).
 pub fn pareto_front(points: &[Point], error: impl Fn(&Point) -> Real) -> Vec<usize> {
-    let mut order: Vec<usize> = (0..points.len()).collect();
-    order.sort_by(|&a, &b| points[a].seconds.total_cmp(&points[b].seconds));
-    let mut front = Vec::new();
-    let mut best = Real::INFINITY;
-    for i in order {
-        if error(&points[i]) < best * (1.0 - 1e-9) {
-            best = error(&points[i]);
-            front.push(i);
-        }
-    }
-    front
+    statistics::pareto_front(&points.iter().map(|p| (p.seconds, error(p))).collect::<Vec<_>>())
 }
 
 /// The chart section: sweep, charts, front, cheapest settings; checks that the front
 /// is consistent and that the 0.1 % target is reachable.
 pub fn section(report: &mut Report) -> Result<()> {
     println!("speed against accuracy: the plate");
-    let points = sweep()?;
+    let folder = report.case("plate-conduction");
+    let checks = folder.checks()?;
+    // The target of the chart is the tolerance of its check.
+    let target = checks.spec("chart_target")?.at_most.context("chart_target is an at_most check")?;
+    let points = sweep(&folder)?;
     let mut body = String::from(
         "## Speed against accuracy: the plate\n\n`cargo xtask chart`: the plate (section 1) to 190 s over spacing \
          (20, 10, 5, 2.5 mm) × kernel × h/dx (1.2, 1.5, 2.0) × form (NForm eq. 6, standard eq. 7); wall time of the \
@@ -126,9 +115,9 @@ pub fn section(report: &mut Report) -> Result<()> {
          spacings of one setting (NForm; the standard form lies on top of it on this one-material plate, within \
          1e-9 relative); the dashed line is the Pareto front over all 72 runs.\n\n",
     );
-    for (name, error, file, target) in [
-        ("probe", (|p: &Point| p.probe_error) as fn(&Point) -> Real, "pareto-plate-probe.png", 1e-3),
-        ("L2", |p: &Point| p.rms_error, "pareto-plate-l2.png", 1e-3),
+    for (name, error, file) in [
+        ("probe", (|p: &Point| p.probe_error) as fn(&Point) -> Real, "pareto-plate-probe.png"),
+        ("L2", |p: &Point| p.rms_error, "pareto-plate-l2.png"),
     ] {
         let mut series: Vec<Series> = Vec::new();
         for kernel in KERNELS {
@@ -188,12 +177,10 @@ pub fn section(report: &mut Report) -> Result<()> {
             )?,
             None => writeln!(body, "\nNo setting of the sweep reaches {name} error ≤ {:.1} %.\n", 100.0 * target)?,
         }
-        report.check(
-            &format!("chart: some plate setting reaches {name} error ≤ 0.1 %"),
-            cheapest.map_or("none".into(), |p| format!("{} in {:.3} s ({:.2e})", p.label(), p.seconds, error(p))),
-            "≤ 1e-3",
-            cheapest.is_some(),
-        );
+        let measured =
+            cheapest.map_or("none".into(), |p| format!("{} in {:.3} s ({:.2e})", p.label(), p.seconds, error(p)));
+        let best = cheapest.map_or(Real::INFINITY, error);
+        report.push(checks.judge_in("chart_target", &[("name", name)], best, measured)?);
     }
     // Both forms on the one-material plate agree (the NForm's advantage is at interfaces).
     let largest = points
@@ -206,12 +193,7 @@ pub fn section(report: &mut Report) -> Result<()> {
             Some((a.probe_error - b.probe_error).abs())
         })
         .fold(0.0, Real::max);
-    report.check(
-        "chart: NForm and standard form agree on the one-material plate (probe error)",
-        format!("largest difference {largest:.1e}"),
-        "≤ 1e-9",
-        largest <= 1e-9,
-    );
+    report.push(checks.judge("chart_forms_agree", largest, format!("largest difference {largest:.1e}"))?);
     writeln!(
         body,
         "All runs:\n\n| kernel | h/dx | form | spacing (mm) | particles | steps | wall s | probe error | L2 error |\n|---|---|---|---|---|---|---|---|---|"

@@ -9,12 +9,12 @@ use std::fmt::Write as _;
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use sph_core::Real;
-use sph_integrate::Simulation;
-use sph_setup::build_scene;
+use sph_verification::cases::peacock::{self, Outcome};
+use sph_verification::{Checks, run_to, set, simulation};
 
 use crate::plot::{self, Series};
-use crate::table1::{self, Outcome};
-use crate::verify::{Report, load, set};
+use crate::report::Report;
+use crate::table1;
 
 /// The factors on the controller's step (`time.step_factor`).
 const FACTORS: [Real; 7] = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0];
@@ -50,13 +50,14 @@ fn time_step(report: &mut Report) -> Result<()> {
          the CFL limit 0.25 h/(c + |v|).\n\n\
          | scene | factor | status | steps | measure | what stopped it |\n|---|---|---|---|---|---|\n",
     );
+    let (plate_folder, cavity_folder) = (report.case("plate-conduction"), report.case(peacock::FOLDER));
     let mut plate = Vec::new();
     let mut cavity = Vec::new();
     for factor in FACTORS {
         // The plate: probe error at 190 s.
-        let case = load("plate-conduction.toml", &set(&[("time.step_factor", factor.to_string())]))?;
-        let mut sim = Simulation::new(build_scene::<2>(&case, "plate")?);
-        crate::verify::run_to(&mut sim, Real::INFINITY)?;
+        let case = plate_folder.load(&set(&[("time.step_factor", factor.to_string())]))?;
+        let mut sim = simulation::<2>(&case)?;
+        run_to(&mut sim, Real::INFINITY)?;
         let reading = &sim.probe_readings()[0];
         let error = reading.value.zip(reading.reference).map_or(Real::NAN, |(v, r)| v - r);
         plate.push(Forced {
@@ -68,16 +69,13 @@ fn time_step(report: &mut Report) -> Result<()> {
             history: Vec::new(),
         });
         // The cavity: the largest density deviation over the run.
-        let case = load(
-            "peacock-cavity.toml",
-            &set(&[
-                ("resolution.spacing", "0.05".into()),
-                ("time.end", "100".into()),
-                ("time.step_factor", factor.to_string()),
-            ]),
-        )?;
-        let mut sim = Simulation::new(build_scene::<2>(&case, "cavity")?);
-        crate::verify::run_to(&mut sim, Real::INFINITY)?;
+        let case = cavity_folder.load(&set(&[
+            ("resolution.spacing", "0.05".into()),
+            ("time.end", "100".into()),
+            ("time.step_factor", factor.to_string()),
+        ]))?;
+        let mut sim = simulation::<2>(&case)?;
+        run_to(&mut sim, Real::INFINITY)?;
         let history: Vec<(Real, Real)> = sim
             .diagnostics
             .iter()
@@ -95,7 +93,10 @@ fn time_step(report: &mut Report) -> Result<()> {
             history,
         });
     }
-    for (scene, runs, unit) in [("plate", &plate, "probe error °C"), ("cavity", &cavity, "max ∣ρ/ρ0 − 1∣")] {
+    let (plate_checks, cavity_checks) = (plate_folder.checks()?, cavity_folder.checks()?);
+    let maps: [(&str, &Vec<Forced>, &str, &Checks); 2] =
+        [("plate", &plate, "probe error °C", &plate_checks), ("cavity", &cavity, "max ∣ρ/ρ0 − 1∣", &cavity_checks)];
+    for (scene, runs, unit, checks) in maps {
         for r in runs.iter() {
             let what: String = r.message.chars().take(160).collect();
             writeln!(
@@ -111,23 +112,17 @@ fn time_step(report: &mut Report) -> Result<()> {
         let stable: Vec<&Forced> = runs.iter().filter(|r| r.status == "completed").collect();
         let largest_stable = stable.iter().map(|r| r.factor).fold(0.0, Real::max);
         let first_failure = runs.iter().find(|r| r.status != "completed").map(|r| r.factor);
-        report.check(
-            &format!("failure map 1 ({scene}): the default step keeps a margin"),
-            format!("largest completed factor {largest_stable}, first failing {first_failure:?}"),
-            "factor 1 and 1.5 complete",
-            stable.iter().any(|r| r.factor == 1.0) && stable.iter().any(|r| r.factor == 1.5),
-        );
+        let margin = stable.iter().any(|r| r.factor == 1.0) && stable.iter().any(|r| r.factor == 1.5);
+        let measured = format!("largest completed factor {largest_stable}, first failing {first_failure:?}");
+        report.push(checks.judge_flag("failure_margin", &[], margin, measured)?);
         // Every completed run is sane: no garbage passed off as a result.
         let sane = stable.iter().all(|r| match scene {
             "plate" => r.measure.abs() < 0.01 * 182.13,
             _ => r.measure < 3.5,
         });
-        report.check(
-            &format!("failure map 1 ({scene}): every completed run is sane, every failure has a status"),
-            format!("{} completed, {} stopped by a stability status", stable.len(), runs.len() - stable.len()),
-            "plate |probe error| < 1 %, cavity max |ρ/ρ0 − 1| < 3.5 (Table 1's worst is 3.3)",
-            sane && first_failure.is_some(),
-        );
+        let measured =
+            format!("{} completed, {} stopped by a stability status", stable.len(), runs.len() - stable.len());
+        report.push(checks.judge_flag("failure_caught", &[], sane && first_failure.is_some(), measured)?);
     }
     // Pictures: the plate's probe error against the factor, the cavity's density history.
     let points: Vec<(Real, Real)> =
@@ -191,15 +186,16 @@ fn eos_map(report: &mut Report) -> Result<()> {
     let gammas: Vec<Real> = (1..=8).map(Real::from).collect();
     let coefficients = [0.001, 0.00316, 0.01, 0.0316, 0.1, 0.316, 1.0];
     let reduced = ["resolution.spacing=0.05".to_string()];
+    let folder = report.case(peacock::FOLDER);
     let mut cells = Vec::new();
     for &c in &coefficients {
         for &g in &gammas {
-            let o = table1::run_config(g, c, &reduced, None)?;
+            let o = table1::run_config(&folder, g, c, &reduced, None)?;
             println!("  γ = {g}, c0² = {c}: {} ({})", class(&o), o.status);
             cells.push((g, c, class(&o), o));
         }
     }
-    let paper = table1::paper_table()?;
+    let paper = peacock::paper_table(&folder)?;
     let mut body = String::from(
         "### 2. The paper's EOS (eq. 10) over γ × c0²\n\nThe Table 1 cavity on 20 × 20 particles to 500 s at every \
          γ = 1 … 8 and c0² on a log grid from 0.001 to 1 Pa/°C, each cell coloured by the Table 1 verdict (the \
@@ -281,12 +277,9 @@ fn eos_map(report: &mut Report) -> Result<()> {
     // The map must reproduce the paper's trend along c0² at γ = 1: convection at low
     // c0², none at c0² = 1.
     let at = |g: Real, c: Real| cells.iter().find(|x| x.0 == g && x.1 == c).map(|x| x.2);
-    report.check(
-        "failure map 2: γ = 1 convects (or clumps) at c0² = 0.01 and not at c0² = 1",
-        format!("{:?} at 0.01, {:?} at 1", at(1.0, 0.01), at(1.0, 1.0)),
-        "paper Table 1: yes / no",
-        matches!(at(1.0, 0.01), Some("convection" | "clumping" | "minor")) && at(1.0, 1.0) == Some("none"),
-    );
+    let trend = matches!(at(1.0, 0.01), Some("convection" | "clumping" | "minor")) && at(1.0, 1.0) == Some("none");
+    let measured = format!("{:?} at 0.01, {:?} at 1", at(1.0, 0.01), at(1.0, 1.0));
+    report.push(folder.checks()?.judge_flag("eos_trend", &[], trend, measured)?);
     let failed = cells.iter().filter(|c| c.2 == "collapse").count();
     writeln!(body, "{failed} of {} cells stopped on a stability status.\n", cells.len())?;
     report.body.push_str(&body);
@@ -304,6 +297,7 @@ fn kernels(report: &mut Report) -> Result<()> {
          most.\n\n\
          | kernel | h/dx | status | clumped | closest pair / dx | verdict | steps | wall s |\n|---|---|---|---|---|---|---|---|\n",
     );
+    let folder = report.case(peacock::FOLDER);
     let mut frames = Vec::new();
     let mut results = Vec::new();
     for kernel in ["cubic_spline", "wendland_c2"] {
@@ -314,7 +308,7 @@ fn kernels(report: &mut Report) -> Result<()> {
                 ("resolution.kernel", kernel.into()),
                 ("resolution.smoothing_length_ratio", ratio.to_string()),
             ]);
-            let o = table1::run_config(3.0, 0.01, &overrides, Some(&file))?;
+            let o = table1::run_config(&folder, 3.0, 0.01, &overrides, Some(&file))?;
             println!("  {kernel} h = {ratio} dx: {} clumped {:.1} %", o.status, 100.0 * o.clumped_fraction);
             writeln!(
                 body,
@@ -326,7 +320,8 @@ fn kernels(report: &mut Report) -> Result<()> {
                 o.steps,
                 o.wall_seconds
             )?;
-            if let Some(path) = &o.output {
+            {
+                let path = &file;
                 let run = sph_io::RunFile::open(path)?;
                 let last = run.frame_times().len().saturating_sub(1);
                 let frame = run.particle_frame(last)?;
@@ -358,16 +353,14 @@ fn kernels(report: &mut Report) -> Result<()> {
     }
     writeln!(body, "\n![kernels](failure-kernels.png)\n")?;
     let clumped = |k: &str, r: Real| results.iter().find(|x| x.0 == k && x.1 == r).map(|x| x.2.clumped_fraction);
-    report.check(
-        "failure map 3: Wendland C2 at h = 2 dx (the case default) does not clump, the cubic spline at 1.3 dx does",
-        format!(
-            "{:.1} % and {:.1} % clumped",
-            100.0 * clumped("wendland_c2", 2.0).unwrap_or(Real::NAN),
-            100.0 * clumped("cubic_spline", 1.3).unwrap_or(Real::NAN)
-        ),
-        "< 5 % and > 5 % (the clumping verdict)",
-        clumped("wendland_c2", 2.0).is_some_and(|c| c < 0.05) && clumped("cubic_spline", 1.3).is_some_and(|c| c > 0.05),
+    let measured = format!(
+        "{:.1} % and {:.1} % clumped",
+        100.0 * clumped("wendland_c2", 2.0).unwrap_or(Real::NAN),
+        100.0 * clumped("cubic_spline", 1.3).unwrap_or(Real::NAN)
     );
+    let pairing =
+        clumped("wendland_c2", 2.0).is_some_and(|c| c < 0.05) && clumped("cubic_spline", 1.3).is_some_and(|c| c > 0.05);
+    report.push(folder.checks()?.judge_flag("kernel_pairing", &[], pairing, measured)?);
     report.body.push_str(&body);
     Ok(())
 }

@@ -1,25 +1,34 @@
-//! Project tasks: `cargo xtask verify` (verification report), `cargo xtask table1` (the paper's
-//! Table 1) and `cargo xtask bench`.
+//! Project tasks: `cargo xtask verify` (verification report), `cargo xtask table1` (the
+//! paper's Table 1), `cargo xtask cavity` (the de Vahl Davis study), `cargo xtask chart`
+//! and `cargo xtask bench`. They schedule runs and write reports; the validation cases,
+//! their analyses and their tolerances live in sph-verification and `cases/<name>/`.
+//!
+//! Modules, each using only those below it: `main` → `verify` → the sections
+//! (`conduction`, `fluid`, `cavity`, `chart`, `failure`) → `table1` → `report`, `plot`;
+//! `bench` stands alone.
 
 mod bench;
 mod cavity;
 mod chart;
+mod conduction;
 mod failure;
+mod fluid;
 mod plot;
+mod report;
 mod table1;
 mod verify;
-mod verify_fluid;
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use anyhow::Result;
+use sph_core::Real;
+use sph_verification::cases::de_vahl_davis::Model;
 
 const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
           hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy, cavity, chart, failure)\n\
-  table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity.toml), write DIR/table1.md and pictures\n\
+  table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity/peacock-cavity.toml), write DIR/table1.md and pictures\n\
           (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
           --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
           --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)\n\
@@ -44,8 +53,61 @@ fn main() {
     }
 }
 
-fn workspace_root() -> PathBuf {
+pub fn workspace_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("xtask/ has a parent").to_path_buf()
+}
+
+/// The command line after the task name.
+#[derive(Default)]
+struct Options {
+    out: Option<PathBuf>,
+    threads: Option<usize>,
+    only: Option<String>,
+    overrides: Vec<String>,
+    configs: Vec<(Real, Real)>,
+    check: bool,
+    convergence: bool,
+    /// Empty: the default study.
+    cells: Vec<usize>,
+    rayleighs: Vec<Real>,
+    models: Vec<Model>,
+    merge: Vec<PathBuf>,
+    positional: Vec<String>,
+}
+
+/// A comma-separated list of `T`, unparsable items dropped.
+fn list<T: std::str::FromStr>(value: Option<&String>) -> Vec<T> {
+    value.iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<T>().ok()).collect()
+}
+
+/// Parses the options after the task name; `Err` holds the message for an unusable one.
+fn parse(args: &[String]) -> std::result::Result<Options, String> {
+    let mut o = Options::default();
+    let mut rest = args.iter();
+    while let Some(a) = rest.next() {
+        match a.as_str() {
+            "--out" => o.out = rest.next().map(PathBuf::from),
+            "--threads" => o.threads = rest.next().and_then(|n| n.parse().ok()),
+            "--only" => o.only = rest.next().cloned(),
+            "--set" => o.overrides.extend(rest.next().cloned()),
+            "--check" => o.check = true,
+            "--convergence" => o.convergence = true,
+            "--cells" => o.cells.extend(list::<usize>(rest.next())),
+            "--ra" => o.rayleighs.extend(list::<Real>(rest.next())),
+            "--model" => o.models.extend(rest.next().and_then(|m| Model::parse(m))),
+            "--merge" => o.merge.extend(list::<PathBuf>(rest.next())),
+            "--config" => {
+                let parsed = rest.next().and_then(|c| {
+                    let (g, k) = c.split_once(',')?;
+                    Some((g.parse().ok()?, k.parse().ok()?))
+                });
+                o.configs.push(parsed.ok_or("--config takes GAMMA,C0SQ (for example 1,0.01)")?);
+            }
+            other if !other.starts_with('-') && o.positional.is_empty() => o.positional.push(other.to_string()),
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok(o)
 }
 
 fn real_main() -> Result<i32> {
@@ -59,113 +121,29 @@ fn real_main() -> Result<i32> {
         return Ok(0);
     }
     let task = args.first().map(String::as_str).unwrap_or("");
-    let mut out: Option<PathBuf> = None;
-    let mut threads: Option<usize> = None;
-    let mut only: Option<String> = None;
-    let mut overrides: Vec<String> = Vec::new();
-    let mut configs: Vec<(f64, f64)> = Vec::new();
-    let mut check = false;
-    let mut convergence = false;
-    let mut cells: Vec<usize> = Vec::new(); // empty: the default study
-    let mut rayleighs: Vec<f64> = Vec::new();
-    let mut models: Vec<cavity::Model> = Vec::new();
-    let mut merge: Vec<PathBuf> = Vec::new();
-    let mut positional: Vec<String> = Vec::new();
-    let mut rest = args.iter().skip(1);
-    while let Some(a) = rest.next() {
-        match a.as_str() {
-            "--out" => out = rest.next().map(PathBuf::from),
-            "--threads" => threads = rest.next().and_then(|n| n.parse().ok()),
-            "--only" => only = rest.next().cloned(),
-            "--set" => overrides.extend(rest.next().cloned()),
-            "--check" => check = true,
-            "--convergence" => convergence = true,
-            "--cells" => {
-                cells.extend(rest.next().iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<usize>().ok()))
-            }
-            "--model" => models.extend(rest.next().and_then(|m| cavity::Model::parse(m))),
-            "--merge" => merge.extend(rest.next().iter().flat_map(|c| c.split(',')).map(PathBuf::from)),
-            "--ra" => {
-                rayleighs.extend(rest.next().iter().flat_map(|c| c.split(',')).filter_map(|c| c.parse::<f64>().ok()))
-            }
-            "--config" => {
-                let parsed = rest.next().and_then(|c| {
-                    let (g, k) = c.split_once(',')?;
-                    Some((g.parse().ok()?, k.parse().ok()?))
-                });
-                match parsed {
-                    Some(c) => configs.push(c),
-                    None => {
-                        eprintln!("--config takes GAMMA,C0SQ (for example 1,0.01)\n{USAGE}");
-                        return Ok(2);
-                    }
-                }
-            }
-            other if !other.starts_with('-') && positional.is_empty() => positional.push(other.to_string()),
-            other => {
-                eprintln!("unknown argument `{other}`\n{USAGE}");
-                return Ok(2);
-            }
+    let options = match parse(args.get(1..).unwrap_or_default()) {
+        Ok(o) => o,
+        Err(message) => {
+            eprintln!("{message}\n{USAGE}");
+            return Ok(2);
         }
-    }
-    if let Some(n) = threads {
+    };
+    if let Some(n) = options.threads {
         rayon::ThreadPoolBuilder::new().num_threads(n).build_global()?;
     }
+    let root = workspace_root();
+    let dir = |default: &str| options.out.clone().unwrap_or_else(|| root.join(default));
     match task {
-        "verify" => {
-            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
-            let report = verify::verify(&dir, only.as_deref())?;
-            let failed = report.checks.iter().filter(|c| !c.pass).count();
-            let mut text = format!(
-                "# Verification report\n\nGenerated by `cargo xtask verify` on {} thread(s). {} checks, {} failed.\n\n\
-                 | item | measured | tolerance | result |\n|---|---|---|---|\n",
-                rayon::current_num_threads(),
-                report.checks.len(),
-                failed
-            );
-            for c in &report.checks {
-                let result = if c.pass { "pass" } else { "**FAIL**" };
-                writeln!(text, "| {} | {} | {} | {result} |", c.item, c.measured, c.tolerance)?;
-            }
-            text.push('\n');
-            text.push_str(&report.body);
-            let path = dir.join("report.md");
-            std::fs::write(&path, text)?;
-            println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
-            Ok(if failed == 0 { 0 } else { 1 })
-        }
-        "table1" => {
-            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
-            if convergence { table1::convergence(&dir) } else { table1::main(&dir, &overrides, &configs, check) }
-        }
-        "cavity" => {
-            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
-            if !merge.is_empty() {
-                return cavity::merge(&dir, &merge);
-            }
-            if rayleighs.is_empty() {
-                rayleighs = vec![1e3, 1e4, 1e5];
-            }
-            if models.is_empty() {
-                models = vec![cavity::Model::Boussinesq, cavity::Model::EquationOfState];
-            }
-            cavity::main(&dir, &cells, &rayleighs, &models)
-        }
-        "chart" => {
-            // The verify section alone, into DIR/chart.md.
-            let dir = out.unwrap_or_else(|| workspace_root().join("target/verify"));
-            let report = verify::verify(&dir, Some("chart"))?;
-            let failed = report.checks.iter().filter(|c| !c.pass).count();
-            let path = dir.join("chart.md");
-            std::fs::write(&path, format!("# Speed against accuracy\n\n{}", report.body))?;
-            println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
-            Ok(if failed == 0 { 0 } else { 1 })
-        }
+        "verify" => verify_task(&dir("target/verify"), options.only.as_deref()),
+        "table1" if options.convergence => table1::convergence(&root, &dir("target/verify")),
+        "table1" => table1::main(&root, &dir("target/verify"), &options.overrides, &options.configs, options.check),
+        "cavity" => cavity_task(&dir("target/verify"), options),
+        "chart" => chart_task(&dir("target/verify")),
         "bench" => {
-            let dir = out.unwrap_or_else(|| workspace_root().join("target/bench"));
-            match positional.first().map(String::as_str) {
+            let dir = dir("target/bench");
+            match options.positional.first().map(String::as_str) {
                 Some("output") => bench::output_overhead(&dir)?,
-                None => bench::bench(&dir, only.as_deref())?,
+                None => bench::bench(&dir, options.only.as_deref())?,
                 Some(other) => {
                     anyhow::bail!("unknown bench `{other}`: `cargo xtask bench` or `cargo xtask bench output`")
                 }
@@ -177,4 +155,35 @@ fn real_main() -> Result<i32> {
             Ok(2)
         }
     }
+}
+
+/// `cargo xtask verify`: DIR/report.md; exit 1 on any failed check.
+fn verify_task(dir: &std::path::Path, only: Option<&str>) -> Result<i32> {
+    let report = verify::verify(&workspace_root(), dir, only)?;
+    let failed = report.checks.iter().filter(|c| !c.pass).count();
+    let path = dir.join("report.md");
+    std::fs::write(&path, report.markdown())?;
+    println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
+    Ok(if failed == 0 { 0 } else { 1 })
+}
+
+/// `cargo xtask cavity`: the study (or `--merge` of earlier ones).
+fn cavity_task(dir: &std::path::Path, options: Options) -> Result<i32> {
+    let root = workspace_root();
+    if !options.merge.is_empty() {
+        return cavity::merge(&root, dir, &options.merge);
+    }
+    let rayleighs = if options.rayleighs.is_empty() { vec![1e3, 1e4, 1e5] } else { options.rayleighs };
+    let models = if options.models.is_empty() { Model::BOTH.to_vec() } else { options.models };
+    cavity::main(&root, dir, &options.cells, &rayleighs, &models)
+}
+
+/// `cargo xtask chart`: the verify section alone, into DIR/chart.md.
+fn chart_task(dir: &std::path::Path) -> Result<i32> {
+    let report = verify::verify(&workspace_root(), dir, Some("chart"))?;
+    let failed = report.checks.iter().filter(|c| !c.pass).count();
+    let path = dir.join("chart.md");
+    std::fs::write(&path, format!("# Speed against accuracy\n\n{}", report.body))?;
+    println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
+    Ok(if failed == 0 { 0 } else { 1 })
 }

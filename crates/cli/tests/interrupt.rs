@@ -25,7 +25,7 @@ fn ctrl_c_closes_the_file_and_the_run_resumes_bitwise() {
     let dir = std::env::temp_dir().join(format!("sph-interrupt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let case = repo_root().join("cases/peacock-cavity.toml");
+    let case = repo_root().join("cases/peacock-cavity/peacock-cavity.toml");
     let cut = dir.join("cut.mcap");
     let child = sph_cli()
         .arg("run")

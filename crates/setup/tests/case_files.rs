@@ -5,8 +5,8 @@ use sph_core::ParticleKind;
 use sph_physics::walls::GhostThermal;
 use sph_setup::{Case, CaseError, Setup, build_scene};
 
-const PLATE: &str = include_str!("../../../cases/plate-conduction.toml");
-const BAR: &str = include_str!("../../../cases/two-material-bar.toml");
+const PLATE: &str = include_str!("../../../cases/plate-conduction/plate-conduction.toml");
+const BAR: &str = include_str!("../../../cases/two-material-bar/two-material-bar.toml");
 
 fn case_with(text: &str, file: &str, overrides: &[&str]) -> Result<Case, CaseError> {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -154,7 +154,7 @@ fn regions_set_material_and_adiabatic_ghosts_do_not_conduct() {
     }
 }
 
-const CAVITY: &str = include_str!("../../../cases/vahl-davis-cavity.toml");
+const CAVITY: &str = include_str!("../../../cases/vahl-davis-cavity/vahl-davis-cavity.toml");
 
 fn cavity_with(overrides: &[&str]) -> Result<Case, CaseError> {
     case_with(CAVITY, "cavity.toml", overrides)
@@ -289,7 +289,7 @@ fn hydrostatic_start_compresses_the_lattice() {
 /// outside the box on the continued profile.
 #[test]
 fn hydrostatic_start_in_a_partly_filled_box() {
-    let text = include_str!("../../../cases/hydrostatic-tank.toml");
+    let text = include_str!("../../../cases/hydrostatic-tank/hydrostatic-tank.toml");
     let case = case_with(text, "hydrostatic-tank.toml", &["fluid.hydrostatic_start=true"]).unwrap();
     let Setup { scene, particles: scene_particles } = build_scene::<2>(&case, "hydrostatic-tank.toml").unwrap();
     let p = &scene_particles.position;

@@ -1,4 +1,6 @@
-//! `cargo xtask verify`, fluid part: classic flows with exact or experimental references.
+//! `cargo xtask verify`, fluid part: classic flows with exact or experimental
+//! references. Each section runs its case folder's case and judges it by the folder's
+//! `checks.toml`.
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -7,17 +9,20 @@ use anyhow::Result;
 use sph_core::Real;
 use sph_integrate::Simulation;
 use sph_physics::exact;
-use sph_setup::build_scene;
+use sph_verification::analysis::hydrostatic::mid_depth_row;
+use sph_verification::analysis::profiles::row_velocity;
+use sph_verification::cases::dam_break;
+use sph_verification::{run_sampled, run_to, simulation};
 
 use crate::plot::{self, Series};
-use crate::verify::{Report, load, run_sampled, run_to};
+use crate::report::Report;
 
 pub fn poiseuille(report: &mut Report) -> Result<()> {
-    startup_flow(report, "poiseuille.toml", "Poiseuille")
+    startup_flow(report, "poiseuille", "Poiseuille")
 }
 
 pub fn couette(report: &mut Report) -> Result<()> {
-    startup_flow(report, "couette.toml", "Couette")
+    startup_flow(report, "couette", "Couette")
 }
 
 /// A picture of the fluid particles coloured by a field.
@@ -37,8 +42,9 @@ fn fluid_picture(
 /// Item 1: a still column settles to hydrostatic pressure.
 pub fn hydrostatic(report: &mut Report) -> Result<()> {
     println!("fluid: hydrostatic tank");
-    let case = load("hydrostatic-tank.toml", &[])?;
-    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "hydrostatic")?);
+    let folder = report.case("hydrostatic-tank");
+    let case = folder.load(&[])?;
+    let mut sim = simulation::<2>(&case)?;
     let started = Instant::now();
     let end = sim.scene().time.end;
     advance(&mut sim, end)?;
@@ -47,49 +53,24 @@ pub fn hydrostatic(report: &mut Report) -> Result<()> {
     let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[1]);
     let (rho, g) = (sim.scene().materials[0].density, 9.81);
     let scale = rho * g * depth;
-    let p = &sim.particles();
     let width = sim.scene().domain_max.x - sim.scene().domain_min.x;
-    // The row of particles nearest mid-depth, and the weight of the fluid above it:
-    // hydrostatic balance says its pressure carries that weight per unit width.
-    let mid_y = (0..sim.scene().material_count)
-        .map(|i| p.position[i].y)
-        .min_by(|a, b| (a - 0.5 * depth).abs().total_cmp(&(b - 0.5 * depth).abs()))
-        .unwrap_or(0.5 * depth);
-    let in_row = |y: Real| (y - mid_y).abs() < 0.5 * sim.scene().spacing;
-    let (mut sum, mut count, mut above) = (0.0, 0, 0.0);
-    for i in 0..sim.scene().material_count {
-        let y = p.position[i].y;
-        if in_row(y) {
-            sum += fluid.pressure[i];
-            count += 1;
-            above += 0.5 * p.mass[i];
-        } else if y > mid_y {
-            above += p.mass[i];
-        }
-    }
-    let mid = sum / count as Real;
-    let expected = above * g / width;
+    let row = mid_depth_row(&sim, depth, g, width).expect("a fluid case");
+    let (mid_y, mid, expected) = (row.y, row.pressure, row.weight);
     let pressure_error = (mid - expected).abs() / scale;
     let nominal = rho * g * (depth - mid_y);
     let speed = sim.max_speed();
-    let speed_limit = 1e-3 * (g * depth).sqrt();
-    report.check(
-        "fluid 1. hydrostatic pressure at mid-depth",
-        format!("{mid:.2} Pa vs the weight above, {expected:.2} Pa ({:.3} % of ρ g H)", 100.0 * pressure_error),
-        "1 % of ρ g H",
-        pressure_error < 0.01,
-    );
-    report.check(
-        "fluid 1. hydrostatic residual speed",
-        format!("{speed:.3e} m/s"),
-        &format!("1e-3 √(g H) = {speed_limit:.2e} m/s"),
-        speed < speed_limit,
-    );
+    let free_fall = (g * depth).sqrt();
+    let checks = folder.checks()?;
+    let measured =
+        format!("{mid:.2} Pa vs the weight above, {expected:.2} Pa ({:.3} % of ρ g H)", 100.0 * pressure_error);
+    report.push(checks.judge("pressure", pressure_error, measured)?);
+    let measured = format!("{speed:.3e} m/s ({:.2e} √(g H))", speed / free_fall);
+    report.push(checks.judge("residual_speed", speed / free_fall, measured)?);
     let pressure = fluid.pressure.clone();
     fluid_picture(report, &sim, "hydrostatic.png", "Hydrostatic tank after 2 s: pressure", &pressure, "p (Pa)")?;
     writeln!(
         report.body,
-        "## Fluid 1. Hydrostatic tank\n\n`cases/hydrostatic-tank.toml`: H = {depth} m of water (Tait, c0 = 10 √(gH), continuity density, \
+        "## Fluid 1. Hydrostatic tank\n\n`cases/hydrostatic-tank/hydrostatic-tank.toml`: H = {depth} m of water (Tait, c0 = 10 √(gH), continuity density, \
          free surface), ν = 5e-3 m²/s to damp the start-up waves; {} steps in {seconds:.1} s. Mean pressure of the \
          mid-depth row (y = {mid_y:.4} m): {mid:.2} Pa against the weight of the fluid above it per unit width, {expected:.2} Pa \
          (ρ0 g (H − y) with the unstrained depth would be {nominal:.2} Pa; the column has compressed by about g H/(2 c0²) = 0.5 %); \
@@ -99,96 +80,59 @@ pub fn hydrostatic(report: &mut Report) -> Result<()> {
     Ok(())
 }
 
-/// Martin & Moyce (1952) surge front data, (T, Z).
-fn martin_moyce() -> Result<Vec<(Real, Real)>> {
-    let path = crate::verify::case_path("reference/martin_moyce_1952.tsv");
-    let text = std::fs::read_to_string(&path).map_err(|e| anyhow::anyhow!("reading {}: {e}", path.display()))?;
-    Ok(text
-        .lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
-        .filter_map(|l| {
-            let mut cols = l.split('\t').map(|c| c.trim().parse::<Real>());
-            Some((cols.next()?.ok()?, cols.next()?.ok()?))
-        })
-        .collect())
-}
-
 /// Item 4: dam break surge front against Martin & Moyce (1952).
 pub fn dam_break(report: &mut Report) -> Result<()> {
     println!("fluid: dam break");
-    let case = load("dam-break.toml", &[])?;
-    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "dam-break")?);
-    let a = case.domain.fill_max.as_ref().map_or(0.05715, |f| f[0]);
-    let g = 9.81;
-    let time_scale = (a / (2.0 * g)).sqrt();
-    let reference = martin_moyce()?;
-    let end = sim.scene().time.end;
-    let started = Instant::now();
-    let mut front: Vec<(Real, Real)> = Vec::new();
+    let folder = report.case(dam_break::FOLDER);
     let mut snapshot = None;
-    let mut t_next = 0.0;
-    while sim.time < end * (1.0 - 1e-12) {
-        t_next = (t_next + 0.1 * time_scale).min(end);
-        advance(&mut sim, t_next)?;
-        let p = &sim.particles();
-        // The front: the farthest fluid particle along the floor, plus half a spacing.
-        let z =
-            (0..sim.scene().material_count).map(|i| p.position[i].x).fold(0.0, Real::max) + 0.5 * sim.scene().spacing;
-        front.push((sim.time / time_scale, z / a));
-        if snapshot.is_none() && sim.time / time_scale >= 2.5 {
+    let (sim, o) = dam_break::run(&folder, &[], |sim, t| {
+        if snapshot.is_none() && t >= 2.5 {
             let speed: Vec<Real> = sim.particles().velocity.iter().map(|v| v.norm()).collect();
-            let title = format!("Dam break at T = {:.2}: speed", sim.time / time_scale);
-            fluid_picture(report, &sim, "dam-break.png", &title, &speed, "|v| (m/s)")?;
-            snapshot = Some(sim.time);
+            fluid_picture(
+                report,
+                sim,
+                "dam-break.png",
+                &format!("Dam break at T = {t:.2}: speed"),
+                &speed,
+                "|v| (m/s)",
+            )?;
+            snapshot = Some(t);
         }
-    }
-    let seconds = started.elapsed().as_secs_f64();
-    let rate = sim.scene().material_count as Real * sim.step_count as Real / seconds;
-    // Deviation at each experimental point inside the simulated range.
-    let interpolate = |t: Real| -> Option<Real> {
-        front
-            .windows(2)
-            .find(|w| w[0].0 <= t && t <= w[1].0)
-            .map(|w| w[0].1 + (w[1].1 - w[0].1) * (t - w[0].0) / (w[1].0 - w[0].0))
-    };
+        Ok(())
+    })?;
+    let rate = sim.scene().material_count as Real * sim.step_count as Real / o.wall_seconds;
     let mut table = String::from("| T | Z experiment | Z SPH | difference |\n|---|---|---|---|\n");
-    let mut deviations = Vec::new();
-    for &(t, z) in &reference {
-        if let Some(zs) = interpolate(t) {
-            writeln!(table, "| {t:.3} | {z:.3} | {zs:.3} | {:+.1} % |", 100.0 * (zs - z) / z)?;
-            deviations.push(((zs - z) / z).abs());
-        }
+    for &(t, z, zs) in &o.beside {
+        writeln!(table, "| {t:.3} | {z:.3} | {zs:.3} | {:+.1} % |", 100.0 * (zs - z) / z)?;
     }
-    let mean = deviations.iter().sum::<Real>() / deviations.len().max(1) as Real;
-    let worst = deviations.iter().copied().fold(0.0, Real::max);
     plot::line_chart(
         &report.dir.join("dam-break-front.png"),
         "Dam break surge front",
         "T = t √(2g/a)",
         "Z = z/a",
         &[
-            Series { label: "SPH".into(), points: front.clone(), dashed: false },
-            Series { label: "Martin & Moyce (1952)".into(), points: reference.clone(), dashed: true },
+            Series { label: "SPH".into(), points: o.front.clone(), dashed: false },
+            Series { label: "Martin & Moyce (1952)".into(), points: o.reference.clone(), dashed: true },
         ],
         false,
         false,
     )?;
-    // No tolerance is set by the issue; the front must at least run ahead of the column and stay within 25 % of the experiment.
-    report.check(
-        "fluid 4. dam-break front vs Martin & Moyce",
-        format!("mean |ΔZ|/Z {:.1} %, worst {:.1} % over {} points", 100.0 * mean, 100.0 * worst, deviations.len()),
-        "reported (mean below 25 %)",
-        mean < 0.25 && !deviations.is_empty(),
-    );
+    let checks = folder.checks()?;
+    let (mean, worst, points) = (o.mean_deviation, o.worst_deviation, o.beside.len());
+    let measured = format!("mean |ΔZ|/Z {:.1} %, worst {:.1} % over {points} points", 100.0 * mean, 100.0 * worst);
+    report.push(checks.judge("front", mean, measured)?);
+    report.push(checks.judge("front_points", points as Real, format!("{points}"))?);
     let threads = rayon::current_num_threads();
     writeln!(
         report.body,
-        "## Fluid 4. Dam break\n\n`cases/dam-break.toml`: column a = {a} m by 2a, {} fluid particles (Wendland C2, h = 1.3 dx), Tait γ = 7, \
-         continuity density, free-slip walls. {} steps in {seconds:.1} s on {threads} thread(s): {rate:.3e} particle-steps/s. \
+        "## Fluid 4. Dam break\n\n`cases/dam-break/dam-break.toml`: column a = {} m by 2a, {} fluid particles (Wendland C2, h = 1.3 dx), Tait γ = 7, \
+         continuity density, free-slip walls. {} steps in {:.1} s on {threads} thread(s): {rate:.3e} particle-steps/s. \
          Front position z (farthest particle + dx/2) against the experiment; SPH fronts commonly lead the experiment because the \
          real gate takes time to lift.\n\n{table}\n![front](dam-break-front.png)\n![dam break](dam-break.png)\n",
+        o.width,
         sim.scene().material_count,
-        sim.step_count
+        sim.step_count,
+        o.wall_seconds
     )?;
     Ok(())
 }
@@ -196,8 +140,8 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
 /// Item 5: momentum in a periodic box.
 pub fn momentum(report: &mut Report) -> Result<()> {
     println!("fluid: momentum conservation");
-    let case = load("periodic-shear.toml", &[])?;
-    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "periodic-shear")?);
+    let folder = report.case("periodic-shear");
+    let mut sim = simulation::<2>(&folder.load(&[])?)?;
     let p0 = sim.momentum();
     let mut worst: Real = 0.0;
     run_sampled(&mut sim, 100, |s| {
@@ -205,15 +149,12 @@ pub fn momentum(report: &mut Report) -> Result<()> {
         worst = worst.max((p - p0).norm() / p0.norm());
     })?;
     anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
-    report.check(
-        "fluid 5. periodic box: total momentum",
-        format!("{} steps, largest relative drift {worst:.2e}", sim.step_count),
-        "1e-10",
-        worst < 1e-10 && sim.step_count == 10_000,
-    );
+    let checks = folder.checks()?;
+    report.push(checks.judge("drift", worst, format!("{worst:.2e} over {} steps", sim.step_count))?);
+    report.push(checks.judge("steps", sim.step_count as Real, format!("{}", sim.step_count))?);
     writeln!(
         report.body,
-        "## Fluid 5. Momentum\n\n`cases/periodic-shear.toml`: a band moving through a periodic box, {} steps; largest |P(t) − P(0)|/|P(0)| = {worst:.2e}.\n",
+        "## Fluid 5. Momentum\n\n`cases/periodic-shear/periodic-shear.toml`: a band moving through a periodic box, {} steps; largest |P(t) − P(0)|/|P(0)| = {worst:.2e}.\n",
         sim.step_count
     )?;
     Ok(())
@@ -225,8 +166,8 @@ pub fn energy(report: &mut Report) -> Result<()> {
     // The walls' weights lag one step behind the fluid (fluid module docs), which makes
     // the bookkeeping of their work first order in dt: 15.8 % of KE(0) at the default
     // step, 3.4 % at a quarter of it, 1.3 % at a tenth (measured). A tenth it is.
-    let case = load("heated-box.toml", &["time.safety=0.1".to_string()])?;
-    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, "heated-box")?);
+    let folder = report.case("heated-box");
+    let mut sim = simulation::<2>(&folder.load(&["time.safety=0.1".to_string()])?)?;
     let parts = |s: &Simulation<2>| {
         let wall_work = s.fluid().map_or(0.0, |f| f.wall_work);
         (s.kinetic_energy(), s.potential_energy(), s.elastic_energy(), s.thermal_energy(), wall_work)
@@ -264,19 +205,15 @@ pub fn energy(report: &mut Report) -> Result<()> {
         false,
         false,
     )?;
-    report.check(
-        "fluid 6. closed adiabatic box: energy balance",
-        format!(
-            "largest |ΔE − W_walls| = {:.2} % of KE(0); wall-pressure work up to {:.0} % of KE(0)",
-            100.0 * worst,
-            100.0 * worst_wall
-        ),
-        "2 % of the initial kinetic energy",
-        worst < 0.02,
+    let measured = format!(
+        "largest |ΔE − W_walls| = {:.2} % of KE(0); wall-pressure work up to {:.0} % of KE(0)",
+        100.0 * worst,
+        100.0 * worst_wall
     );
+    report.push(folder.checks()?.judge("energy", worst, measured)?);
     writeln!(
         report.body,
-        "## Fluid 6. Energy with conduction\n\n`cases/heated-box.toml`: a hot band stirring a closed box with adiabatic no-slip walls, gravity \
+        "## Fluid 6. Energy with conduction\n\n`cases/heated-box/heated-box.toml`: a hot band stirring a closed box with adiabatic no-slip walls, gravity \
          and conduction on, viscous heating included. E = kinetic + potential + elastic (Σ m e(ρ)) + internal (Σ m c T). \
          Fixed walls should do no work, but Adami's wall pressure is extrapolated from the fluid rather than derived from an energy, \
          so the walls' pressure forces do net work W_walls on the fluid (here mostly while the unstrained start settles under gravity, \
@@ -302,10 +239,11 @@ fn advance<const D: usize>(sim: &mut Simulation<D>, t: Real) -> Result<()> {
 }
 
 /// Items 2 and 3: start-up flows between plates against their series solutions.
-fn startup_flow(report: &mut Report, file: &str, title: &str) -> Result<()> {
+fn startup_flow(report: &mut Report, name: &str, title: &str) -> Result<()> {
     println!("fluid: {title} start-up flow");
-    let case = load(file, &[])?;
-    let mut sim = Simulation::<2>::new(build_scene::<2>(&case, file)?);
+    let folder = report.case(name);
+    let case = folder.load(&[])?;
+    let mut sim = simulation::<2>(&case)?;
     let width = sim.scene().domain_max.y - sim.scene().domain_min.y;
     let water = &sim.scene().materials[0];
     let nu = water.viscosity / water.density;
@@ -338,16 +276,9 @@ fn startup_flow(report: &mut Report, file: &str, title: &str) -> Result<()> {
         worst = worst.max(error);
         writeln!(table, "| {:.4} | {fraction:.4} | {:.3} % |", sim.time, 100.0 * error)?;
         // Row averages for the chart.
-        let mut rows: std::collections::BTreeMap<i64, (Real, Real, usize)> = Default::default();
-        for i in 0..sim.scene().material_count {
-            let y = p.position[i].y;
-            let e = rows.entry((y / sim.scene().spacing).floor() as i64).or_insert((y, 0.0, 0));
-            e.1 += sim.particles().velocity[i].x;
-            e.2 += 1;
-        }
         series.push(Series {
             label: format!("SPH t = {:.3} s", sim.time),
-            points: rows.values().map(|&(y, u, n)| (y * 1000.0, u / n as Real / peak)).collect(),
+            points: row_velocity(&sim).into_iter().map(|(y, u)| (y * 1000.0, u / peak)).collect(),
             dashed: false,
         });
         series.push(Series {
@@ -370,16 +301,12 @@ fn startup_flow(report: &mut Report, file: &str, title: &str) -> Result<()> {
         false,
         false,
     )?;
-    report.check(
-        &format!("fluid. {title} start-up, L∞ velocity error"),
-        format!("{:.3} % of the steady peak (worst of 5 times)", 100.0 * worst),
-        "2 %",
-        worst < 0.02,
-    );
+    let measured = format!("{:.3} % of the steady peak (worst of 5 times)", 100.0 * worst);
+    report.push(folder.checks()?.judge("linf", worst, measured)?);
     let (material, walls) = sim.counts();
     writeln!(
         report.body,
-        "## Fluid: {title} start-up flow\n\n`cases/{file}`: plates {width} m apart, ν = {nu:.3e} m²/s, steady peak {peak:.4e} m/s; \
+        "## Fluid: {title} start-up flow\n\n`cases/{name}/{name}.toml`: plates {width} m apart, ν = {nu:.3e} m²/s, steady peak {peak:.4e} m/s; \
          {material} fluid + {walls} wall particles, {} steps in {seconds:.2} s. Velocity of every particle against the series \
          solution (Morris, Fox & Zhu 1997):\n\n{table}\n![{title}]({picture})\n",
         sim.step_count

@@ -1,0 +1,41 @@
+//! A still column in hydrostatic balance: the pressure of the particle row nearest
+//! mid-depth against the weight of the fluid above it.
+
+use sph_core::Real;
+use sph_integrate::Simulation;
+
+/// The mid-depth row of a still column of `depth` m under gravity `g` (m/s², along −y).
+#[derive(Clone, Copy, Debug)]
+pub struct MidDepth {
+    /// Height of the row, m.
+    pub y: Real,
+    /// Mean pressure of the row, Pa.
+    pub pressure: Real,
+    /// The weight of the fluid above the row per unit width (half the row's own mass
+    /// counted), Pa: what hydrostatic balance says the row carries.
+    pub weight: Real,
+}
+
+/// The row nearest `depth`/2 of a moving run in a box of width `width` m.
+pub fn mid_depth_row(sim: &Simulation<2>, depth: Real, g: Real, width: Real) -> Option<MidDepth> {
+    let fluid = sim.fluid()?;
+    let p = sim.particles();
+    let mc = sim.scene().material_count;
+    let mid_y = (0..mc)
+        .map(|i| p.position[i].y)
+        .min_by(|a, b| (a - 0.5 * depth).abs().total_cmp(&(b - 0.5 * depth).abs()))
+        .unwrap_or(0.5 * depth);
+    let in_row = |y: Real| (y - mid_y).abs() < 0.5 * sim.scene().spacing;
+    let (mut sum, mut count, mut above) = (0.0, 0, 0.0);
+    for i in 0..mc {
+        let y = p.position[i].y;
+        if in_row(y) {
+            sum += fluid.pressure[i];
+            count += 1;
+            above += 0.5 * p.mass[i];
+        } else if y > mid_y {
+            above += p.mass[i];
+        }
+    }
+    Some(MidDepth { y: mid_y, pressure: sum / count as Real, weight: above * g / width })
+}
