@@ -242,3 +242,27 @@ fn a_short_period_shrinks_the_skin() {
     assert!(fresh.1 > 5);
     assert!(run(0.3) == fresh);
 }
+
+/// Density diffusion (`fluid.density_diffusion`, Molteni & Colagrossi 2009) damps the
+/// acoustic noise of the continuity density: in the sheared periodic box its spread
+/// falls to under a tenth of the plain run's within 2 s, while total momentum, which the
+/// term does not touch, stays conserved to rounding.
+#[test]
+fn density_diffusion_damps_the_continuity_density_noise() {
+    let run = |extra: &[&str]| {
+        let mut overrides = vec!["fluid.density=\"continuity\"".to_string(), "time.end=2.0".to_string()];
+        overrides.extend(extra.iter().map(|s| s.to_string()));
+        let case = Case::load(&sph_end_to_end::case_file("periodic-shear"), &overrides).unwrap();
+        let mut sim = Simulation::new(build_scene::<2>(&case, "periodic-shear").unwrap());
+        let momentum = sim.momentum();
+        sim.run(&mut []).unwrap();
+        assert!(sim.status.is_completed(), "{}", sim.status.describe());
+        let last = sim.diagnostics.last().unwrap();
+        let drift = (sim.momentum() - momentum).norm() / momentum.norm();
+        (last.density_deviation_max.unwrap() - last.density_deviation_min.unwrap(), drift)
+    };
+    let (plain, _) = run(&[]);
+    let (diffused, drift) = run(&["fluid.density_diffusion=0.1"]);
+    assert!(diffused < 0.1 * plain, "density spread {diffused:.3e} with δ = 0.1 against {plain:.3e} without");
+    assert!(drift < 1e-10, "momentum drift {drift:.2e}");
+}

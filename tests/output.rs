@@ -47,7 +47,7 @@ fn write_run<const D: usize>(
     };
     write(&sim);
     let mut frames = OnStep(|sim: &Simulation<D>, _: Option<&sph_integrate::Diagnostics>| {
-        if sim.step_count % every == 0 {
+        if sim.step_count.is_multiple_of(every) {
             write(sim);
         }
         if sim.step_count >= steps { Control::Stop(Stop::Requested) } else { Control::Continue }

@@ -221,3 +221,40 @@ impl FluidState {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::run::OnStep;
+    use crate::testing::{BOX, PLATE, setup};
+    use crate::{Control, Diagnostics, Simulation, Stop};
+
+    /// A checkpoint restored onto a fresh simulation of the same case continues
+    /// bitwise; one of another case is refused, saying why.
+    #[test]
+    fn restoring_continues_bitwise_and_refuses_another_case() {
+        let mut whole = Simulation::new(setup::<2>(BOX, &[]));
+        whole.run(&mut []).unwrap();
+        let mut first = Simulation::new(setup::<2>(BOX, &[]));
+        let mut halfway = OnStep(
+            |s: &Simulation<2>, _: Option<&Diagnostics>| {
+                if s.step_count == 50 { Control::Stop(Stop::Requested) } else { Control::Continue }
+            },
+        );
+        first.run(&mut [&mut halfway]).unwrap();
+        let saved = first.checkpoint();
+        let mut resumed = Simulation::new(setup::<2>(BOX, &[]));
+        resumed.restore(&saved).unwrap();
+        resumed.run(&mut []).unwrap();
+        assert_eq!(resumed.checkpoint(), whole.checkpoint());
+
+        let mut plate = Simulation::new(setup::<2>(PLATE, &[]));
+        let e = plate.restore(&saved).unwrap_err().to_string();
+        assert!(e.contains("material particles"), "{e}");
+        let finer = Simulation::new(setup::<2>(BOX, &["resolution.spacing=0.003"])).checkpoint();
+        let e = resumed.restore(&finer).unwrap_err().to_string();
+        assert!(e.contains("400 material particles saved, the case has 2D with 144"), "{e}");
+        let mut bad = saved.clone();
+        bad.fluid = None;
+        assert!(resumed.restore(&bad).unwrap_err().to_string().contains("static"));
+    }
+}

@@ -2,7 +2,7 @@
 //! of each step comes from the scene's models (sph-physics), resolved by setup.
 //!
 //! - [`Simulation::step`]: one step of the scene's model: forward Euler on T = U/c over
-//!   the assembled conduction operator of a static scene ([`step`]), or kick-drift-kick
+//!   the assembled conduction operator of a static scene (module `step`), or kick-drift-kick
 //!   leapfrog around the fluid's evaluation; then the stability checks ([`stability`]),
 //!   the next step's limits ([`limits`]) and a diagnostics record when one is due
 //!   ([`diagnostics`]);
@@ -28,6 +28,8 @@ pub mod stability;
 pub mod status;
 pub mod steady;
 mod step;
+#[cfg(test)]
+mod testing;
 
 pub use checkpoint::{Checkpoint, FluidState, MismatchError};
 pub use diagnostics::Diagnostics;
@@ -106,9 +108,7 @@ impl<const D: usize> Simulation<D> {
                 Solver::Fluid(Box::new(FluidSolver { fields, work }))
             }
             Model::Static => Solver::Static(Box::new(StaticConduction::assemble(
-                &particles.position,
-                &particles.mass,
-                &particles.thermal_conductivity,
+                &particles,
                 scene.material_count,
                 &scene.walls.image,
                 &scene.kernel,

@@ -118,3 +118,126 @@ impl<const D: usize> Simulation<D> {
         Ok(end)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{PLATE, setup};
+
+    /// Counts what it sees; asks for a stop after `stop_after` steps.
+    #[derive(Default)]
+    struct Watcher {
+        started: usize,
+        steps: u64,
+        records: usize,
+        finished_in_step: Vec<bool>,
+        ended: Vec<End>,
+        stop_after: Option<u64>,
+    }
+
+    impl Observer<2> for Watcher {
+        fn start(&mut self, _: &Simulation<2>) -> Result<(), ObserverError> {
+            self.started += 1;
+            Ok(())
+        }
+        fn step(&mut self, sim: &Simulation<2>, record: Option<&Diagnostics>) -> Result<Control, ObserverError> {
+            self.steps += 1;
+            self.records += usize::from(record.is_some());
+            self.finished_in_step.push(sim.finished());
+            let stop = self.stop_after.is_some_and(|n| sim.step_count >= n);
+            Ok(if stop { Control::Stop(Stop::Requested) } else { Control::Continue })
+        }
+        fn finish(&mut self, _: &Simulation<2>, end: &End) -> Result<(), ObserverError> {
+            self.ended.push(end.clone());
+            Ok(())
+        }
+    }
+
+    /// Every observer sees every step and the records it took, once each; the end
+    /// time is met exactly, with a record there.
+    #[test]
+    fn observers_see_every_step_and_record_and_the_end_is_met() {
+        let mut sim = Simulation::new(setup::<2>(PLATE, &[]));
+        let mut a = Watcher::default();
+        let mut b = Watcher::default();
+        let end = sim.run(&mut [&mut a, &mut b]).unwrap();
+        assert_eq!(end, End::Finished);
+        assert_eq!(sim.time, 20.0);
+        for w in [&a, &b] {
+            assert_eq!((w.started, w.steps, w.ended.as_slice()), (1, sim.step_count, [End::Finished].as_slice()));
+            // A record every 2 s and one at the end, after the one at t = 0 that new() took.
+            assert_eq!(w.records, sim.diagnostics.len() - 1);
+            assert!(*w.finished_in_step.last().unwrap() && !w.finished_in_step[0]);
+        }
+        assert_eq!(sim.diagnostics.last().unwrap().time, 20.0);
+    }
+
+    /// A stop one observer asks for takes effect once every observer has seen that step:
+    /// the observers after it do not see the run as finished. `run_until` lands exactly on
+    /// its time, and a later run continues from there.
+    #[test]
+    fn a_requested_stop_waits_for_every_observer_and_run_until_continues() {
+        let mut sim = Simulation::new(setup::<2>(PLATE, &[]));
+        let mut stopper = Watcher { stop_after: Some(3), ..Watcher::default() };
+        let mut after = Watcher::default();
+        let end = sim.run(&mut [&mut stopper, &mut after]).unwrap();
+        assert_eq!(end, End::Stopped(Stop::Requested));
+        assert_eq!((sim.step_count, after.steps), (3, 3));
+        assert!(after.finished_in_step.iter().all(|&f| !f), "the stop came after the step");
+        assert_eq!(after.ended, [End::Stopped(Stop::Requested)]);
+        assert!(sim.status.is_completed());
+        sim.run_until(5.0, &mut []).unwrap();
+        assert_eq!((sim.time, sim.last_step.1), (5.0, crate::Limiter::EndTime));
+        assert_eq!(sim.diagnostics.last().unwrap().time, 5.0);
+        sim.run(&mut []).unwrap();
+        assert_eq!(sim.time, 20.0);
+    }
+
+    /// Ctrl-C is a stop whose status says the run can be resumed.
+    #[test]
+    fn an_interrupt_marks_the_status() {
+        let mut sim = Simulation::new(setup::<2>(PLATE, &[]));
+        let mut interrupt = OnStep(|_: &Simulation<2>, _: Option<&Diagnostics>| Control::Stop(Stop::Interrupted));
+        assert_eq!(sim.run(&mut [&mut interrupt]).unwrap(), End::Stopped(Stop::Interrupted));
+        assert!(matches!(sim.status, Status::Interrupted { step: 1, .. }), "{:?}", sim.status);
+        assert_eq!(sim.status.word(), "interrupted");
+    }
+
+    /// The steady-state stop ends a run whose records have stopped drifting, before its
+    /// end time, and the observers see that step as finished.
+    #[test]
+    fn a_steady_run_stops_early() {
+        // Hot x_min, cold x_max, adiabatic y faces: the plate settles to its conduction
+        // profile within a few diffusion times L²/α ≈ 700 s, its wall heat rates with it.
+        let overrides = [
+            "walls.x_max.temperature=0.0",
+            "walls.y_min={thermal=\"adiabatic\"}",
+            "walls.y_max={thermal=\"adiabatic\"}",
+            "time.end=8000.0",
+            "time.output_interval=50.0",
+            "time.steady_tolerance=0.01",
+            "time.steady_window=500.0",
+        ];
+        let mut sim = Simulation::new(setup::<2>(PLATE, &overrides));
+        let mut w = Watcher::default();
+        assert_eq!(sim.run(&mut [&mut w]).unwrap(), End::Finished);
+        let steady = sim.steady_time.expect("steady before the end");
+        assert!(steady < 8000.0 && sim.time == steady, "{steady}");
+        assert!(*w.finished_in_step.last().unwrap());
+    }
+
+    /// An observer's error ends the loop and comes back.
+    #[test]
+    fn an_observer_error_is_returned() {
+        struct Broken;
+        impl Observer<2> for Broken {
+            fn step(&mut self, _: &Simulation<2>, _: Option<&Diagnostics>) -> Result<Control, ObserverError> {
+                Err("disk full".into())
+            }
+        }
+        let mut sim = Simulation::new(setup::<2>(PLATE, &[]));
+        let e = sim.run(&mut [&mut Broken]).unwrap_err();
+        assert_eq!(e.to_string(), "disk full");
+        assert_eq!(sim.step_count, 1);
+    }
+}

@@ -107,3 +107,62 @@ pub fn temperature_check<const D: usize>(
     let range = bounds.expect("only static scenes are range-checked");
     Some(Status::OutOfRange { particle: i, temperature: t[i], range, position, time, step, limiter })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{BOX, PLATE, setup};
+    use sph_core::Vector;
+
+    /// Each failure is caught with what, where and when; the first particle by index.
+    #[test]
+    fn non_finite_states_wall_crossings_and_collapsed_pairs_are_caught() {
+        let sim = crate::Simulation::new(setup::<2>(BOX, &[]));
+        let (scene, fields) = (sim.scene(), sim.fluid().unwrap());
+        let mut particles = sim.particles().clone();
+        let at = (0.5, 7, Limiter::Cfl);
+        assert_eq!(fluid_check(scene, &particles, fields, at.0, at.1, at.2), None);
+        particles.velocity[5].y = Real::NAN;
+        particles.velocity[9].x = Real::INFINITY;
+        match fluid_check(scene, &particles, fields, at.0, at.1, at.2) {
+            Some(Status::NonFinite { quantity, particle: 5, time: 0.5, step: 7, .. }) => {
+                assert_eq!(quantity, "velocity")
+            }
+            other => panic!("{other:?}"),
+        }
+        // A periodic box has no wall to cross; a collapsed pair it can have.
+        let mut fields = fields.clone();
+        fields.nearest = (1e-5, 3, 4);
+        assert!(matches!(
+            fluid_check(scene, &sim.particles().clone(), &fields, at.0, at.1, at.2),
+            Some(Status::Collapsed { particle: 3, other: 4, .. })
+        ));
+        // The walled plate: a particle past the first ghost layer has left the domain.
+        let plate = crate::Simulation::new(setup::<2>(PLATE, &[]));
+        let mut p = plate.particles().clone();
+        p.position[2] = Vector::<2>::new(0.05, -0.0051);
+        assert!(matches!(
+            fluid_check(plate.scene(), &p, &fields, 0.0, 1, Limiter::Fixed),
+            Some(Status::LeftDomain { particle: 2, ref face, .. }) if face == "y_min"
+        ));
+        assert!((wall_penetration(plate.scene(), &p) - 0.0051).abs() < 1e-15);
+    }
+
+    /// A static scene's temperatures must stay within the initial and wall values (1 %
+    /// slack); a non-finite one is reported as such.
+    #[test]
+    fn temperatures_outside_the_maximum_principle_are_caught() {
+        let sim = crate::Simulation::new(setup::<2>(PLATE, &[]));
+        let mut p = sim.particles().clone();
+        let mc = sim.scene().material_count;
+        let bounds = Some([0.0, 100.0]);
+        let at = (1.0, 2, Limiter::Stability);
+        assert_eq!(temperature_check(&p, mc, bounds, at), None);
+        p.temperature[4] = 100.9;
+        assert_eq!(temperature_check(&p, mc, bounds, at), None);
+        p.temperature[6] = 101.5;
+        assert!(matches!(temperature_check(&p, mc, bounds, at), Some(Status::OutOfRange { particle: 6, .. })));
+        p.temperature[1] = Real::NAN;
+        assert!(matches!(temperature_check(&p, mc, None, at), Some(Status::NonFinite { particle: 1, .. })));
+    }
+}

@@ -572,8 +572,21 @@ impl Case {
         self.materials.iter().position(|m| m.name == name)
     }
 
-    /// Checks every value a scene depends on. Errors name the key.
+    /// Checks every value a scene depends on, section by section. Errors name the key.
     pub fn validate(&self, file: &str) -> Result<(), CaseError> {
+        self.validate_domain(file)?;
+        self.validate_lattice(file)?;
+        self.validate_materials(file)?;
+        self.validate_initial(file)?;
+        self.validate_walls(file)?;
+        self.validate_fluid(file)?;
+        self.validate_time(file)?;
+        self.validate_probes(file)?;
+        self.validate_reference(file)
+    }
+
+    /// The dimension, name, spacing, smoothing length, skin, domain and fill box.
+    fn validate_domain(&self, file: &str) -> Result<(), CaseError> {
         let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
         let d = self.case.dimension;
         if d != 2 && d != 3 {
@@ -640,6 +653,14 @@ impl Case {
         if (0..d).any(|a| fill_max[a] - fill_min[a] < dx * (1.0 - 1e-9)) {
             return err("domain.fill_max", "the filled box must span at least one spacing on every axis".into());
         }
+        Ok(())
+    }
+
+    /// Periodic axes, wall layers and the particle count.
+    fn validate_lattice(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension;
+        let dx = self.resolution.spacing;
         for name in &self.walls.periodic {
             match self.axis_index(name) {
                 Some(a) if a < d => {
@@ -700,6 +721,12 @@ impl Case {
             );
         }
 
+        Ok(())
+    }
+
+    /// Every material's constants.
+    fn validate_materials(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
         if self.materials.is_empty() {
             return err("material", "at least one [[material]] is required".into());
         }
@@ -727,6 +754,13 @@ impl Case {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// The initial state and the regions.
+    fn validate_initial(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension;
         if self.material_index(&self.initial.material).is_none() {
             return err("initial.material", format!("no [[material]] is named `{}`", self.initial.material));
         }
@@ -756,6 +790,13 @@ impl Case {
             }
         }
 
+        Ok(())
+    }
+
+    /// Every face's conditions.
+    fn validate_walls(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension;
         for axis in 0..3 {
             for side in 0..2 {
                 let name = Walls::FACE_NAMES[2 * axis + side];
@@ -804,6 +845,13 @@ impl Case {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The viscosities and `[fluid]`.
+    fn validate_fluid(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension;
         for (k, m) in self.materials.iter().enumerate() {
             if !(m.viscosity.is_finite() && m.viscosity >= 0.0) {
                 return err(
@@ -817,36 +865,7 @@ impl Case {
             if let Some(v) = &fluid.initial_velocity {
                 check_point(file, "fluid.initial_velocity", v, d)?;
             }
-            let (c0, gamma, pb) = match fluid.equation_of_state {
-                EquationOfStateSpec::Linear { sound_speed, background_pressure } => {
-                    (sound_speed, 1.0, background_pressure)
-                }
-                EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => {
-                    (sound_speed, gamma, background_pressure)
-                }
-                EquationOfStateSpec::Temperature { coefficient, gamma } => {
-                    if !(coefficient.is_finite() && coefficient > 0.0) {
-                        return err(
-                            "fluid.equation_of_state.coefficient",
-                            format!("c0² of eq. 10 must be positive (Pa/°C), got {coefficient}"),
-                        );
-                    }
-                    self.check_eq10_temperatures(file)?;
-                    (1.0, gamma, 0.0)
-                }
-            };
-            if !(c0.is_finite() && c0 > 0.0) {
-                return err(
-                    "fluid.equation_of_state.sound_speed",
-                    format!("must be a positive speed in m/s, got {c0}"),
-                );
-            }
-            if !(gamma.is_finite() && gamma >= 1.0) {
-                return err("fluid.equation_of_state.gamma", format!("must be at least 1, got {gamma}"));
-            }
-            if !pb.is_finite() {
-                return err("fluid.equation_of_state.background_pressure", format!("must be finite, got {pb}"));
-            }
+            self.check_equation_of_state(file, fluid)?;
             let alpha = fluid.artificial_viscosity;
             if !(alpha.is_finite() && (0.0..=10.0).contains(&alpha)) {
                 return err("fluid.artificial_viscosity", format!("α must lie in [0, 10], got {alpha}"));
@@ -892,6 +911,12 @@ impl Case {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// The time control and the conduction regularisation.
+    fn validate_time(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
         if !(self.time.safety.is_finite() && self.time.safety > 0.0 && self.time.safety <= 1.0) {
             return err("time.safety", format!("must lie in (0, 1], got {}", self.time.safety));
         }
@@ -951,6 +976,13 @@ impl Case {
             }
         }
 
+        Ok(())
+    }
+
+    /// The probes.
+    fn validate_probes(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension;
         for (k, p) in self.probes.iter().enumerate() {
             check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
             if (0..d).any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a]) {
@@ -960,7 +992,7 @@ impl Case {
                 return err(&format!("probe[{k}].name"), format!("probe `{}` is defined twice", p.name));
             }
         }
-        self.validate_reference(file)
+        Ok(())
     }
 
     /// Eq. 10 takes T in °C: pressure vanishes at 0 °C and turns negative below, so
@@ -1053,6 +1085,38 @@ impl Case {
                  (initial.temperature_gradient): the compressed lattice maps each axis on its own"
                     .into(),
             ));
+        }
+        Ok(())
+    }
+
+    /// The equation of state (paper eqs. 8-10): c0 (or eq. 10's c0²) positive, γ ≥ 1,
+    /// p_b finite, and eq. 10's temperatures above 0 °C.
+    fn check_equation_of_state(&self, file: &str, fluid: &Fluid) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let (c0, gamma, pb) = match fluid.equation_of_state {
+            EquationOfStateSpec::Linear { sound_speed, background_pressure } => (sound_speed, 1.0, background_pressure),
+            EquationOfStateSpec::Tait { sound_speed, gamma, background_pressure } => {
+                (sound_speed, gamma, background_pressure)
+            }
+            EquationOfStateSpec::Temperature { coefficient, gamma } => {
+                if !(coefficient.is_finite() && coefficient > 0.0) {
+                    return err(
+                        "fluid.equation_of_state.coefficient",
+                        format!("c0² of eq. 10 must be positive (Pa/°C), got {coefficient}"),
+                    );
+                }
+                self.check_eq10_temperatures(file)?;
+                (1.0, gamma, 0.0)
+            }
+        };
+        if !(c0.is_finite() && c0 > 0.0) {
+            return err("fluid.equation_of_state.sound_speed", format!("must be a positive speed in m/s, got {c0}"));
+        }
+        if !(gamma.is_finite() && gamma >= 1.0) {
+            return err("fluid.equation_of_state.gamma", format!("must be at least 1, got {gamma}"));
+        }
+        if !pb.is_finite() {
+            return err("fluid.equation_of_state.background_pressure", format!("must be finite, got {pb}"));
         }
         Ok(())
     }

@@ -3,6 +3,9 @@
 //! beyond every walled face, each the mirror image of one material particle and
 //! carrying its face's conditions.
 
+// Lattice loops index the cell coordinates and the per-axis counts with one axis index.
+#![allow(clippy::needless_range_loop)]
+
 use sph_core::{ParticleKind, Particles, Real, Vector};
 use sph_physics::walls::{GhostThermal, GhostVelocity, WallGhosts};
 

@@ -303,3 +303,30 @@ fn hydrostatic_start_in_a_partly_filled_box() {
         assert!(x.x < 0.0 || x.x > 0.1 || x.y < 0.0 || x.y > 0.12, "ghost {x:?} inside the box");
     }
 }
+
+/// `fluid.density_diffusion` (Molteni & Colagrossi 2009): δ in [0, 1], only with the
+/// continuity density (the equation it diffuses) and a sound speed of its own (linear
+/// or Tait); resolved into the fluid model with each material's c0.
+#[test]
+fn density_diffusion_is_checked_and_resolved() {
+    let dam = include_str!("../../../cases/dam-break/dam-break.toml");
+    let dam_with = |overrides: &[&str]| case_with(dam, "dam-break.toml", overrides);
+    let setup = build_scene::<2>(&dam_with(&["fluid.density_diffusion=0.1"]).unwrap(), "dam-break.toml").unwrap();
+    let diffusion = setup.scene.fluid().unwrap().density_diffusion.clone().unwrap();
+    assert_eq!((diffusion.coefficient, diffusion.sound_speed.as_slice()), (0.1, [15.0].as_slice()));
+    assert_eq!(diffusion.smoothing_length, setup.scene.kernel.smoothing_length);
+    let off = build_scene::<2>(&dam_with(&[]).unwrap(), "dam-break.toml").unwrap();
+    assert!(off.scene.fluid().unwrap().density_diffusion.is_none());
+    let refused = |overrides: &[&str], reason: &str| {
+        let e = dam_with(overrides).expect_err("refused");
+        assert_eq!(e.key, "fluid.density_diffusion", "{e}");
+        assert!(e.reason.contains(reason), "reason `{}` lacks `{reason}`", e.reason);
+    };
+    refused(&["fluid.density_diffusion=1.5"], "[0, 1]");
+    refused(&["fluid.density_diffusion=-0.1"], "[0, 1]");
+    refused(&["fluid.density_diffusion=0.1", "fluid.density=\"summation\""], "continuity");
+    let cavity = include_str!("../../../cases/peacock-cavity/peacock-cavity.toml");
+    let e = case_with(cavity, "peacock-cavity.toml", &["fluid.density=\"continuity\"", "fluid.density_diffusion=0.1"])
+        .expect_err("refused");
+    assert!(e.key == "fluid.density_diffusion" && e.reason.contains("eq. 10"), "{e}");
+}

@@ -3,7 +3,7 @@
 //! (each file's header says where the numbers come from) and `checks.toml`, what is
 //! checked and with which tolerance. This crate runs and measures the cases
 //! ([`cases`]), holds the analyses that turn a run into numbers ([`analysis`]), reads
-//! the reference tables ([`reference`], one reader for all) and judges measurements
+//! the reference tables ([`mod@reference`], one reader for all) and judges measurements
 //! against the tolerances ([`checks`]). `cargo xtask verify` schedules the runs and
 //! writes the report; it holds no tolerance and no analysis of its own.
 

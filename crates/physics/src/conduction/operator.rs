@@ -3,7 +3,7 @@
 //! q_i = Σ_j C_ij (T_i − T_j) ([`StaticConduction`]).
 
 use rayon::prelude::*;
-use sph_core::{Real, Space, Vector};
+use sph_core::{Particles, Real, Space, Vector};
 use sph_neighbours::{CellList, NeighbourLists, neighbour_lists_in};
 
 use super::{Conduction, Side};
@@ -230,15 +230,15 @@ impl<const D: usize> StaticConduction<D> {
     /// Ghosts mirror the material, so they take the densities of their images
     /// (`ghost_image`); their own sums would be truncated at the outer edge of the wall.
     pub fn assemble(
-        positions: &[Vector<D>],
-        mass: &[Real],
-        thermal_conductivity: &[Real],
+        particles: &Particles<D>,
         material_count: usize,
         ghost_image: &[Option<usize>],
         kernel: &Kernel<D>,
         space: Space<D>,
         conduction: Conduction,
     ) -> Self {
+        let (positions, mass) = (&particles.position[..], &particles.mass[..]);
+        let thermal_conductivity = &particles.thermal_conductivity[..];
         let lists = neighbour_lists_in(positions, material_count, kernel.support_radius(), space);
         let mirror = |mut own: Vec<Real>| {
             let bulk = own.iter().copied().fold(0.0, Real::max);

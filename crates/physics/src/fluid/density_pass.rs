@@ -57,9 +57,8 @@ impl<const D: usize> FluidModel<D> {
         let sums = self.pair_sums(walls, particles, fields, work);
         let mc = self.material_count;
         let smoothing = self.temperature_smoothing.is_some();
-        for i in 0..mc {
-            fields.eos_temperature[i] =
-                if smoothing { TemperatureSmoothing::temperature(&sums[i]) } else { particles.temperature[i] };
+        for (i, (t, sum)) in fields.eos_temperature.iter_mut().zip(&sums).enumerate() {
+            *t = if smoothing { TemperatureSmoothing::temperature(sum) } else { particles.temperature[i] };
         }
         self.particle_states(particles, fields, &sums, dt);
         if let DensityModel::Summation(_) = self.density {
