@@ -321,10 +321,9 @@ pub fn main(root: &Path, dir: &Path, overrides: &[String], configs: &[(Real, Rea
             overrides.is_empty() && configs.is_empty(),
             "--check compares the full default sweep; drop --set and --config"
         );
-        let snap = snapshot(
-            &outcomes,
-            "Table 1, cases/peacock-cavity/peacock-cavity.toml as shipped (60 x 60 particles), 500 s",
-        );
+        // The label is the snapshot's first line, kept as locked (the case file has since
+        // moved into cases/peacock-cavity/).
+        let snap = snapshot(&outcomes, "Table 1, cases/peacock-cavity.toml as shipped (60 x 60 particles), 500 s");
         let matched = std::panic::catch_unwind(|| {
             snapshot_settings().bind(|| insta::assert_snapshot!("table1_full", snap));
         });
