@@ -13,9 +13,13 @@ use sph_integrate::Checkpoint;
 
 use crate::stream::{
     DIAGNOSTICS_TOPIC, KIND_WALL, METADATA_NAME, PARTICLES_TOPIC, POINT_FIELDS, POINT_STRIDE, STATE_TOPIC,
+    TRANSFORM_TOPIC,
 };
 
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
+
+/// The channels sph-cli writes.
+const TOPICS: [&str; 4] = [PARTICLES_TOPIC, TRANSFORM_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC];
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
@@ -104,6 +108,12 @@ impl RunFile {
     /// damage after the start is recorded in [`RunFile::damage`].
     pub fn open(path: &Path) -> Result<RunFile, ReadError> {
         let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.display().to_string(), source })?;
+        Self::parse(&bytes, path)
+    }
+
+    /// Reads a run file's `bytes`; `path` names it in messages. Fails only if the bytes
+    /// are not MCAP at all; damage after the start is recorded in [`RunFile::damage`].
+    pub fn parse(bytes: &[u8], path: &Path) -> Result<RunFile, ReadError> {
         if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
             return Err(ReadError::NotMcap { path: path.display().to_string() });
         }
@@ -117,7 +127,7 @@ impl RunFile {
             closed: false,
         };
         let mut reader = Walker::default();
-        if let Err((offset, message)) = reader.walk(&bytes, &mut file) {
+        if let Err((offset, message)) = reader.walk(bytes, &mut file) {
             file.damage = Some(format!("{message} (at byte offset {offset} of {})", bytes.len()));
         } else if !file.closed {
             file.damage = Some(format!("the file ends at byte {} without its footer: it was not closed", bytes.len()));
@@ -249,6 +259,59 @@ pub fn decode_cloud(data: &[u8], log_time: u64) -> Result<ParticleFrame, String>
     Ok(frame)
 }
 
+/// A chunk's records, decompressed and checked against the chunk's own size and
+/// checksum. Nothing here trusts the header's sizes for an allocation: the output grows
+/// with what the compressed bytes really hold, so a damaged size field is reported as
+/// damage, never taken as a request for memory.
+fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let claimed = header.uncompressed_size;
+    let mut raw = Vec::new();
+    let read = match header.compression.as_str() {
+        "" => {
+            raw.extend_from_slice(data);
+            Ok(raw.len())
+        }
+        "zstd" => zstd::stream::read::Decoder::new(data)
+            .and_then(|d| d.take(claimed.saturating_add(1)).read_to_end(&mut raw))
+            .map_err(|e| format!("a chunk does not decompress: {}", e.kind())),
+        other => Err(format!("a chunk is compressed with `{other}`, which this reader does not know")),
+    }?;
+    if read as u64 != claimed {
+        return Err(format!("a chunk holds {read} bytes where its header says {claimed}: it is corrupted"));
+    }
+    if header.uncompressed_crc != 0 && crc32fast::hash(&raw) != header.uncompressed_crc {
+        return Err("a chunk's checksum does not match its contents: it is corrupted".into());
+    }
+    Ok(raw)
+}
+
+/// The records of a decompressed chunk, each length checked against what is left.
+fn parse_records(raw: &[u8]) -> Result<Vec<mcap::records::Record<'static>>, (usize, String)> {
+    let mut records = Vec::new();
+    let mut offset = 0;
+    while offset < raw.len() {
+        if raw.len() - offset < 9 {
+            return Err((offset, "a record header is cut off".into()));
+        }
+        let opcode = raw[offset];
+        let length = u64::from_le_bytes(raw[offset + 1..offset + 9].try_into().expect("8 bytes"));
+        let start = offset + 9;
+        if length > (raw.len() - start) as u64 {
+            return Err((
+                offset,
+                format!("a record (opcode {opcode:#04x}) claims {length} bytes, more than the chunk holds"),
+            ));
+        }
+        let body = &raw[start..start + length as usize];
+        let record = mcap::read::parse_record(opcode, body)
+            .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))?;
+        records.push(record.into_owned());
+        offset = start + length as usize;
+    }
+    Ok(records)
+}
+
 /// Walks the records, collecting schemas, channels and messages.
 #[derive(Default)]
 struct Walker {
@@ -282,13 +345,11 @@ impl Walker {
                 .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))?;
             match record {
                 mcap::records::Record::Chunk { header, data } => {
-                    let reader = mcap::read::ChunkReader::new(header, &data)
-                        .map_err(|e| (offset, format!("a chunk cannot be opened: {e}")))?;
                     // Parse the whole chunk before keeping any of it: a damaged chunk
                     // is dropped whole, like a frame that was never written.
-                    let records = reader
-                        .collect::<Result<Vec<_>, _>>()
-                        .map_err(|e| (offset, format!("a chunk is corrupted: {e}")))?;
+                    let raw = decompress_chunk(&header, &data).map_err(|m| (offset, m))?;
+                    let records =
+                        parse_records(&raw).map_err(|(at, m)| (offset, format!("inside a chunk at {at}: {m}")))?;
                     for inner in records {
                         self.take(inner, file).map_err(|m| (offset, m))?;
                     }
@@ -300,6 +361,9 @@ impl Walker {
                     }
                     file.closed = true;
                     return Ok(());
+                }
+                mcap::records::Record::Unknown { opcode, .. } => {
+                    return Err((offset, format!("a record of unknown opcode {opcode:#04x}: sph-cli writes none")));
                 }
                 other => self.take(other, file).map_err(|m| (offset, m))?,
             }
@@ -315,8 +379,21 @@ impl Walker {
                 self.schemas.insert(header.id, (header.name, header.encoding));
             }
             Record::Channel(channel) => {
-                if self.channels.contains_key(&channel.id) {
-                    return Ok(()); // repeated in the summary section
+                if let Some(&known) = self.channels.get(&channel.id) {
+                    // Repeated in the summary section: it must say what the data section said.
+                    let first = &file.channels[known];
+                    if (first.topic.as_str(), first.message_encoding.as_str())
+                        != (channel.topic.as_str(), channel.message_encoding.as_str())
+                    {
+                        return Err(format!(
+                            "channel {} is `{}` in the data section and `{}` in the summary: one of them is damaged",
+                            channel.id, first.topic, channel.topic
+                        ));
+                    }
+                    return Ok(());
+                }
+                if !TOPICS.contains(&channel.topic.as_str()) {
+                    return Err(format!("a channel `{}`, which sph-cli does not write", channel.topic));
                 }
                 let (schema_name, schema_encoding) = match channel.schema_id {
                     0 => (String::new(), String::new()),
