@@ -301,12 +301,22 @@ fn inspect_replay_and_export_read_a_run() {
         "--walls",
         "--png",
         png.to_str().unwrap(),
+        "--overwrite",
     ]);
     assert_eq!(o.code, 0, "{}", o.stderr);
-    let o = sph_cli(&["replay", path.to_str().unwrap(), "--frame", "500", "--png", png.to_str().unwrap()]);
+    let o =
+        sph_cli(&["replay", path.to_str().unwrap(), "--frame", "500", "--png", png.to_str().unwrap(), "--overwrite"]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("frame 500 does not exist"), "{}", o.stderr);
-    let o = sph_cli(&["replay", path.to_str().unwrap(), "--field", "vorticity", "--png", png.to_str().unwrap()]);
+    let o = sph_cli(&[
+        "replay",
+        path.to_str().unwrap(),
+        "--field",
+        "vorticity",
+        "--png",
+        png.to_str().unwrap(),
+        "--overwrite",
+    ]);
     assert_eq!(o.code, 2);
     assert!(o.stderr.contains("unknown field"), "{}", o.stderr);
 

@@ -143,7 +143,7 @@ fn ten_thousand_damaged_run_files_never_abort_or_panic() {
         ),
         run_file("plate-conduction", &["resolution.spacing=0.04", "time.frame_interval=20"], &dir),
     ];
-    let mut rng = fastrand::Rng::with_seed(0x5eed_16);
+    let mut rng = fastrand::Rng::with_seed(0x005e_ed16);
     let mut counts: BTreeMap<(&str, Outcome), usize> = BTreeMap::new();
     let mut panics = 0;
     for k in 0..10_000 {

@@ -440,7 +440,7 @@ fn time_cli(case: &Path, sets: &[&str], threads: usize, output: Option<&Path>) -
     }
     args.extend(["--threads".into(), threads.to_string()]);
     match output {
-        Some(p) => args.extend(["--out".into(), p.display().to_string()]),
+        Some(p) => args.extend(["--out".into(), p.display().to_string(), "--overwrite".into()]),
         None => args.push("--no-output".into()),
     }
     let (mut out, mut err) = (Vec::new(), Vec::new());

@@ -3,6 +3,8 @@
 use std::io::Write;
 use std::path::Path;
 
+use sph_io::claim::Existing;
+
 use super::{FrameStyle, RunFile, frame_picture};
 
 /// Prints what a run file holds. A damaged file still lists the frames before the
@@ -67,18 +69,34 @@ pub fn inspect(path: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
     Ok(0)
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The picture `replay` draws.
+pub struct Picture<'a> {
+    pub path: &'a Path,
+    pub field: &'a str,
+    pub range: Option<(f64, f64)>,
+    pub walls: bool,
+    pub size: (u32, u32),
+    pub overwrite: bool,
+}
+
 pub fn replay(
     path: &Path,
     frame: Option<usize>,
     time: Option<f64>,
-    png: &Path,
-    field: &str,
-    range: Option<(f64, f64)>,
-    walls: bool,
-    size: (u32, u32),
+    picture: &Picture,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
+    let Picture { path: png, field, range, walls, size, overwrite } = *picture;
+    anyhow::ensure!(
+        !crate::outputs::same_file(png, path),
+        "--png {} is the run file being replayed: an input is never an output",
+        png.display()
+    );
+    anyhow::ensure!(
+        overwrite || !png.exists(),
+        "{} already exists, and an output is never written over an existing file: pass --overwrite to replace it",
+        png.display()
+    );
     let file = RunFile::open(path)?;
     let count = file.frame_times().len();
     anyhow::ensure!(
@@ -89,7 +107,7 @@ pub fn replay(
     );
     let k = match (frame, time) {
         (Some(k), _) => k,
-        (None, Some(t)) => file.frame_at_time(t).unwrap_or(0),
+        (None, Some(t)) => file.frame_at_time(t).unwrap_or(count - 1),
         (None, None) => count - 1,
     };
     let particles = file.particle_frame(k)?;
@@ -120,9 +138,15 @@ fn seconds(s: f64) -> String {
     text.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
-pub fn export(path: &Path, dir: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
+pub fn export(path: &Path, dir: &Path, overwrite: bool, out: &mut dyn Write) -> anyhow::Result<i32> {
     let file = RunFile::open(path)?;
-    let (index, frames) = sph_io::vtk::export_vtk(&file, dir)?;
+    let existing = if overwrite { Existing::Replace } else { Existing::Refuse };
+    let (index, frames) = sph_io::vtk::export_vtk(&file, dir, existing).map_err(|e| match e {
+        sph_io::vtk::ExportError::Write(sph_io::OutputError::Exists { .. }) => {
+            anyhow::anyhow!("{e}: pass --overwrite to replace an earlier export")
+        }
+        other => other.into(),
+    })?;
     writeln!(out, "{frames} frames written to {} (open {} in ParaView)", dir.display(), index.display())?;
     if let Some(d) = &file.damage {
         writeln!(out, "note: {} is damaged: {d}; the frames before the damage were exported", path.display())?;

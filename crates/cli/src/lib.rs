@@ -15,10 +15,11 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sph_integrate::{Control, Diagnostics, End, Observer, ObserverError, Simulation, Status, Stop};
 use sph_io::picture::{FrameStyle, frame_picture};
-use sph_io::{RunFile, RunMetadata, RunSummary, RunWriter, write_summary};
+use sph_io::{RunFile, RunMetadata, RunSummary, RunWriter};
 use sph_setup::{Case, build_scene};
 
 mod commands;
+mod outputs;
 
 /// Set by the Ctrl-C handler; the time loop stops after the step in progress.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -54,6 +55,8 @@ enum Command {
         #[arg(long, value_name = "N")]
         threads: Option<usize>,
         #[command(flatten)]
+        memory: MemoryArgs,
+        #[command(flatten)]
         output: OutputArgs,
     },
     /// Print a run file's channels, schemas, message counts, time range and stored case.
@@ -68,8 +71,8 @@ enum Command {
         /// Frame index (0 = first; default: the last frame).
         #[arg(long, value_name = "K", conflicts_with = "time")]
         frame: Option<usize>,
-        /// The frame nearest to this simulated time, s.
-        #[arg(long, value_name = "T")]
+        /// The frame nearest to this simulated time, s (past the last frame: the last).
+        #[arg(long, value_name = "T", value_parser = parse_time)]
         time: Option<f64>,
         /// Where to write the picture.
         #[arg(long, value_name = "OUT.png")]
@@ -86,6 +89,9 @@ enum Command {
         /// Picture size in pixels, WIDTHxHEIGHT.
         #[arg(long, default_value = "900x720", value_parser = parse_size)]
         size: (u32, u32),
+        /// Replace an existing picture.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Export a run file's frames as VTK PolyData (.vtp) with a .pvd time index for ParaView.
     Export {
@@ -94,23 +100,42 @@ enum Command {
         /// Folder for the .vtp files and the .pvd index.
         #[arg(long, value_name = "DIR")]
         vtk: PathBuf,
+        /// Replace the files of an earlier export in DIR.
+        #[arg(long)]
+        overwrite: bool,
     },
     /// Validate a case and print particle counts, time-step limits and the step estimate.
     Check {
         #[command(flatten)]
         case: CaseArgs,
+        #[command(flatten)]
+        memory: MemoryArgs,
     },
 }
 
 #[derive(Args, Debug)]
+struct MemoryArgs {
+    /// Refuse a case whose estimated peak memory exceeds this (e.g. 8GB, 512MiB), in
+    /// place of the memory the OS reports available (MemAvailable).
+    #[arg(long, value_name = "BYTES", value_parser = sph_setup::memory::parse_bytes)]
+    max_memory: Option<f64>,
+}
+
+#[derive(Args, Debug)]
 struct OutputArgs {
-    /// The run's MCAP file (default: beside the summary, else runs/<case>.mcap).
+    /// The run's MCAP file (default: the file resumed from, else beside the summary, else
+    /// runs/<case>.mcap or the first free runs/<case>-N.mcap).
     #[arg(long, value_name = "FILE.mcap")]
     out: Option<PathBuf>,
+    /// Replace an existing --out or --summary file (outputs are otherwise never written
+    /// over an existing file).
+    #[arg(long)]
+    overwrite: bool,
     /// Write no MCAP file (and no summary unless --summary is given).
     #[arg(long, conflicts_with = "out")]
     no_output: bool,
-    /// Continue from the last complete frame of this run file (same case and overrides).
+    /// Continue from the last complete frame of this run file (same case and overrides);
+    /// without --out the run continues into this file.
     #[arg(long, value_name = "FILE.mcap")]
     resume: Option<PathBuf>,
 }
@@ -123,6 +148,14 @@ fn parse_range(text: &str) -> Result<(f64, f64), String> {
         return Err("expected finite LOW < HIGH".into());
     }
     Ok((a, b))
+}
+
+fn parse_time(text: &str) -> Result<f64, String> {
+    let t: f64 = text.trim().parse().map_err(|e| format!("{e}"))?;
+    if t.is_nan() {
+        return Err("a time in seconds, not NaN".into());
+    }
+    Ok(t)
 }
 
 fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -158,14 +191,18 @@ where
             return code;
         }
     };
+    let (out, err) = (&mut QuietWhenClosed::new(out), &mut QuietWhenClosed::new(err));
     let result = match cli.command {
-        Command::Run { case, summary, threads, output } => run(&case, summary.as_deref(), threads, &output, out),
-        Command::Check { case } => check(&case, out),
-        Command::Inspect { file } => commands::inspect(&file, out),
-        Command::Replay { file, frame, time, png, field, range, walls, size } => {
-            commands::replay(&file, frame, time, &png, &field, range, walls, size, out)
+        Command::Run { case, summary, threads, memory, output } => {
+            run(&case, summary.as_deref(), threads, &memory, &output, out)
         }
-        Command::Export { file, vtk } => commands::export(&file, &vtk, out),
+        Command::Check { case, memory } => check(&case, &memory, out),
+        Command::Inspect { file } => commands::inspect(&file, out),
+        Command::Replay { file, frame, time, png, field, range, walls, size, overwrite } => {
+            let picture = commands::Picture { path: &png, field: &field, range, walls, size, overwrite };
+            commands::replay(&file, frame, time, &picture, out)
+        }
+        Command::Export { file, vtk, overwrite } => commands::export(&file, &vtk, overwrite, out),
     };
     match result {
         Ok(code) => code,
@@ -173,6 +210,48 @@ where
             let _ = writeln!(err, "error: {e:#}");
             2
         }
+    }
+}
+
+/// An output stream for which a closed pipe (`sph-cli inspect FILE | head`) is not an
+/// error: the reader has seen what it wanted, so what follows is dropped quietly and
+/// the command (a run included) goes on to its end.
+struct QuietWhenClosed<'a> {
+    inner: &'a mut dyn Write,
+    closed: bool,
+}
+
+impl<'a> QuietWhenClosed<'a> {
+    fn new(inner: &'a mut dyn Write) -> Self {
+        QuietWhenClosed { inner, closed: false }
+    }
+
+    fn quiet<T>(&mut self, result: std::io::Result<T>, none: T) -> std::io::Result<T> {
+        match result {
+            Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                self.closed = true;
+                Ok(none)
+            }
+            other => other,
+        }
+    }
+}
+
+impl Write for QuietWhenClosed<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if self.closed {
+            return Ok(buf.len());
+        }
+        let result = self.inner.write(buf);
+        self.quiet(result, buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        if self.closed {
+            return Ok(());
+        }
+        let result = self.inner.flush();
+        self.quiet(result, ())
     }
 }
 
@@ -196,12 +275,60 @@ macro_rules! with_dimension {
     };
 }
 
-fn check(args: &CaseArgs, out: &mut dyn Write) -> anyhow::Result<i32> {
+/// The memory the OS says a new process can have without swapping (MemAvailable of
+/// /proc/meminfo), bytes; `None` where unknown.
+fn available_memory() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: f64 = line.trim_start_matches("MemAvailable:").trim().trim_end_matches("kB").trim().parse().ok()?;
+    Some(kib * 1024.0)
+}
+
+/// Refuses, before anything is allocated, a case whose estimated peak memory exceeds
+/// `--max-memory` or else the memory available; returns the estimate and the limit.
+fn memory_guard(
+    case: &Case,
+    args: &MemoryArgs,
+    file: &str,
+) -> anyhow::Result<(sph_setup::memory::MemoryEstimate, Option<(f64, &'static str)>)> {
+    use sph_setup::memory::{estimate, human_bytes};
+    let need = estimate(case);
+    let limit = match args.max_memory {
+        Some(bytes) => Some((bytes, "--max-memory")),
+        None => available_memory().map(|b| (b, "available (MemAvailable in /proc/meminfo)")),
+    };
+    if let Some((bytes, source)) = limit
+        && need.bytes > bytes
+    {
+        anyhow::bail!(
+            "{file}: the case needs about {} at its peak ({:.3e} material particles + {:.3e} wall ghosts, about \
+             {:.3e} neighbour pairs), more than the {} {source}; coarsen resolution.spacing, or set \
+             --max-memory if you know better",
+            human_bytes(need.bytes),
+            need.material,
+            need.ghosts,
+            need.pairs,
+            human_bytes(bytes)
+        );
+    }
+    Ok((need, limit))
+}
+
+fn check(args: &CaseArgs, memory: &MemoryArgs, out: &mut dyn Write) -> anyhow::Result<i32> {
     let case = load(args)?;
     let file = args.case.display().to_string();
+    let (need, limit) = memory_guard(&case, memory, &file)?;
     with_dimension!(case, &file, |scene| {
         let sim = Simulation::new(scene);
+        sim.check_step_estimate(&file)?;
         report_check(&sim, &file, out)?;
+        let limit = limit
+            .map_or("no limit known".into(), |(b, source)| format!("{} {source}", sph_setup::memory::human_bytes(b)));
+        writeln!(
+            out,
+            "  memory: about {} at the peak (estimate); {limit}",
+            sph_setup::memory::human_bytes(need.bytes)
+        )?;
     });
     Ok(0)
 }
@@ -256,12 +383,10 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
     Ok(())
 }
 
-/// Where a run writes, resolved from the command line.
+/// What a run writes about its case, resolved from the command line.
 struct RunPlan {
     case_file: String,
     case_toml: String,
-    summary: Option<PathBuf>,
-    mcap: Option<PathBuf>,
     resume: Option<PathBuf>,
     temperature_range: (f64, f64),
 }
@@ -270,39 +395,44 @@ fn run(
     args: &CaseArgs,
     summary: Option<&Path>,
     threads: Option<usize>,
+    memory: &MemoryArgs,
     output: &OutputArgs,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
     let case = load(args)?;
     let file = args.case.display().to_string();
+    memory_guard(&case, memory, &file)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         anyhow::ensure!(n > 0, "--threads must be at least 1");
         builder = builder.num_threads(n);
     }
     let pool = builder.build()?;
-    // Defaults: the MCAP file beside the summary, both under runs/ unless named.
-    let stem = args.case.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
-    let mcap = (!output.no_output).then(|| {
-        output.out.clone().unwrap_or_else(|| match summary {
-            Some(s) => s.with_extension("mcap"),
-            None => Path::new("runs").join(format!("{stem}.mcap")),
-        })
-    });
-    let summary = summary.map(Path::to_path_buf).or_else(|| mcap.as_ref().map(|m| m.with_extension("json")));
     let temperatures: Vec<f64> = case.case_temperatures().into_iter().map(|t| t.1).collect();
     let plan = RunPlan {
         case_file: file.clone(),
         case_toml: case.resolved_toml.clone(),
-        summary,
-        mcap,
         resume: output.resume.clone(),
         temperature_range: (
             temperatures.iter().copied().fold(f64::INFINITY, f64::min),
             temperatures.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         ),
     };
-    with_dimension!(case, &file, |setup| run_scene(setup, &plan, &pool, out))
+    let request = outputs::Request {
+        case: &args.case,
+        out: output.out.as_deref(),
+        summary,
+        no_output: output.no_output,
+        resume: output.resume.as_deref(),
+        overwrite: output.overwrite,
+    };
+    let outputs = outputs::Outputs::claim(&request, Path::new("."))?;
+    let created = outputs.created();
+    let result = with_dimension!(case, &file, |setup| run_scene(setup, &plan, outputs, &pool, out));
+    if result.is_err() {
+        outputs::Outputs::discard_unwritten(&created);
+    }
+    result
 }
 
 /// Loads the file to resume from and checks that it was run with this very case.
@@ -368,18 +498,16 @@ impl<const D: usize> Observer<D> for Interrupt {
     }
 }
 
-/// The MCAP file of a run, opened (and for a resumed run, holding the frames it
-/// continues from), and the path it ends up at.
+/// The MCAP writer of a run, on its claimed file (for a resumed run, holding the
+/// frames it continues from), and the path the file ends up at.
 fn open_output<const D: usize>(
     sim: &Simulation<D>,
     plan: &RunPlan,
     threads: usize,
+    mcap: Option<(sph_io::claim::Claim, PathBuf)>,
     resume: Option<&(RunFile, sph_integrate::Checkpoint)>,
 ) -> anyhow::Result<Option<(RunWriter, PathBuf)>> {
-    let Some(path) = &plan.mcap else { return Ok(None) };
-    // Resuming into the file being read: write beside it and rename at the end.
-    let same = plan.resume.as_deref().is_some_and(|r| same_file(r, path));
-    let target = if same { path.with_extension("mcap.partial") } else { path.clone() };
+    let Some((claim, path)) = mcap else { return Ok(None) };
     let meta = RunMetadata {
         case_name: sim.scene().name.clone(),
         case_file: plan.case_file.clone(),
@@ -390,7 +518,7 @@ fn open_output<const D: usize>(
         temperature_range: plan.temperature_range,
         resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
     };
-    let mut writer = RunWriter::create(&target, &meta)?;
+    let mut writer = RunWriter::new(claim, &meta)?;
     if let Some((file, saved)) = resume {
         // Keep the frames the run continues from.
         let until = sph_io::stream::log_time(saved.time);
@@ -398,23 +526,26 @@ fn open_output<const D: usize>(
             writer.copy_message(&file.channels[m.channel].topic, m.log_time, &m.data)?;
         }
     }
-    Ok(Some((writer, path.clone())))
+    Ok(Some((writer, path)))
 }
 
 fn run_scene<const D: usize>(
     setup: sph_setup::Setup<D>,
     plan: &RunPlan,
+    outputs: outputs::Outputs,
     pool: &rayon::ThreadPool,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
     let threads = pool.current_num_threads();
     let resume = plan.resume.as_deref().map(|p| resume_source(p, plan)).transpose()?;
     let mut sim = pool.install(|| Simulation::new(setup));
+    sim.check_step_estimate(&plan.case_file)?;
     let (material, walls) = sim.counts();
     if let Some((_, saved)) = &resume {
         sim.restore(saved)?;
     }
-    let mut writer = open_output(&sim, plan, threads, resume.as_ref())?;
+    let outputs::Outputs { mcap, summary: summary_file, .. } = outputs;
+    let mut writer = open_output(&sim, plan, threads, mcap, resume.as_ref())?;
     if let Some((file, saved)) = &resume {
         let until = sph_io::stream::log_time(saved.time);
         let frame = file.frame_times().iter().filter(|&&t| t <= until).count();
@@ -474,8 +605,8 @@ fn run_scene<const D: usize>(
     if let Some(path) = &output {
         writeln!(out, "run written to {} (sph-cli inspect / replay / export read it)", path.display())?;
     }
-    if let Some(path) = &plan.summary {
-        write_summary(path, &summary(&sim, plan, &rates, threads, output.as_deref()))?;
+    if let Some(file) = summary_file {
+        let path = file.write(&summary(&sim, plan, &rates, threads, output.as_deref()))?;
         writeln!(out, "summary written to {}", path.display())?;
     }
     Ok(match sim.status {
@@ -577,12 +708,5 @@ fn summary<const D: usize>(
         output: output.map(|p| p.display().to_string()),
         resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
         diagnostics: sim.diagnostics.clone(),
-    }
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => a == b,
     }
 }

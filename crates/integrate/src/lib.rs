@@ -254,6 +254,25 @@ impl<const D: usize> Simulation<D> {
         (self.scene.time.end / self.limits.chosen).ceil() as u64
     }
 
+    /// Refuses a run whose step estimate exceeds `time.max_steps`, before its first
+    /// step; `file` names the case in the message.
+    pub fn check_step_estimate(&self, file: &str) -> Result<(), sph_setup::CaseError> {
+        let (end, dt, max) = (self.scene.time.end, self.limits.chosen, self.scene.time.max_steps);
+        let steps = (end / dt).ceil();
+        if steps > max as Real {
+            return Err(sph_setup::CaseError::new(
+                file,
+                "time.max_steps",
+                format!(
+                    "the run would take about {steps:.3e} steps (time.end {end} s / dt {dt:.3e} s, limited by {}), \
+                     above time.max_steps = {max}; coarsen the case, or raise time.max_steps if you mean it",
+                    self.limits.limiter.name()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Neighbour pairs (self pairs excluded) in the current interaction lists.
     pub fn pair_count(&self) -> usize {
         match &self.solver {
@@ -317,6 +336,9 @@ impl<const D: usize> Simulation<D> {
             self.status = status;
         } else if let Some(status) = self.temperature_check(limiter) {
             self.status = status;
+        } else if self.step_count >= self.scene.time.max_steps && !self.finished() {
+            let (max_steps, time, end) = (self.scene.time.max_steps, self.time, self.scene.time.end);
+            self.status = Status::StepLimit { max_steps, time, end, limiter };
         }
         self.last_step = (dt, limiter);
         if self.scene.moving() {

@@ -203,6 +203,28 @@ mod tests {
         assert_eq!(sim.status.word(), "interrupted");
     }
 
+    /// A run that reaches time.max_steps before its end stops and says so; the estimate
+    /// refuses such a case before its first step, and a case that fits runs to its end.
+    #[test]
+    fn the_step_limit_stops_a_run_and_the_estimate_refuses_it_first() {
+        // The plate's steps are fixed by its stability limit, so the estimate is exact.
+        let steps = Simulation::new(setup::<2>(PLATE, &[])).estimated_steps();
+        assert!(steps > 10);
+        let half = format!("time.max_steps={}", steps / 2);
+        let mut sim = Simulation::new(setup::<2>(PLATE, &[&half]));
+        let refusal = sim.check_step_estimate("plate.toml").unwrap_err();
+        assert!(refusal.key == "time.max_steps" && refusal.reason.contains("above time.max_steps"), "{refusal}");
+        sim.run(&mut []).unwrap();
+        assert!(matches!(sim.status, Status::StepLimit { .. }), "{:?}", sim.status);
+        assert_eq!((sim.step_count, sim.status.word()), (steps / 2, "step_limit"));
+        assert!(sim.status.describe().contains(&format!("time.max_steps = {}", steps / 2)));
+        let exact = format!("time.max_steps={steps}");
+        let mut fits = Simulation::new(setup::<2>(PLATE, &[&exact]));
+        fits.check_step_estimate("plate.toml").unwrap();
+        fits.run(&mut []).unwrap();
+        assert!(fits.status.is_completed() && fits.step_count == steps, "{:?}", fits.status);
+    }
+
     /// The steady-state stop ends a run whose records have stopped drifting, before its
     /// end time, and the observers see that step as finished.
     #[test]

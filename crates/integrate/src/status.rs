@@ -48,6 +48,13 @@ pub enum Status {
         step: u64,
         limiter: Limiter,
     },
+    /// The run took `time.max_steps` steps before its end time.
+    StepLimit {
+        max_steps: u64,
+        time: Real,
+        end: Real,
+        limiter: Limiter,
+    },
     /// Two particles came closer than `fluid.collapse_fraction` of the spacing (default 0.1).
     Collapsed {
         particle: usize,
@@ -91,6 +98,11 @@ impl Status {
                 range[1],
                 limiter.name()
             ),
+            Status::StepLimit { max_steps, time, end, limiter } => format!(
+                "stopped after time.max_steps = {max_steps} steps at t = {time} s of {end} s (time step limited by \
+                 {}); raise time.max_steps, or coarsen the case, and run again",
+                limiter.name()
+            ),
             Status::Collapsed { particle, other, distance, position, time, step, limiter } => format!(
                 "particles {particle} and {other} collapsed to {distance:.3e} m apart at {position:?} m, t = {time} s \
                  (step {step}, time step limited by {})",
@@ -108,6 +120,7 @@ impl Status {
             Status::LeftDomain { .. } => "left_domain",
             Status::OutOfRange { .. } => "out_of_range",
             Status::Collapsed { .. } => "collapsed",
+            Status::StepLimit { .. } => "step_limit",
         }
     }
 }

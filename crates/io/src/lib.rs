@@ -1,5 +1,6 @@
 //! Io: what a run leaves behind, and reading it back.
 //!
+//! - [`claim`]: outputs opened, locked and checked before a run's first step;
 //! - [`stream`]: the MCAP file of a run (Foxglove and Rerun replay it; its full
 //!   state lets a run resume bitwise);
 //! - [`read`]: reading such a file back, damaged or not;
@@ -10,6 +11,7 @@
 //! The time loop hands read-only views of the simulation to these writers, so no
 //! physics code learns about file formats.
 
+pub mod claim;
 pub mod picture;
 pub mod read;
 pub mod stream;
@@ -18,7 +20,7 @@ pub mod vtk;
 pub use read::{ChannelInfo, ParticleFrame, ReadError, RunFile};
 pub use stream::{RunMetadata, RunWriter};
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use sph_integrate::{Diagnostics, ProbeReading, Status, TimeStepLimits};
@@ -54,7 +56,8 @@ pub struct RunSummary {
     /// expensive first, s; output writing is not in any stage.
     pub stage_seconds: Vec<(String, f64)>,
     /// `"completed"`, `"interrupted"` (Ctrl-C), or what stopped the run: `non_finite`,
-    /// `left_domain`, `collapsed`, `out_of_range` (a static scene broke the maximum principle).
+    /// `left_domain`, `collapsed`, `out_of_range` (a static scene broke the maximum principle),
+    /// `step_limit` (`time.max_steps` reached before the end time).
     pub status: String,
     /// What stopped the run, in words; null when completed.
     pub message: Option<String>,
@@ -84,10 +87,29 @@ pub struct RunSummary {
 
 #[derive(Debug, thiserror::Error)]
 pub enum OutputError {
-    #[error("cannot write {path}: {source}")]
-    Write { path: String, source: std::io::Error },
+    /// `cause` is not a `source`: the message already says it, and error chains would
+    /// print it twice.
+    #[error("cannot write {path}: {cause}")]
+    Write { path: String, cause: std::io::Error },
     #[error("cannot write the MCAP file {path}: {message}")]
     Mcap { path: String, message: String },
+    /// See [`OutputError::Write`] on `cause`.
+    #[error("cannot read {path}: {cause}")]
+    Read { path: String, cause: std::io::Error },
+    #[error("{path} already exists, and an output is never written over an existing file")]
+    Exists { path: String },
+    #[error("{path} is being written by another run (it holds the file's lock); wait for it to end or write elsewhere")]
+    Locked { path: String },
+}
+
+/// What went wrong in the MCAP writer, with the operating system's reason when it
+/// was an I/O error ("No space left on device"), which the `mcap` crate's own
+/// message leaves out.
+pub(crate) fn mcap_message(error: &mcap::McapError) -> String {
+    match error {
+        mcap::McapError::Io(cause) => cause.to_string(),
+        other => other.to_string(),
+    }
 }
 
 /// Peak resident memory of this process so far, bytes (`VmHWM` of /proc/self/status);
@@ -99,12 +121,42 @@ pub fn peak_resident_bytes() -> Option<u64> {
     Some(kib * 1024)
 }
 
+/// A run's JSON summary file, claimed (opened, locked) before the run's first step, so
+/// that an unwritable path is found at once; written once, when the run has ended.
+#[derive(Debug)]
+pub struct SummaryFile(claim::Claim);
+
+impl SummaryFile {
+    /// A summary file claimed by the caller.
+    pub fn from_claim(claim: claim::Claim) -> SummaryFile {
+        SummaryFile(claim)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.0.path
+    }
+
+    /// Writes `summary` as pretty JSON and closes the file (releasing its lock).
+    pub fn write(mut self, summary: &RunSummary) -> Result<PathBuf, OutputError> {
+        use std::io::{Seek, Write};
+        let text = serde_json::to_string_pretty(summary).expect("summaries always serialise") + "\n";
+        let path = self.0.path.clone();
+        let io = |cause| OutputError::Write { path: path.display().to_string(), cause };
+        let file = &mut self.0.file;
+        file.set_len(0).map_err(io)?;
+        file.rewind().map_err(io)?;
+        file.write_all(text.as_bytes()).map_err(io)?;
+        file.sync_all().map_err(io)?;
+        Ok(self.0.path)
+    }
+}
+
 /// Writes the summary as pretty JSON. Written to a temporary file and renamed,
 /// so a reader never sees half a summary.
 pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<(), OutputError> {
     let text = serde_json::to_string_pretty(summary).expect("summaries always serialise");
     let tmp = path.with_extension("json.partial");
-    let wrap = |source| OutputError::Write { path: path.display().to_string(), source };
+    let wrap = |cause| OutputError::Write { path: path.display().to_string(), cause };
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(wrap)?;
     }

@@ -23,8 +23,10 @@ const TOPICS: [&str; 4] = [PARTICLES_TOPIC, TRANSFORM_TOPIC, DIAGNOSTICS_TOPIC, 
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("cannot read {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    /// `cause` is not a `source`: the message already says it, and error chains would
+    /// print it twice.
+    #[error("cannot read {path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
     #[error("{path} is not an MCAP file (it does not start with the MCAP magic bytes)")]
     NotMcap { path: String },
     #[error("{path}: {message}")]
@@ -107,7 +109,7 @@ impl RunFile {
     /// Reads `path`. Fails only if the file cannot be read or is not MCAP at all;
     /// damage after the start is recorded in [`RunFile::damage`].
     pub fn open(path: &Path) -> Result<RunFile, ReadError> {
-        let bytes = std::fs::read(path).map_err(|source| ReadError::Io { path: path.display().to_string(), source })?;
+        let bytes = std::fs::read(path).map_err(|cause| ReadError::Io { path: path.display().to_string(), cause })?;
         Self::parse(&bytes, path)
     }
 
@@ -148,14 +150,26 @@ impl RunFile {
         self.topic_messages(PARTICLES_TOPIC).map(|m| m.log_time).collect()
     }
 
-    /// Index of the frame nearest to `seconds` of simulated time.
+    /// Index of the frame nearest to `seconds` of simulated time: the last frame for any
+    /// time after it, the first for any time before; `None` for NaN or a file without frames.
     pub fn frame_at_time(&self, seconds: f64) -> Option<usize> {
-        let target = seconds * 1e9;
-        self.frame_times()
-            .iter()
-            .enumerate()
-            .min_by(|a, b| (*a.1 as f64 - target).abs().total_cmp(&(*b.1 as f64 - target).abs()))
-            .map(|(k, _)| k)
+        let times = self.frame_times();
+        if seconds.is_nan() || times.is_empty() {
+            return None;
+        }
+        // Compared in seconds, not ns (1e300 s has no ns value), and clamped to the
+        // frames' range, where every difference would round to the same number.
+        let at = |k: usize| times[k] as f64 * 1e-9;
+        let last = times.len() - 1;
+        if seconds >= at(last) {
+            return Some(last);
+        }
+        let after = times.partition_point(|&t| (t as f64 * 1e-9) < seconds);
+        if after == 0 {
+            return Some(0);
+        }
+        // Ties go to the earlier frame.
+        Some(if seconds - at(after - 1) <= at(after) - seconds { after - 1 } else { after })
     }
 
     /// The `/particles` message of frame `k`, decoded.

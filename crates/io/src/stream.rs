@@ -171,6 +171,10 @@ pub struct RunWriter {
     worker: Option<std::thread::JoinHandle<Result<(), OutputError>>>,
     /// Frames written so far.
     pub frames: usize,
+    /// Log times (ns) of the last frame and the last diagnostics record written, so
+    /// that a Ctrl-C landing right after a scheduled frame does not write it twice.
+    last_frame: Option<u64>,
+    last_record: Option<u64>,
     /// The frame schedule: every `frame_interval` s of simulated time, at diagnostics records.
     frame_interval: Option<f64>,
     next_frame: f64,
@@ -197,7 +201,7 @@ fn write_jobs(
     jobs: std::sync::mpsc::Receiver<Job>,
     path: String,
 ) -> Result<(), OutputError> {
-    let error = |e: mcap::McapError| OutputError::Mcap { path: path.clone(), message: e.to_string() };
+    let error = |e: mcap::McapError| OutputError::Mcap { path: path.clone(), message: crate::mcap_message(&e) };
     let mut sequence = 0u32;
     for job in jobs {
         match job {
@@ -215,15 +219,22 @@ fn write_jobs(
 }
 
 impl RunWriter {
-    /// Creates `path` (and its folder) and writes the schemas, channels and metadata.
+    /// Creates `path` (and its folder), replacing a file there unless another run holds
+    /// it, and writes the schemas, channels and metadata.
     pub fn create(path: &Path, meta: &RunMetadata) -> Result<RunWriter, OutputError> {
-        let io = |source| OutputError::Write { path: path.display().to_string(), source };
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(io)?;
-        }
-        let file = File::create(path).map_err(io)?;
-        let mcap_error =
-            |e: mcap::McapError| OutputError::Mcap { path: path.display().to_string(), message: e.to_string() };
+        Self::new(crate::claim::claim(path, crate::claim::Existing::Replace)?, meta)
+    }
+
+    /// Writes the schemas, channels and metadata into a claimed file, which stays
+    /// locked until the writer finishes.
+    pub fn new(claim: crate::claim::Claim, meta: &RunMetadata) -> Result<RunWriter, OutputError> {
+        let crate::claim::Claim { file, path, .. } = claim;
+        let path = path.as_path();
+        let io = |cause| OutputError::Write { path: path.display().to_string(), cause };
+        let mcap_error = |e: mcap::McapError| OutputError::Mcap {
+            path: path.display().to_string(),
+            message: crate::mcap_message(&e),
+        };
         let mut writer = mcap::WriteOptions::new()
             // zstd level 1 on the writer thread: within 20 % of level 3's size, cheaper;
             // zstd's own worker threads only add hand-offs at these chunk sizes.
@@ -268,6 +279,8 @@ impl RunWriter {
             jobs: Some(jobs),
             worker: Some(worker),
             frames: 0,
+            last_frame: None,
+            last_record: None,
             frame_interval: None,
             next_frame: 0.0,
             fresh: meta.resumed_from.is_none(),
@@ -350,6 +363,7 @@ impl RunWriter {
         // The sampled values only: the exact solution beside them can cost more than a step.
         let probes = sim.scene().probes.iter().map(|p| (p.name.clone(), sim.sample_temperature(&p.position))).collect();
         let json = serde_json::to_vec(&DiagnosticsMessage { record, probes }).expect("diagnostics serialise");
+        self.last_record = Some(log_time(record.time));
         self.write(self.diagnostics, log_time(record.time), json)
     }
 
@@ -373,6 +387,7 @@ impl RunWriter {
         self.write(self.state, nanos, state)?;
         self.send(Job::Flush)?;
         self.frames += 1;
+        self.last_frame = Some(nanos);
         Ok(())
     }
 
@@ -386,8 +401,13 @@ impl RunWriter {
             _ => return Ok(()),
         };
         self.write(channel, nanos, data.to_vec())?;
-        if topic == PARTICLES_TOPIC {
-            self.frames += 1;
+        match topic {
+            PARTICLES_TOPIC => {
+                self.frames += 1;
+                self.last_frame = Some(nanos);
+            }
+            DIAGNOSTICS_TOPIC => self.last_record = Some(nanos),
+            _ => {}
         }
         Ok(())
     }
@@ -412,11 +432,16 @@ impl<const D: usize> Observer<D> for RunWriter {
     }
 
     /// On Ctrl-C: the state after the last complete step, off the output schedule, so a
-    /// resumed run loses no work.
+    /// resumed run loses no work; nothing when that step's frame is already written.
     fn finish(&mut self, sim: &Simulation<D>, end: &End) -> Result<(), ObserverError> {
         if *end == End::Stopped(Stop::Interrupted) {
-            self.write_diagnostics(sim, &sim.diagnostics())?;
-            self.write_frame(sim)?;
+            let now = Some(log_time(sim.time));
+            if self.last_record != now {
+                self.write_diagnostics(sim, &sim.diagnostics())?;
+            }
+            if self.last_frame != now {
+                self.write_frame(sim)?;
+            }
         }
         Ok(())
     }

@@ -10,6 +10,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use crate::OutputError;
+use crate::claim::Existing;
 use crate::read::{ParticleFrame, ReadError, RunFile};
 
 #[derive(Debug, thiserror::Error)]
@@ -72,14 +73,22 @@ pub fn polydata(frame: &ParticleFrame, state: Option<(&[f64], &[f64], usize)>) -
 }
 
 /// Writes every frame of `file` into `dir` as `frame_NNNNN.vtp` and the index
-/// `<stem>.pvd`; returns the index's path and the frame count.
-pub fn export_vtk(file: &RunFile, dir: &Path) -> Result<(PathBuf, usize), ExportError> {
+/// `<stem>.pvd`; returns the index's path and the frame count. With
+/// [`Existing::Refuse`], nothing is written if any of those files exists already.
+pub fn export_vtk(file: &RunFile, dir: &Path, existing: Existing) -> Result<(PathBuf, usize), ExportError> {
     let io = |path: &Path| {
         let path = path.display().to_string();
-        move |source| OutputError::Write { path, source }
+        move |cause| OutputError::Write { path, cause }
     };
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
     let stem = file.path.file_stem().map_or("run".into(), |s| s.to_string_lossy().to_string());
+    let frame_name = |k: usize| format!("frame_{k:05}.vtp");
+    if existing == Existing::Refuse {
+        let names = std::iter::once(format!("{stem}.pvd")).chain((0..file.frame_times().len()).map(frame_name));
+        if let Some(name) = names.map(|n| dir.join(n)).find(|p| p.exists()) {
+            return Err(OutputError::Exists { path: name.display().to_string() }.into());
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
     let mut index = String::from(
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );
@@ -88,7 +97,7 @@ pub fn export_vtk(file: &RunFile, dir: &Path) -> Result<(PathBuf, usize), Export
         let frame = file.particle_frame(k)?;
         let saved = file.checkpoint_at(nanos).ok();
         let state = saved.as_ref().map(|c| (c.position.as_slice(), c.velocity.as_slice(), c.dimension));
-        let name = format!("frame_{k:05}.vtp");
+        let name = frame_name(k);
         let path = dir.join(&name);
         std::fs::write(&path, polydata(&frame, state)).map_err(io(&path))?;
         let _ = writeln!(index, "    <DataSet timestep=\"{}\" part=\"0\" file=\"{name}\"/>", frame.time);

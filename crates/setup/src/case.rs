@@ -448,6 +448,15 @@ pub struct Time {
     /// With `steady_tolerance`: the kinetic energy's window means must also differ by
     /// less than this fraction (default: not tested where a face has a Nusselt number).
     pub steady_kinetic_energy_tolerance: Option<Real>,
+    /// The most steps a run may take: a case whose step estimate is larger is refused
+    /// before it starts, and a run that gets there stops (`step_limit`). A guard
+    /// against a time step that would never reach `end` (default 100,000,000).
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
+}
+
+fn default_max_steps() -> u64 {
+    100_000_000
 }
 
 fn default_safety() -> Real {
@@ -612,6 +621,7 @@ impl Case {
                 format!("must lie in [0, 1] (a fraction of the kernel support), got {skin}"),
             );
         }
+        self.check_representable(file)?;
         for a in 0..d {
             let length = self.domain.max[a] - self.domain.min[a];
             let axis = ["x", "y", "z"][a];
@@ -657,6 +667,63 @@ impl Case {
     }
 
     /// Periodic axes, wall layers and the particle count.
+    /// Refuses scales that f64 cannot compute with: a kernel support that holds no
+    /// neighbour, a smoothing length whose kernel gradient (∝ h^-(D+1), squared
+    /// distances ∝ h²) over- or underflows, lengths whose squares overflow, and a
+    /// spacing too fine for the coordinates' own precision.
+    fn check_representable(&self, file: &str) -> Result<(), CaseError> {
+        let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
+        let d = self.case.dimension as i32;
+        let (dx, h, support) = (self.resolution.spacing, self.smoothing_length(), self.support_radius());
+        if support <= dx * (1.0 + 1e-9) {
+            return err(
+                "resolution.smoothing_length_ratio",
+                format!(
+                    "the {} kernel's support is {:.3} spacings at h/dx = {}: no neighbour lies inside it; \
+                     raise the ratio",
+                    self.resolution.kernel.name(),
+                    support / dx,
+                    self.resolution.smoothing_length_ratio
+                ),
+            );
+        }
+        // The widest quantities of a step: h^(D+2) (kernel gradients over distances,
+        // the conduction operator) and its inverse, and the squared domain diagonal.
+        let widest = h.powi(d + 2);
+        if !(widest.is_normal() && widest.recip().is_finite()) {
+            return err(
+                "resolution.spacing",
+                format!(
+                    "{dx:e} m cannot be computed with in double precision: the kernel gradients need \
+                     h^{} = {widest:e} m^{} and its inverse, and one of them {} f64",
+                    d + 2,
+                    d + 2,
+                    if h < 1.0 { "underflows" } else { "overflows" }
+                ),
+            );
+        }
+        let extent =
+            (0..d as usize).map(|a| self.domain.min[a].abs().max(self.domain.max[a].abs())).fold(0.0, Real::max);
+        if !(extent * extent * Real::from(d)).is_finite() {
+            return err(
+                "domain.max",
+                format!("coordinates of {extent:e} m overflow when squared; use smaller lengths"),
+            );
+        }
+        // Positions carry 16 digits: a lattice finer than 1e-9 of the coordinates
+        // would lose the spacing in rounding (neighbour distances, cell indices).
+        if extent > 1e9 * dx {
+            return err(
+                "resolution.spacing",
+                format!(
+                    "{dx:e} m is below 1e-9 of the coordinates ({extent:e} m): double precision cannot \
+                     resolve it there; move the domain towards the origin or coarsen the spacing"
+                ),
+            );
+        }
+        Ok(())
+    }
+
     fn validate_lattice(&self, file: &str) -> Result<(), CaseError> {
         let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
         let d = self.case.dimension;
@@ -777,6 +844,7 @@ impl Case {
             if (0..d).any(|a| r.max[a] <= r.min[a]) {
                 return err(&format!("region[{k}].max"), "must exceed region.min on every axis".into());
             }
+            self.check_region_holds_particles(file, k, r)?;
             if let Some(name) = &r.material
                 && self.material_index(name).is_none()
             {
@@ -790,6 +858,43 @@ impl Case {
             }
         }
 
+        Ok(())
+    }
+
+    /// A region sets the particles inside it: one that holds none is a mistake, not a
+    /// no-op (wholly outside the domain or the filled box, or between lattice points).
+    fn check_region_holds_particles(&self, file: &str, k: usize, r: &RegionSpec) -> Result<(), CaseError> {
+        let key = format!("region[{k}]");
+        let (fill_min, fill_max) = self.fill_box();
+        let dx = self.resolution.spacing;
+        for a in 0..self.case.dimension {
+            let axis = ["x", "y", "z"][a];
+            if r.max[a] < self.domain.min[a] || r.min[a] > self.domain.max[a] {
+                return Err(CaseError::new(
+                    file,
+                    &key,
+                    format!(
+                        "lies wholly outside the domain: [{}, {}] m along {axis}, the domain spans [{}, {}] m",
+                        r.min[a], r.max[a], self.domain.min[a], self.domain.max[a]
+                    ),
+                ));
+            }
+            // Lattice points sit at domain.min + (i + 1/2) dx; is one in the region and filled?
+            let (low, high) = (r.min[a].max(fill_min[a]), r.max[a].min(fill_max[a]));
+            let first = ((low - self.domain.min[a]) / dx - 0.5).ceil().max(0.0);
+            let x = self.domain.min[a] + (first + 0.5) * dx;
+            if x > high {
+                return Err(CaseError::new(
+                    file,
+                    &key,
+                    format!(
+                        "holds no particle: no lattice point (domain.min + (i + 1/2) x {dx} m) of the filled box \
+                         lies in [{}, {}] m along {axis}",
+                        r.min[a], r.max[a]
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -939,6 +1044,22 @@ impl Case {
             && !(dt.is_finite() && dt > 0.0)
         {
             return err("time.dt", format!("must be a positive time in s, got {dt}"));
+        }
+        if t.max_steps == 0 {
+            return err("time.max_steps", "must be at least 1".into());
+        }
+        if let Some(dt) = t.dt {
+            let steps = (t.end / dt).ceil();
+            if steps > t.max_steps as Real {
+                return err(
+                    "time.dt",
+                    format!(
+                        "time.end / time.dt = {} s / {dt:e} s is {steps:.3e} steps, above time.max_steps = {}: \
+                         the run would not end; raise time.dt (or time.max_steps, if you mean it)",
+                        t.end, t.max_steps
+                    ),
+                );
+            }
         }
         if let Some(every) = t.output_interval
             && !(every.is_finite() && every > 0.0)
@@ -1290,7 +1411,10 @@ fn check_temperature(file: &str, key: &str, t: Real) -> Result<(), CaseError> {
 
 /// Applies `key.path=value` to the table. The value is read as a TOML value
 /// (number, boolean, array, quoted string), or taken as a bare string.
-/// Array elements are addressed by index: `probe.0.position=[0.1, 0.2]`.
+/// Array elements are addressed by index: `probe.0.position=[0.1, 0.2]`; the index
+/// one past the last appends an element (`probe.1.name=centre` with one probe adds a
+/// second, whose other keys further `--set`s give), and a missing array is started
+/// by index 0.
 fn apply_override(root: &mut toml::Value, assignment: &str) -> Result<(), (String, String)> {
     let (key, raw) = assignment.split_once('=').ok_or_else(|| (String::new(), "expected key=value".to_string()))?;
     let key = key.trim();
@@ -1303,30 +1427,42 @@ fn apply_override(root: &mut toml::Value, assignment: &str) -> Result<(), (Strin
         Err(_) => toml::Value::String(raw.to_string()),
     };
     let parts: Vec<&str> = key.split('.').collect();
+    let mut value = Some(value); // taken at the last part
     let mut node: &mut toml::Value = root;
     for (depth, part) in parts.iter().enumerate() {
         let last = depth + 1 == parts.len();
         let walked = parts[..=depth].join(".");
+        let mut take = || value.take().expect("only the last part takes the value");
+        // What a missing step becomes: an array where the next part is an index.
+        let fresh = || match parts.get(depth + 1).map(|p| p.parse::<usize>()) {
+            Some(Ok(_)) => toml::Value::Array(Vec::new()),
+            _ => toml::Value::Table(toml::Table::new()),
+        };
         node = match node {
             toml::Value::Table(t) => {
                 if last {
-                    t.insert(part.to_string(), value);
+                    t.insert(part.to_string(), take());
                     return Ok(());
                 }
-                t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                t.entry(part.to_string()).or_insert_with(fresh)
             }
             toml::Value::Array(items) => {
                 let index: usize =
                     part.parse().map_err(|_| (walked.clone(), "an array is indexed by a number".to_string()))?;
                 let len = items.len();
-                let slot = items
-                    .get_mut(index)
-                    .ok_or_else(|| (walked.clone(), format!("index {index} is past the {len} entries")))?;
-                if last {
-                    *slot = value;
+                if index > len {
+                    return Err((walked, format!("index {index} is past the {len} entries (index {len} appends one)")));
+                }
+                if index == len {
+                    items.push(if last { take() } else { fresh() });
+                    if last {
+                        return Ok(());
+                    }
+                } else if last {
+                    items[index] = take();
                     return Ok(());
                 }
-                slot
+                &mut items[index]
             }
             _ => return Err((walked, "is a value, not a table".into())),
         };

@@ -18,6 +18,7 @@
 pub mod case;
 pub mod hydrostatic;
 pub mod lattice;
+pub mod memory;
 pub mod model;
 
 /// Face names in index order 2 × axis + side (side 0: min, 1: max).
@@ -139,6 +140,8 @@ pub struct TimeControl {
     pub frame_interval: Real,
     /// Stop when steady (`time.steady_*`).
     pub steady: Option<SteadyTest>,
+    /// The most steps the run may take (`time.max_steps`).
+    pub max_steps: u64,
 }
 
 /// A validated, resolved scene: everything a run is, fixed before its first step.
@@ -292,6 +295,7 @@ fn time_control(case: &Case) -> TimeControl {
             window: t.steady_window.unwrap_or(t.end / 10.0),
             kinetic_energy_tolerance: t.steady_kinetic_energy_tolerance,
         }),
+        max_steps: t.max_steps,
     }
 }
 

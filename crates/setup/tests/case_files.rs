@@ -330,3 +330,70 @@ fn density_diffusion_is_checked_and_resolved() {
         .expect_err("refused");
     assert!(e.key == "fluid.density_diffusion" && e.reason.contains("eq. 10"), "{e}");
 }
+
+#[test]
+fn runs_that_would_never_end_or_mean_nothing_are_refused() {
+    // A step that would never reach the end time: the estimate is in the message.
+    refused(&["time.dt=1e-300"], "time.dt", "1.900e302 steps, above time.max_steps = 100000000");
+    refused(&["time.dt=1e-5", "time.max_steps=1000"], "time.dt", "above time.max_steps = 1000");
+    refused(&["time.max_steps=0"], "time.max_steps", "at least 1");
+    plate_with(&["time.dt=0.019", "time.max_steps=10000"]).expect("10,000 steps fit 10,000");
+    // Scales f64 cannot compute with: the kernel's h^(D+2) under- or overflows.
+    refused(
+        &["domain.max=[3e-181, 2e-181]", "resolution.spacing=1e-182", "probe.0.position=[1e-181, 1e-181]"],
+        "resolution.spacing",
+        "underflows",
+    );
+    refused(
+        &["domain.max=[3e300, 2e300]", "resolution.spacing=1e299", "probe.0.position=[1e300, 1e300]"],
+        "resolution.spacing",
+        "overflows",
+    );
+    // Coordinates whose squares overflow, whatever the spacing.
+    refused(&["domain.min=[-1e160, 0.0]", "domain.max=[1e160, 0.4]"], "domain.max", "overflow when squared");
+    // A spacing lost in the coordinates' rounding.
+    refused(
+        &["domain.min=[1e12, 0.0]", "domain.max=[1000000000000.6, 0.4]", "probe.0.position=[1000000000000.4, 0.3]"],
+        "resolution.spacing",
+        "cannot resolve it there",
+    );
+    // A kernel support with no neighbour inside: cubic spline at h = dx/2 reaches dx.
+    refused(&["resolution.smoothing_length_ratio=0.5"], "resolution.smoothing_length_ratio", "no neighbour");
+    plate_with(&["resolution.smoothing_length_ratio=0.6"]).expect("1.2 spacings hold the nearest neighbours");
+}
+
+#[test]
+fn a_region_that_holds_no_particle_is_refused_by_name() {
+    let region = |min: &str, max: &str| [format!("region.0.min={min}"), format!("region.0.max={max}")];
+    // The plate's exact solution assumes no regions: compared with none here.
+    let with = |r: &[String; 2]| {
+        plate_with(&[r[0].as_str(), r[1].as_str(), "region.0.temperature=50", "reference.solution=none"])
+    };
+    let e = with(&region("[1.0, 0.1]", "[1.2, 0.2]")).unwrap_err();
+    assert_eq!(e.key, "region[0]");
+    assert!(e.reason.contains("wholly outside the domain") && e.reason.contains("along x"), "{e}");
+    let e = with(&region("[0.1, -0.5]", "[0.2, -0.1]")).unwrap_err();
+    assert!(e.reason.contains("wholly outside") && e.reason.contains("along y"), "{e}");
+    // Inside the domain but between two lattice rows (x = 0.0025 + 0.005 i).
+    let e = with(&region("[0.1, 0.2006]", "[0.2, 0.2024]")).unwrap_err();
+    assert!(e.reason.contains("holds no particle"), "{e}");
+    // One row is enough; and a region over the edge keeps what lies inside.
+    with(&region("[0.1, 0.2024]", "[0.2, 0.2026]")).expect("the row y = 0.2025 m");
+    with(&region("[0.5, 0.3]", "[0.9, 0.9]")).expect("partly outside");
+}
+
+#[test]
+fn set_appends_to_an_array_one_past_its_end() {
+    let case = plate_with(&["probe.1.name=centre", "probe.1.position=[0.3, 0.2]"]).unwrap();
+    assert_eq!(case.probes.len(), 2);
+    assert_eq!((case.probes[1].name.as_str(), case.probes[1].position.as_slice()), ("centre", &[0.3, 0.2][..]));
+    // An appended element is validated like any: its missing keys are named.
+    let e = plate_with(&["probe.1.name=centre"]).unwrap_err();
+    assert!(e.to_string().contains("position"), "{e}");
+    // A missing array starts at index 0.
+    let region = ["region.0.min=[0.0, 0.0]", "region.0.max=[0.1, 0.1]", "region.0.temperature=50"];
+    let case = plate_with(&[&region[..], &["reference.solution=none"]].concat()).unwrap();
+    assert_eq!(case.regions.len(), 1);
+    let e = plate_with(&["probe.3.name=x"]).unwrap_err();
+    assert!(e.reason.contains("index 1 appends one"), "{e}");
+}
