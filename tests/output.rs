@@ -23,6 +23,7 @@ fn write_run<const D: usize>(
     path: &Path,
     steps: u64,
     every: u64,
+    wall_ghosts: bool,
 ) -> (Simulation<D>, Vec<sph_integrate::Checkpoint>) {
     let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
     let case_file = case_path(case);
@@ -37,6 +38,7 @@ fn write_run<const D: usize>(
         spacing: sim.scene().spacing,
         temperature_range: (0.0, 100.0),
         resumed_from: None,
+        wall_ghosts,
     };
     let mut writer = RunWriter::create(path, &meta).expect("file opens");
     let mut saved = Vec::new();
@@ -62,7 +64,7 @@ fn write_run<const D: usize>(
 fn assert_round_trip<const D: usize>(case: &str, overrides: &[&str], fluid: bool) {
     let dir = scratch_dir(&format!("round-trip-{D}d"));
     let path = dir.join("run.mcap");
-    let (sim, saved) = write_run::<D>(case, overrides, &path, 6, 3);
+    let (sim, saved) = write_run::<D>(case, overrides, &path, 6, 3, true);
     let file = RunFile::open(&path).unwrap();
     assert!(file.damage.is_none() && file.closed, "{:?}", file.damage);
     let topics: Vec<(&str, &str, &str, &str, u64)> = file
@@ -82,6 +84,7 @@ fn assert_round_trip<const D: usize>(case: &str, overrides: &[&str], fluid: bool
         topics,
         [
             ("/particles", "foxglove.PointCloud", "protobuf", "protobuf", 3),
+            ("/wall_ghosts", "foxglove.PointCloud", "protobuf", "protobuf", 3),
             ("/tf", "foxglove.FrameTransform", "protobuf", "protobuf", 3),
             ("/diagnostics", "sph.Diagnostics", "jsonschema", "json", 3),
             ("/state", "", "", "sph.Checkpoint/postcard-1", 3),
@@ -93,9 +96,18 @@ fn assert_round_trip<const D: usize>(case: &str, overrides: &[&str], fluid: bool
     for (k, expected) in saved.iter().enumerate() {
         assert_eq!(&file.checkpoint_at(times[k]).unwrap(), expected, "frame {k}: the full state is bitwise equal");
     }
-    // The last frame's viewer fields against the simulation's own arrays.
-    let frame = file.particle_frame(2).unwrap();
+    // The last frame's viewer fields against the simulation's own arrays: the material
+    // on /particles, the ghosts on /wall_ghosts, and the same ghosts from the full state.
+    let mut frame = file.particle_frame(2).unwrap();
     let p = &sim.particles();
+    assert_eq!(frame.position.len(), sim.scene().material_count, "no ghost on /particles");
+    let ghosts = file.wall_ghost_frame(2).unwrap();
+    let (bare, _) = write_run::<D>(case, overrides, &dir.join("bare.mcap"), 6, 3, false);
+    let bare_file = RunFile::open(&dir.join("bare.mcap")).unwrap();
+    assert!(bare_file.channels.iter().all(|c| c.topic != "/wall_ghosts"), "ghosts only on request");
+    assert_eq!(bare_file.wall_ghost_frame(2).unwrap(), ghosts, "from the full state, the same ghosts");
+    assert_eq!(bare.checkpoint(), sim.checkpoint());
+    frame.extend(ghosts);
     assert_eq!(frame.position.len(), p.len());
     for i in 0..p.len() {
         let mut xyz = [0.0f32; 3];
@@ -143,7 +155,7 @@ fn truncated_copy(path: &Path, fraction: f64, name: &str) -> PathBuf {
 fn damaged_files_report_the_damage_and_keep_the_frames_before_it() {
     let dir = scratch_dir("damage");
     let path = dir.join("run.mcap");
-    write_run::<2>("peacock-cavity.toml", &["resolution.spacing=0.05"], &path, 40, 4);
+    write_run::<2>("peacock-cavity.toml", &["resolution.spacing=0.05"], &path, 40, 4, false);
     let full = RunFile::open(&path).unwrap();
     let frames = full.frame_times().len();
     assert_eq!(frames, 11);

@@ -281,6 +281,7 @@ fn ctrl_c_just_after_a_frame_writes_it_once() {
         spacing: 0.02,
         temperature_range: (0.0, 100.0),
         resumed_from: None,
+        wall_ghosts: false,
     };
     let path = dir.join("run.mcap");
     let mut writer = RunWriter::create(&path, &meta).unwrap();
@@ -336,4 +337,65 @@ fn memory_and_step_limits_are_refused_before_anything_is_allocated() {
     }
     let o = sph_cli(&args);
     assert!(o.code == 2 && o.stderr.contains("region[0]") && o.stderr.contains("wholly outside"), "{}", o.stderr);
+}
+
+/// The float64 arrays of a `.vtp` file: (name, type, values) of each DataArray.
+fn vtp_arrays(text: &str) -> Vec<(String, String, Vec<f64>)> {
+    text.split("<DataArray")
+        .skip(1)
+        .map(|chunk| {
+            let attribute =
+                |key: &str| chunk.split(&format!("{key}=\"")).nth(1).unwrap().split('"').next().unwrap().to_string();
+            let body = chunk.split_once('>').unwrap().1.split("</DataArray>").next().unwrap();
+            (attribute("Name"), attribute("type"), body.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        })
+        .collect()
+}
+
+#[test]
+fn viewers_get_the_material_and_exports_float64_positions_and_velocities() {
+    let dir = scratch_dir("ghosts-vtk");
+    // The 3D cube: 8,000 material particles inside 7,000-odd ghosts mirrored to 2,000 °C.
+    let cube = case_file("cube-conduction").display().to_string();
+    let out = text(&dir.join("cube.mcap"));
+    let o = sph_cli(&["run", cube.as_str(), "--set", "time.end=2", "--out", out.as_str()]);
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let file = RunFile::open(&dir.join("cube.mcap")).unwrap();
+    assert!(file.channels.iter().all(|c| c.topic != "/wall_ghosts"));
+    let last = file.frame_times().len() - 1;
+    let frame = file.particle_frame(last).unwrap();
+    assert_eq!(frame.position.len(), 8000, "the material only");
+    assert!(frame.temperature.iter().all(|&t| (0.0..=1000.0).contains(&t)), "all within the physical range");
+    let ghosts = file.wall_ghost_frame(last).unwrap();
+    assert!(ghosts.temperature.iter().any(|&t| t > 1000.0), "the mirrored ghosts lie outside it, on request only");
+    // Static export: float64 positions rebuilt from the case, zero velocities.
+    let vtk = text(&dir.join("vtk"));
+    assert_eq!(sph_cli(&["export", out.as_str(), "--vtk", vtk.as_str()]).code, 0);
+    let arrays = vtp_arrays(&std::fs::read_to_string(dir.join("vtk").join(format!("frame_{last:05}.vtp"))).unwrap());
+    let find = |name: &str| arrays.iter().find(|a| a.0 == name).unwrap_or_else(|| panic!("no {name} array"));
+    let (position, velocity) = (find("position"), find("velocity"));
+    assert_eq!((position.1.as_str(), velocity.1.as_str()), ("Float64", "Float64"));
+    assert_eq!(position.2.len(), 3 * 8000);
+    assert_eq!(position.2[..3], [0.0025, 0.0025, 0.0025], "the first lattice point, exactly");
+    assert!(velocity.2.iter().all(|&v| v == 0.0));
+    // A moving scene: positions and velocities from the state, bitwise.
+    let cavity = case_file("peacock-cavity").display().to_string();
+    let out = text(&dir.join("cavity.mcap"));
+    let sets = ["--set", "resolution.spacing=0.05", "--set", "time.end=20"];
+    let mut args = vec!["run", cavity.as_str(), "--out", out.as_str()];
+    args.extend(sets);
+    assert_eq!(sph_cli(&args).code, 0);
+    let vtk = text(&dir.join("vtk-cavity"));
+    assert_eq!(sph_cli(&["export", out.as_str(), "--vtk", vtk.as_str()]).code, 0);
+    let file = RunFile::open(&dir.join("cavity.mcap")).unwrap();
+    let last = file.frame_times().len() - 1;
+    let state = file.checkpoint_at(file.frame_times()[last]).unwrap();
+    let arrays =
+        vtp_arrays(&std::fs::read_to_string(dir.join("vtk-cavity").join(format!("frame_{last:05}.vtp"))).unwrap());
+    let find = |name: &str| arrays.iter().find(|a| a.0 == name).unwrap().2.clone();
+    let n = state.material_count;
+    let padded = |flat: &[f64]| -> Vec<f64> { flat[..2 * n].chunks(2).flat_map(|c| [c[0], c[1], 0.0]).collect() };
+    assert_eq!(find("position"), padded(&state.position));
+    assert_eq!(find("velocity"), padded(&state.velocity));
+    let _ = std::fs::remove_dir_all(&dir);
 }

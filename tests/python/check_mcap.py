@@ -23,6 +23,8 @@ EXPECTED = {
     "/diagnostics": ("sph.Diagnostics", "jsonschema", "json"),
     "/state": (None, None, "sph.Checkpoint/postcard-1"),
 }
+# Written on request only (sph-cli run --wall-ghosts).
+OPTIONAL = {"/wall_ghosts": ("foxglove.PointCloud", "protobuf", "protobuf")}
 
 results = []
 
@@ -38,8 +40,9 @@ def main(path):
         summary = reader.get_summary()
         check("the file has a summary section", summary is not None)
         channels = {c.topic: c for c in summary.channels.values()}
-        check("channel topics", sorted(channels) == sorted(EXPECTED), str(sorted(channels)))
-        for topic, (schema_name, schema_encoding, message_encoding) in EXPECTED.items():
+        check("channel topics", sorted(set(channels) - set(OPTIONAL)) == sorted(EXPECTED), str(sorted(channels)))
+        expected = dict(EXPECTED, **{t: v for t, v in OPTIONAL.items() if t in channels})
+        for topic, (schema_name, schema_encoding, message_encoding) in expected.items():
             channel = channels.get(topic)
             if channel is None:
                 check(f"{topic} exists", False)
@@ -80,6 +83,9 @@ def main(path):
                   names == ["x", "y", "z", "temperature", "density", "pressure", "speed", "kind",
                             "red", "green", "blue", "alpha"] and cloud.point_stride == 33, str(names))
             check("point data is a whole number of points", len(cloud.data) % cloud.point_stride == 0)
+            kinds = set(cloud.data[28::cloud.point_stride])
+            check("/particles holds the material only (kind 0 solid, 1 fluid; wall ghosts are 2)",
+                  kinds <= {0, 1}, str(sorted(kinds)))
             check("the cloud lives in the frame the transform names", cloud.frame_id == "simulation")
             break
         for _, _, _, transform in reader.iter_decoded_messages(topics=["/tf"]):

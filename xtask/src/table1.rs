@@ -38,6 +38,7 @@ pub fn run_config(
         spacing: case.resolution.spacing,
         temperature_range: (40.0, 80.0),
         resumed_from: None,
+        wall_ghosts: false,
     };
     let mut writer = sph_io::RunWriter::create(path, &meta)?;
     writer.set_frame_interval(case.time.end / 10.0);

@@ -110,7 +110,10 @@ pub fn replay(
         (None, Some(t)) => file.frame_at_time(t).unwrap_or(count - 1),
         (None, None) => count - 1,
     };
-    let particles = file.particle_frame(k)?;
+    let mut particles = file.particle_frame(k)?;
+    if walls {
+        particles.extend(file.wall_ghost_frame(k)?);
+    }
     let range = range.or_else(|| (field == "temperature").then(|| file.temperature_range()).flatten());
     let spacing = file.metadata_number("spacing").unwrap_or(0.01);
     let style = FrameStyle {

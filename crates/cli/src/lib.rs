@@ -83,7 +83,7 @@ enum Command {
         /// Colour range LOW,HIGH (default: the case's temperatures for temperature, else the frame's range).
         #[arg(long, value_name = "LOW,HIGH", value_parser = parse_range)]
         range: Option<(f64, f64)>,
-        /// Draw the wall ghost particles too.
+        /// Draw the wall ghost particles too (from /wall_ghosts, or the frame's full state).
         #[arg(long)]
         walls: bool,
         /// Picture size in pixels, WIDTHxHEIGHT.
@@ -134,6 +134,10 @@ struct OutputArgs {
     /// Write no MCAP file (and no summary unless --summary is given).
     #[arg(long, conflicts_with = "out")]
     no_output: bool,
+    /// Also write the wall ghost particles, on their own channel /wall_ghosts (they are
+    /// never on /particles; replay --walls draws them from any file).
+    #[arg(long)]
+    wall_ghosts: bool,
     /// Continue from the last complete frame of this run file (same case and overrides);
     /// without --out the run continues into this file.
     #[arg(long, value_name = "FILE.mcap")]
@@ -389,6 +393,7 @@ struct RunPlan {
     case_toml: String,
     resume: Option<PathBuf>,
     temperature_range: (f64, f64),
+    wall_ghosts: bool,
 }
 
 fn run(
@@ -417,6 +422,7 @@ fn run(
             temperatures.iter().copied().fold(f64::INFINITY, f64::min),
             temperatures.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         ),
+        wall_ghosts: output.wall_ghosts,
     };
     let request = outputs::Request {
         case: &args.case,
@@ -517,6 +523,7 @@ fn open_output<const D: usize>(
         spacing: sim.scene().spacing,
         temperature_range: plan.temperature_range,
         resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
+        wall_ghosts: plan.wall_ghosts,
     };
     let mut writer = RunWriter::new(claim, &meta)?;
     if let Some((file, saved)) = resume {

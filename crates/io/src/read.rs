@@ -13,13 +13,13 @@ use sph_integrate::Checkpoint;
 
 use crate::stream::{
     DIAGNOSTICS_TOPIC, KIND_WALL, METADATA_NAME, PARTICLES_TOPIC, POINT_FIELDS, POINT_STRIDE, STATE_TOPIC,
-    TRANSFORM_TOPIC,
+    TRANSFORM_TOPIC, WALL_GHOSTS_TOPIC,
 };
 
 const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 
 /// The channels sph-cli writes.
-const TOPICS: [&str; 4] = [PARTICLES_TOPIC, TRANSFORM_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC];
+const TOPICS: [&str; 5] = [PARTICLES_TOPIC, WALL_GHOSTS_TOPIC, TRANSFORM_TOPIC, DIAGNOSTICS_TOPIC, STATE_TOPIC];
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
@@ -103,6 +103,28 @@ impl ParticleFrame {
     pub fn is_wall(&self, i: usize) -> bool {
         self.kind[i] == KIND_WALL
     }
+
+    /// Appends the points of `other` (a frame's wall ghosts to its material).
+    pub fn extend(&mut self, other: ParticleFrame) {
+        self.position.extend(other.position);
+        self.temperature.extend(other.temperature);
+        self.density.extend(other.density);
+        self.pressure.extend(other.pressure);
+        self.speed.extend(other.speed);
+        self.kind.extend(other.kind);
+        self.colour.extend(other.colour);
+    }
+}
+
+/// Where every particle of a static scene sits (they never move, so `/state` leaves
+/// positions out), and its density, rebuilt from the case the file stores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StaticLayout {
+    /// m, `dimension` values a particle, material first, then wall ghosts.
+    pub position: Vec<f64>,
+    /// kg/m^D.
+    pub density: Vec<f64>,
+    pub dimension: usize,
 }
 
 impl RunFile {
@@ -179,6 +201,77 @@ impl RunFile {
             self.content_error(format!("frame {k} does not exist ({count} frames, 0 to {})", count.max(1) - 1))
         })?;
         decode_cloud(&message.data, message.log_time).map_err(|e| self.content_error(format!("frame {k}: {e}")))
+    }
+
+    /// The wall ghosts of frame `k`: from `/wall_ghosts` where the run wrote it, else
+    /// from the frame's full state (which every file holds), as float32 like the cloud.
+    pub fn wall_ghost_frame(&self, k: usize) -> Result<ParticleFrame, ReadError> {
+        let times = self.frame_times();
+        let nanos = *times.get(k).ok_or_else(|| self.content_error(format!("frame {k} does not exist")))?;
+        if let Some(m) = self.topic_messages(WALL_GHOSTS_TOPIC).find(|m| m.log_time == nanos) {
+            return decode_cloud(&m.data, nanos)
+                .map_err(|e| self.content_error(format!("wall ghosts of frame {k}: {e}")));
+        }
+        let saved = self.checkpoint_at(nanos)?;
+        let layout = if saved.position.is_empty() { Some(self.static_layout()?) } else { None };
+        let (d, first, n) = (saved.dimension, saved.material_count, saved.temperature.len());
+        let position = layout.as_ref().map_or(&saved.position, |l| &l.position);
+        let (low, high) = crate::stream::colour_range(self.temperature_range().unwrap_or((0.0, 100.0)));
+        let span = high - low;
+        let mut frame = ParticleFrame {
+            time: nanos as f64 * 1e-9,
+            position: Vec::new(),
+            temperature: Vec::new(),
+            density: Vec::new(),
+            pressure: Vec::new(),
+            speed: Vec::new(),
+            kind: Vec::new(),
+            colour: Vec::new(),
+        };
+        for i in first..n {
+            let mut xyz = [0.0f32; 3];
+            for (a, c) in xyz.iter_mut().enumerate().take(d) {
+                *c = position.get(i * d + a).copied().unwrap_or(f64::NAN) as f32;
+            }
+            let speed = (0..d).map(|a| saved.velocity.get(i * d + a).map_or(0.0, |v| v * v)).sum::<f64>().sqrt();
+            let (density, pressure) = match (&saved.fluid, &layout) {
+                (Some(f), _) => (f.density.get(i).copied(), f.pressure.get(i).copied()),
+                (None, Some(l)) => (l.density.get(i).copied(), Some(0.0)),
+                (None, None) => (None, None),
+            };
+            let c = crate::picture::colour_map((saved.temperature[i] - low) / span);
+            frame.position.push(xyz);
+            frame.temperature.push(saved.temperature[i] as f32);
+            frame.density.push(density.unwrap_or(f64::NAN) as f32);
+            frame.pressure.push(pressure.unwrap_or(f64::NAN) as f32);
+            frame.speed.push(speed as f32);
+            frame.kind.push(KIND_WALL);
+            frame.colour.push([c.0, c.1, c.2, 255]);
+        }
+        Ok(frame)
+    }
+
+    /// The particles of a static scene, rebuilt from the stored case (`case_toml`).
+    pub fn static_layout(&self) -> Result<StaticLayout, ReadError> {
+        let name = self.path.display().to_string();
+        let toml = self.metadata.get("case_toml").ok_or_else(|| self.content_error("no stored case".into()))?;
+        let case = sph_setup::Case::from_toml(toml, &name, &[])
+            .map_err(|e| self.content_error(format!("the stored case does not load: {e}")))?;
+        fn build<const D: usize>(case: &sph_setup::Case, name: &str) -> Result<StaticLayout, sph_setup::CaseError> {
+            let setup = sph_setup::build_scene::<D>(case, name)?;
+            let p = &setup.particles;
+            let materials = &setup.scene.materials;
+            Ok(StaticLayout {
+                position: p.position.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()).collect(),
+                density: p.material.iter().map(|&m| materials[m as usize].density).collect(),
+                dimension: D,
+            })
+        }
+        let layout = match case.case.dimension {
+            2 => build::<2>(&case, &name),
+            _ => build::<3>(&case, &name),
+        };
+        layout.map_err(|e| self.content_error(format!("the stored case does not build: {e}")))
     }
 
     /// The full states (`/state`), by log time.

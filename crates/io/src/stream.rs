@@ -2,11 +2,16 @@
 //!
 //! Channels (all at log time = simulated time, in ns):
 //! - `/particles`: `foxglove.PointCloud` (protobuf), one per output frame, in frame
-//!   [`PARTICLES_FRAME`]: x, y, z (z = 0 in 2D), temperature (°C), density (kg/m^D),
-//!   pressure (Pa), speed (m/s) as float32, `kind` as uint8 ([`KIND_SOLID`],
-//!   [`KIND_FLUID`], [`KIND_WALL`]), and red, green, blue, alpha as uint8 baked from
-//!   the temperature colour map over the case's temperature range, so viewers without
-//!   colour maps (Rerun) still show temperature;
+//!   [`PARTICLES_FRAME`], of the material particles only: x, y, z (z = 0 in 2D),
+//!   temperature (°C), density (kg/m^D), pressure (Pa), speed (m/s) as float32, `kind`
+//!   as uint8 ([`KIND_SOLID`], [`KIND_FLUID`]), and red, green, blue, alpha as uint8
+//!   baked from the temperature colour map over the case's temperature range, so
+//!   viewers without colour maps (Rerun) still show temperature;
+//! - `/wall_ghosts`: only on request (`sph-cli run --wall-ghosts`), the wall ghost
+//!   particles in the same layout (`kind` = [`KIND_WALL`]). They are kept off
+//!   `/particles` because their mirrored temperatures lie outside the physical range
+//!   and, in 3D, they enclose the material and hide it in a viewer; `/state` holds
+//!   them anyway, so `sph-cli replay --walls` draws them from any file;
 //! - `/tf`: `foxglove.FrameTransform` (protobuf), the identity from `world` to
 //!   [`PARTICLES_FRAME`], with every frame, so both viewers place the cloud;
 //! - `/diagnostics`: JSON (schema `sph.Diagnostics`, JSON Schema) with the scalar
@@ -43,6 +48,7 @@ use sph_integrate::{Control, Diagnostics, End, Observer, ObserverError, Simulati
 use crate::OutputError;
 
 pub const PARTICLES_TOPIC: &str = "/particles";
+pub const WALL_GHOSTS_TOPIC: &str = "/wall_ghosts";
 pub const TRANSFORM_TOPIC: &str = "/tf";
 pub const DIAGNOSTICS_TOPIC: &str = "/diagnostics";
 pub const STATE_TOPIC: &str = "/state";
@@ -114,6 +120,8 @@ pub struct RunMetadata {
     pub temperature_range: (f64, f64),
     /// The file a resumed run continued from, if any.
     pub resumed_from: Option<String>,
+    /// Whether the wall ghosts get their own channel, [`WALL_GHOSTS_TOPIC`].
+    pub wall_ghosts: bool,
 }
 
 impl RunMetadata {
@@ -132,8 +140,15 @@ impl RunMetadata {
         if let Some(r) = &self.resumed_from {
             m.insert("resumed_from".into(), r.clone());
         }
+        m.insert("wall_ghosts".into(), self.wall_ghosts.to_string());
         m
     }
+}
+
+/// The colour map's span for the case's temperatures, °C: a case at one temperature
+/// gets a degree around it.
+pub(crate) fn colour_range((low, high): (f64, f64)) -> (f64, f64) {
+    if high > low { (low, high) } else { (low - 0.5, low + 0.5) }
 }
 
 /// Simulated time in s to MCAP log time in ns.
@@ -163,6 +178,7 @@ struct DiagnosticsMessage<'a> {
 pub struct RunWriter {
     path: PathBuf,
     particles: u16,
+    wall_ghosts: Option<u16>,
     transform: u16,
     diagnostics: u16,
     state: u16,
@@ -250,6 +266,8 @@ impl RunWriter {
             writer.add_channel(id, topic, "protobuf", &BTreeMap::new()).map_err(mcap_error)
         };
         let particles = protobuf_channel(PARTICLES_TOPIC, PointCloud::get_schema())?;
+        let wall_ghosts =
+            meta.wall_ghosts.then(|| protobuf_channel(WALL_GHOSTS_TOPIC, PointCloud::get_schema())).transpose()?;
         let transform = protobuf_channel(TRANSFORM_TOPIC, FrameTransform::get_schema())?;
         let schema = writer
             .add_schema(DIAGNOSTICS_SCHEMA, "jsonschema", DIAGNOSTICS_JSON_SCHEMA.as_bytes())
@@ -260,8 +278,7 @@ impl RunWriter {
         writer
             .write_metadata(&mcap::records::Metadata { name: METADATA_NAME.into(), metadata: meta.entries() })
             .map_err(mcap_error)?;
-        let (low, high) = meta.temperature_range;
-        let colour_range = if high > low { (low, high) } else { (low - 0.5, low + 0.5) };
+        let colour_range = colour_range(meta.temperature_range);
         // A few frames in flight at most: memory stays bounded if the disk is slow.
         let (jobs, receiver) = std::sync::mpsc::sync_channel(16);
         let name = path.display().to_string();
@@ -272,6 +289,7 @@ impl RunWriter {
         Ok(RunWriter {
             path: path.to_path_buf(),
             particles,
+            wall_ghosts,
             transform,
             diagnostics,
             state,
@@ -382,7 +400,12 @@ impl RunWriter {
         let mut buffer = Vec::with_capacity(64);
         transform.encode(&mut buffer).expect("a Vec grows as needed");
         self.write(self.transform, nanos, buffer)?;
-        self.write(self.particles, nanos, point_cloud(sim, nanos, self.colour_range))?;
+        let material = sim.scene().material_count;
+        self.write(self.particles, nanos, point_cloud(sim, nanos, self.colour_range, 0..material))?;
+        if let Some(channel) = self.wall_ghosts {
+            let all = sim.particles().len();
+            self.write(channel, nanos, point_cloud(sim, nanos, self.colour_range, material..all))?;
+        }
         let state = postcard::to_allocvec(&sim.checkpoint()).expect("checkpoints serialise");
         self.write(self.state, nanos, state)?;
         self.send(Job::Flush)?;
@@ -395,6 +418,10 @@ impl RunWriter {
     pub fn copy_message(&mut self, topic: &str, nanos: u64, data: &[u8]) -> Result<(), OutputError> {
         let channel = match topic {
             PARTICLES_TOPIC => self.particles,
+            WALL_GHOSTS_TOPIC => match self.wall_ghosts {
+                Some(channel) => channel,
+                None => return Ok(()),
+            },
             TRANSFORM_TOPIC => self.transform,
             DIAGNOSTICS_TOPIC => self.diagnostics,
             STATE_TOPIC => self.state,
@@ -454,16 +481,21 @@ impl Drop for RunWriter {
     }
 }
 
-/// The particle cloud of the simulation's current state, encoded.
+/// The particle cloud of particles `which` of the simulation's current state, encoded.
 ///
 /// The header fields are encoded by prost with `data` empty, and `data` (field 6,
 /// length-delimited) is appended after them and filled in place: protobuf accepts
 /// fields in any order, and the points are built once, straight into the message.
-fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f64, f64)) -> Vec<u8> {
+fn point_cloud<const D: usize>(
+    sim: &Simulation<D>,
+    nanos: u64,
+    (low, high): (f64, f64),
+    which: std::ops::Range<usize>,
+) -> Vec<u8> {
     let s = sim.scene();
     let p = sim.particles();
     let fluid = sim.fluid();
-    let length = p.len() * POINT_STRIDE as usize;
+    let length = which.len() * POINT_STRIDE as usize;
     let header = PointCloud {
         timestamp: Some(timestamp(nanos)),
         frame_id: PARTICLES_FRAME.into(),
@@ -489,7 +521,9 @@ fn point_cloud<const D: usize>(sim: &Simulation<D>, nanos: u64, (low, high): (f6
     message.push(rest as u8);
     let start = message.len();
     message.resize(start + length, 0);
-    message[start..].par_chunks_mut(POINT_STRIDE as usize).enumerate().with_min_len(1024).for_each(|(i, point)| {
+    let first = which.start;
+    message[start..].par_chunks_mut(POINT_STRIDE as usize).enumerate().with_min_len(1024).for_each(|(k, point)| {
+        let i = first + k;
         let mut xyz = [0.0f32; 3];
         for (a, c) in xyz.iter_mut().enumerate().take(D) {
             *c = p.position[i][a] as f32;

@@ -1,8 +1,11 @@
 //! VTK export for ParaView: one PolyData file (`.vtp`) per frame plus a `.pvd` time
 //! index (`sph-cli export FILE --vtk DIR`).
 //!
-//! Points and velocities come from the frame's full state (float64) where the file
-//! has one, the scalar fields from the particle cloud (float32, as written). ASCII
+//! Points and velocities are float64: from the frame's full state for a moving scene,
+//! and for a static one (whose state leaves out the positions that never change)
+//! the positions rebuilt from the stored case and zero velocities; the scalar fields
+//! come from the particle cloud (float32, as written). The material particles only,
+//! as on `/particles`. ASCII
 //! XML: larger than binary, but readable by any VTK version and by eye, and the
 //! shortest round-trip decimal form reads back to the same bits.
 
@@ -93,10 +96,27 @@ pub fn export_vtk(file: &RunFile, dir: &Path, existing: Existing) -> Result<(Pat
         "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\">\n  <Collection>\n",
     );
     let times = file.frame_times();
+    let mut layout = None; // a static scene's positions, rebuilt once
     for (k, &nanos) in times.iter().enumerate() {
         let frame = file.particle_frame(k)?;
+        let n = frame.position.len();
         let saved = file.checkpoint_at(nanos).ok();
-        let state = saved.as_ref().map(|c| (c.position.as_slice(), c.velocity.as_slice(), c.dimension));
+        if saved.as_ref().is_some_and(|c| c.position.is_empty()) && layout.is_none() {
+            layout = Some(file.static_layout()?);
+        }
+        let zeros: Vec<f64>;
+        let state = match (&saved, &layout) {
+            (Some(c), _) if !c.position.is_empty() => Some((c.position.as_slice(), c.velocity.as_slice(), c.dimension)),
+            (Some(c), Some(l)) => {
+                zeros = vec![0.0; n * c.dimension];
+                Some((l.position.as_slice(), zeros.as_slice(), c.dimension))
+            }
+            _ => None,
+        };
+        // The material particles come first in every array.
+        let state = state
+            .filter(|(x, v, d)| x.len() >= n * d && v.len() >= n * d)
+            .map(|(x, v, d)| (&x[..n * d], &v[..n * d], d));
         let name = frame_name(k);
         let path = dir.join(&name);
         std::fs::write(&path, polydata(&frame, state)).map_err(io(&path))?;
