@@ -1,7 +1,11 @@
 //! Results do not move unless a commit says so: every shipped case is run through
 //! `sph-cli run` and its final checkpoint (the last `/state` message of the MCAP file,
 //! byte for byte), its frame times and its summary (timings left out) are reduced to
-//! digests locked in an insta snapshot.
+//! digests locked in an insta snapshot. The physics is also digested apart from the
+//! records about it, so a change of what is recorded (a format, a new field) can show
+//! that no physics bit moved: `particles` is the final state without its diagnostics
+//! history, `records` the diagnostics records without their probe samples, and
+//! `summary` the summary without either.
 //!
 //! `cargo test` runs each case over a shortened end time (a few seconds each);
 //! `cargo test -p sph-end-to-end --test regression -- --ignored` runs every case to
@@ -73,6 +77,16 @@ fn fingerprint(case: &Path, overrides: &[String], name: &str) -> BTreeMap<String
     digests.insert("frames".to_string(), file.frame_times().len().to_string());
     digests.insert("frame_times".to_string(), fnv1a(&times));
     digests.insert("final_state".to_string(), fnv1a(&last_state.data));
+    let mut physics = file.last_complete_state().expect("the last state decodes");
+    physics.diagnostics.clear();
+    digests.insert("particles".to_string(), fnv1a(&postcard::to_allocvec(&physics).expect("a state serialises")));
+    let mut records = map.remove("diagnostics").unwrap_or_default();
+    for record in records.as_array_mut().into_iter().flatten() {
+        record.as_object_mut().map(|r| r.remove("probes"));
+    }
+    digests.insert("records".to_string(), fnv1a(records.to_string().as_bytes()));
+    map.remove("probes");
+    map.remove("schema_version");
     digests.insert("summary".to_string(), fnv1a(json.to_string().as_bytes()));
     let _ = std::fs::remove_dir_all(&dir);
     digests
