@@ -87,7 +87,7 @@ fn assert_round_trip<const D: usize>(case: &str, overrides: &[&str], fluid: bool
             ("/wall_ghosts", "foxglove.PointCloud", "protobuf", "protobuf", 3),
             ("/tf", "foxglove.FrameTransform", "protobuf", "protobuf", 3),
             ("/diagnostics", "sph.Diagnostics", "jsonschema", "json", 3),
-            ("/state", "", "", "sph.Checkpoint/postcard-1", 3),
+            ("/state", "", "", "sph.Checkpoint/postcard-2", 3),
         ]
     );
     assert_eq!(file.metadata["dimension"], D.to_string());

@@ -4,8 +4,8 @@
 //! digests locked in an insta snapshot. The physics is also digested apart from the
 //! records about it, so a change of what is recorded (a format, a new field) can show
 //! that no physics bit moved: `particles` is the final state without its diagnostics
-//! history, `records` the diagnostics records without their probe samples, and
-//! `summary` the summary without either.
+//! history, `records` the diagnostics records without their probe samples, `probes`
+//! the probe readings and samples, and `summary` the summary without any of them.
 //!
 //! `cargo test` runs each case over a shortened end time (a few seconds each);
 //! `cargo test -p sph-end-to-end --test regression -- --ignored` runs every case to
@@ -81,11 +81,12 @@ fn fingerprint(case: &Path, overrides: &[String], name: &str) -> BTreeMap<String
     physics.diagnostics.clear();
     digests.insert("particles".to_string(), fnv1a(&postcard::to_allocvec(&physics).expect("a state serialises")));
     let mut records = map.remove("diagnostics").unwrap_or_default();
+    let mut probes = vec![map.remove("probes").unwrap_or_default()];
     for record in records.as_array_mut().into_iter().flatten() {
-        record.as_object_mut().map(|r| r.remove("probes"));
+        probes.extend(record.as_object_mut().and_then(|r| r.remove("probes")));
     }
     digests.insert("records".to_string(), fnv1a(records.to_string().as_bytes()));
-    map.remove("probes");
+    digests.insert("probes".to_string(), fnv1a(serde_json::Value::Array(probes).to_string().as_bytes()));
     map.remove("schema_version");
     digests.insert("summary".to_string(), fnv1a(json.to_string().as_bytes()));
     let _ = std::fs::remove_dir_all(&dir);

@@ -399,3 +399,112 @@ fn viewers_get_the_material_and_exports_float64_positions_and_velocities() {
     assert_eq!(find("velocity"), padded(&state.velocity));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Runs `case` with `sets`, writing the summary and the run file into `dir`; the summary.
+fn run_with_summary(case: &str, sets: &[&str], dir: &Path) -> serde_json::Value {
+    let case = case_file(case).display().to_string();
+    let summary = text(&dir.join("run.json"));
+    let mut args = vec!["run", case.as_str(), "--summary", summary.as_str()];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = sph_cli(&args);
+    assert_eq!(o.code, 0, "{}{}", o.stdout, o.stderr);
+    assert!(o.stdout.contains("probe histories"), "{}", o.stdout);
+    serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
+}
+
+/// The values of `field` of probe `k` at each diagnostics record: (time, values).
+fn history(summary: &serde_json::Value, k: usize, field: &str) -> Vec<(f64, Vec<f64>)> {
+    summary["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            let values = r["probes"][k]["values"][field].as_array().unwrap();
+            (r["time"].as_f64().unwrap(), values.iter().map(|v| v.as_f64().unwrap()).collect())
+        })
+        .collect()
+}
+
+#[test]
+fn a_line_of_velocity_probes_follows_the_poiseuille_start_up_at_every_record() {
+    let dir = scratch_dir("probe-poiseuille");
+    // Appended to the case's probes by --set (it has none): 10 points across the channel.
+    let sets = [
+        "time.end=0.25",
+        "probe.0.name=across",
+        "probe.0.from=[0.0002, 0.00005]",
+        "probe.0.to=[0.0002, 0.00095]",
+        "probe.0.samples=10",
+        "probe.0.quantities=[\"velocity\"]",
+    ];
+    let summary = run_with_summary("poiseuille", &sets, &dir);
+    assert_eq!(summary["schema_version"], 2);
+    let records = history(&summary, 0, "velocity_x");
+    assert_eq!(records.len(), 101, "every record carries the probe");
+    // Morris et al. (1997) eq. 21, F = 1e-4 m/s², ν = 1e-6 m²/s, L = 1 mm; 2 % of the
+    // steady peak F L²/(8ν), the tolerance of the particles' own check (cargo xtask verify).
+    let peak = 1e-4 * 1e-6 / (8.0 * 1e-6);
+    let mut worst: f64 = 0.0;
+    for (t, values) in records.iter().skip(1) {
+        for (k, v) in values.iter().enumerate() {
+            let y = 0.00005 + k as f64 * 0.0001;
+            let exact = sph_physics::exact::poiseuille_startup(y, 0.001, 1e-4, 1e-6, *t);
+            worst = worst.max((v - exact).abs() / peak);
+        }
+    }
+    println!("Poiseuille line probe: worst error {:.3} % of the steady peak over 100 records", 100.0 * worst);
+    assert!(worst < 0.02, "worst probe error {:.3} % of the peak", 100.0 * worst);
+    let centre = records.last().unwrap().1[4];
+    assert!(centre > 0.8 * peak, "the flow has started: {centre} m/s");
+    // The same samples on /diagnostics, where Foxglove plots them.
+    let file = RunFile::open(&dir.join("run.mcap")).unwrap();
+    let streamed = file.diagnostics();
+    assert_eq!(streamed.len(), records.len());
+    for (message, record) in streamed.iter().zip(summary["diagnostics"].as_array().unwrap()) {
+        assert_eq!(message["probes"], record["probes"]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn pressure_and_density_probes_hold_a_column_at_rest_in_balance() {
+    let dir = scratch_dir("probe-column");
+    // A closed, full box started in hydrostatic balance (linear EOS, summation density):
+    // at rest, so dp/dy = −ρ g holds exactly; the probes must sample it.
+    let sets = [
+        "domain.max=[0.1, 0.1]",
+        "fluid.free_surface=false",
+        "fluid.density=\"summation\"",
+        "fluid.equation_of_state={ kind = \"linear\", sound_speed = 10.0 }",
+        "fluid.hydrostatic_start=true",
+        "time.end=0.01",
+        "probe.1.name=column",
+        "probe.1.from=[0.05, 0.01]",
+        "probe.1.to=[0.05, 0.09]",
+        "probe.1.samples=9",
+        "probe.1.quantities=[\"pressure\", \"density\", \"velocity\"]",
+    ];
+    let summary = run_with_summary("hydrostatic-tank", &sets, &dir);
+    let (g, dy, c2) = (9.81, 0.01, 100.0);
+    let (_, pressure) = history(&summary, 1, "pressure").pop().unwrap();
+    let (_, density) = history(&summary, 1, "density").pop().unwrap();
+    for k in 0..8 {
+        // Hydrostatic balance between neighbouring samples, within 0.1 % of ρ0 g Δy.
+        let balance = (pressure[k] - pressure[k + 1]) - g * 0.5 * (density[k] + density[k + 1]) * dy;
+        println!("column probe {k}: balance {:.2e} of ρ0 g Δy", balance / (1000.0 * g * dy));
+        assert!(balance.abs() < 1e-3 * 1000.0 * g * dy, "sample {k}: {balance} Pa off");
+    }
+    for k in 0..9 {
+        // The linear EOS, p = c0² (ρ − ρ0), relates the two sampled fields exactly.
+        assert!((pressure[k] - c2 * (density[k] - 1000.0)).abs() < 1e-9 * 1000.0 * c2, "sample {k}");
+    }
+    for field in ["velocity_x", "velocity_y"] {
+        let (_, v) = history(&summary, 1, field).pop().unwrap();
+        assert!(v.iter().all(|v| v.abs() < 1e-4), "{field}: {v:?} m/s, at rest");
+    }
+    // The case's own temperature probe is unchanged beside it.
+    assert_eq!(summary["probes"][0]["name"], "mid-depth");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -657,7 +657,7 @@ fn report_run<const D: usize>(
     if let Some(t) = sim.steady_time {
         writeln!(out, "steady at t = {t} s (time.steady_tolerance), before time.end = {} s", sim.scene().time.end)?;
     }
-    for p in &sim.probe_readings() {
+    for p in sim.probe_readings().iter().filter(|p| !p.name.ends_with(']')) {
         let fmt = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.4} °C"));
         writeln!(
             out,
@@ -668,6 +668,28 @@ fn report_run<const D: usize>(
             fmt(p.value),
             fmt(p.reference),
             fmt(p.error)
+        )?;
+    }
+    // The fluid fields and the lines: their last values in short, histories elsewhere.
+    for (probe, sample) in sim.scene().probes.iter().zip(sim.probe_samples()) {
+        let fields: Vec<String> = sample
+            .values
+            .iter()
+            .filter(|(field, _)| probe.line || *field != "temperature")
+            .map(|(field, values)| match values.as_slice() {
+                [one] => format!("{field} {}", one.map_or("n/a".into(), |v| format!("{v:.6e}"))),
+                many => format!("{field} ({} samples)", many.len()),
+            })
+            .collect();
+        if !fields.is_empty() {
+            let kind = if probe.line { format!("a line of {} points", probe.points.len()) } else { "a point".into() };
+            writeln!(out, "probe `{}` ({kind}), t = {} s: {}", probe.name, sim.time, fields.join(", "))?;
+        }
+    }
+    if !sim.scene().probes.is_empty() {
+        writeln!(
+            out,
+            "probe histories: every diagnostics record, in the summary (diagnostics[].probes) and on /diagnostics"
         )?;
     }
     if let Some(rms) = sim.rms_error() {
@@ -687,6 +709,7 @@ fn summary<const D: usize>(
     let (material, walls) = sim.counts();
     let ranked = sim.stage_times.ranked();
     RunSummary {
+        schema_version: sph_io::SUMMARY_SCHEMA_VERSION,
         case: sim.scene().name.clone(),
         case_file: plan.case_file.clone(),
         dimension: D,

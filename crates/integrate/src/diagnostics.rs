@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use sph_core::Real;
 
-use crate::{Limiter, Simulation};
+use crate::{Limiter, ProbeSample, Simulation};
 
 /// One record of a run's scalar state.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -37,6 +37,8 @@ pub struct Diagnostics {
     /// (W, 2D: W/m), A its area (2D: length), L the domain's extent across it, κ the
     /// initial material's conductivity and ΔT the spread of the fixed wall temperatures.
     pub nusselt: BTreeMap<String, Real>,
+    /// Every probe's samples at this record, in the case's order: the probe histories.
+    pub probes: Vec<ProbeSample>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -56,6 +58,7 @@ impl<const D: usize> Simulation<D> {
             min_spacing_ratio: None,
             wall_penetration_ratio: None,
             nusselt: BTreeMap::new(),
+            probes: self.probe_samples(),
         };
         let Some(fluid) = self.fluid() else {
             if let Some(st) = self.static_conduction() {

@@ -34,7 +34,7 @@ mod testing;
 pub use checkpoint::{Checkpoint, FluidState, MismatchError};
 pub use diagnostics::Diagnostics;
 pub use limits::{Limiter, TimeStepLimits};
-pub use probes::ProbeReading;
+pub use probes::{ProbeReading, ProbeSample};
 pub use run::{Control, End, Observer, ObserverError, Stop};
 pub use sph_core::{Stage, StageTimes};
 pub use status::Status;

@@ -83,6 +83,7 @@ mod tests {
             min_spacing_ratio: None,
             wall_penetration_ratio: None,
             nusselt: [("x_min".to_string(), nusselt)].into_iter().collect(),
+            probes: Vec::new(),
         }
     }
 

@@ -25,9 +25,16 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use sph_integrate::{Diagnostics, ProbeReading, Status, TimeStepLimits};
 
-/// The JSON summary of one run (`sph-cli run --summary FILE`).
+/// The layout version of [`RunSummary`]: 2 added this field and the probe samples
+/// in every diagnostics record (1: the summaries before it, which had no version).
+pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
+
+/// The JSON summary of one run (`sph-cli run --summary FILE`); every field is
+/// documented in `docs/summary.md`.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunSummary {
+    /// [`SUMMARY_SCHEMA_VERSION`]: readers check it before reading the rest.
+    pub schema_version: u32,
     /// Case name.
     pub case: String,
     /// Case file path.
@@ -74,6 +81,8 @@ pub struct RunSummary {
     pub wall_heat: f64,
     /// RMS difference between particle temperatures and the exact field, °C; null without one.
     pub rms_error: Option<f64>,
+    /// The temperature probes at the end beside the exact solution, one per point (a
+    /// line's points named `name[k]`); every probe's history is in `diagnostics`.
     pub probes: Vec<ProbeReading>,
     /// When the run was found steady and stopped (`time.steady_tolerance`), s; null otherwise.
     pub steady_time: Option<f64>,

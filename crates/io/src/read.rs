@@ -279,8 +279,22 @@ impl RunFile {
         self.topic_messages(STATE_TOPIC)
     }
 
+    /// Refuses full states of another layout than this program's (an older sph-cli's).
+    fn check_state_encoding(&self) -> Result<(), ReadError> {
+        match self.channels.iter().find(|c| c.topic == STATE_TOPIC) {
+            Some(c) if c.message_encoding != crate::stream::STATE_ENCODING => Err(self.content_error(format!(
+                "its full states are `{}`, written by another version of sph-cli; this one reads `{}`: \
+                 inspect, replay and export still read the frames, but the run cannot resume from it",
+                c.message_encoding,
+                crate::stream::STATE_ENCODING
+            ))),
+            _ => Ok(()),
+        }
+    }
+
     /// The full state saved with the frame at log time `nanos`.
     pub fn checkpoint_at(&self, nanos: u64) -> Result<Checkpoint, ReadError> {
+        self.check_state_encoding()?;
         let message = self
             .states()
             .rfind(|m| m.log_time == nanos)
@@ -291,6 +305,7 @@ impl RunFile {
 
     /// The last frame whose full state decodes: what `--resume` continues from.
     pub fn last_complete_state(&self) -> Result<Checkpoint, ReadError> {
+        self.check_state_encoding()?;
         let particle_times: std::collections::BTreeSet<u64> = self.frame_times().into_iter().collect();
         let last = self
             .states()
@@ -530,5 +545,63 @@ impl Walker {
             _ => {}
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A file whose full states have another layout (an older sph-cli's): it reads, but
+    /// it does not resume, and the message says why.
+    #[test]
+    fn states_of_another_version_are_refused_for_resuming_by_name() {
+        let file = RunFile {
+            path: PathBuf::from("old.mcap"),
+            size: 0,
+            channels: vec![ChannelInfo {
+                topic: STATE_TOPIC.into(),
+                schema_name: String::new(),
+                schema_encoding: String::new(),
+                message_encoding: "sph.Checkpoint/postcard-1".into(),
+                messages: 1,
+            }],
+            metadata: BTreeMap::new(),
+            messages: vec![StoredMessage { channel: 0, log_time: 0, data: vec![0; 16] }],
+            damage: None,
+            closed: true,
+        };
+        let e = file.last_complete_state().unwrap_err().to_string();
+        assert!(e.contains("postcard-1") && e.contains(crate::stream::STATE_ENCODING), "{e}");
+        assert!(e.contains("cannot resume"), "{e}");
+        assert!(file.checkpoint_at(0).is_err());
+    }
+
+    #[test]
+    fn frame_at_time_clamps_and_refuses_nan() {
+        let mut file = RunFile {
+            path: PathBuf::from("run.mcap"),
+            size: 0,
+            channels: vec![ChannelInfo {
+                topic: PARTICLES_TOPIC.into(),
+                schema_name: String::new(),
+                schema_encoding: String::new(),
+                message_encoding: "protobuf".into(),
+                messages: 3,
+            }],
+            metadata: BTreeMap::new(),
+            messages: Vec::new(),
+            damage: None,
+            closed: true,
+        };
+        for t in [0, 10_000_000_000, 20_000_000_000u64] {
+            file.messages.push(StoredMessage { channel: 0, log_time: t, data: Vec::new() });
+        }
+        let at = |s: f64| file.frame_at_time(s);
+        assert_eq!(
+            [at(-1.0), at(4.0), at(5.0), at(6.0), at(1e300), at(f64::INFINITY)],
+            [Some(0), Some(0), Some(0), Some(1), Some(2), Some(2)]
+        );
+        assert_eq!(at(f64::NAN), None);
     }
 }

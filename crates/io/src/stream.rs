@@ -42,7 +42,6 @@ use foxglove::messages::{
     packed_element_field::NumericType,
 };
 use rayon::prelude::*;
-use serde::Serialize;
 use sph_integrate::{Control, Diagnostics, End, Observer, ObserverError, Simulation, Stop};
 
 use crate::OutputError;
@@ -56,8 +55,10 @@ pub const STATE_TOPIC: &str = "/state";
 pub const PARTICLES_FRAME: &str = "simulation";
 pub const WORLD_FRAME: &str = "world";
 pub const DIAGNOSTICS_SCHEMA: &str = "sph.Diagnostics";
-/// Message encoding of `/state`.
-pub const STATE_ENCODING: &str = "sph.Checkpoint/postcard-1";
+/// Message encoding of `/state`, with the version of the checkpoint's layout: 2 since
+/// the diagnostics records carry probe samples (files of version 1 read, but do not
+/// resume).
+pub const STATE_ENCODING: &str = "sph.Checkpoint/postcard-2";
 /// Name of the run's metadata record.
 pub const METADATA_NAME: &str = "sph-run";
 
@@ -101,7 +102,21 @@ const DIAGNOSTICS_JSON_SCHEMA: &str = r#"{
     "min_spacing_ratio": {"type": ["number", "null"], "description": "closest pair / dx"},
     "wall_penetration_ratio": {"type": ["number", "null"], "description": "deepest particle beyond a wall / dx"},
     "nusselt": {"type": "object", "additionalProperties": {"type": "number"}, "description": "Nusselt number of each fixed-temperature face, by face name"},
-    "probes": {"type": "object", "additionalProperties": {"type": ["number", "null"]}, "description": "probe temperatures by probe name, degC"}
+    "probes": {
+      "type": "array",
+      "description": "every probe's samples, in the case's order: plot /diagnostics.probes[K].values.temperature[0]",
+      "items": {
+        "type": "object",
+        "properties": {
+          "name": {"type": "string"},
+          "values": {
+            "type": "object",
+            "description": "by field (temperature degC, velocity_x, velocity_y, velocity_z m/s, pressure Pa, density kg/m^D): one value per point of the probe, null where no particle is near",
+            "additionalProperties": {"type": "array", "items": {"type": ["number", "null"]}}
+          }
+        }
+      }
+    }
   }
 }"#;
 
@@ -158,13 +173,6 @@ pub fn log_time(seconds: f64) -> u64 {
 
 fn timestamp(nanos: u64) -> Timestamp {
     Timestamp::new((nanos / 1_000_000_000) as u32, (nanos % 1_000_000_000) as u32)
-}
-
-#[derive(Serialize)]
-struct DiagnosticsMessage<'a> {
-    #[serde(flatten)]
-    record: &'a Diagnostics,
-    probes: BTreeMap<String, Option<f64>>,
 }
 
 /// An open MCAP file that a run writes its frames into: an observer of the run loop
@@ -372,15 +380,13 @@ impl RunWriter {
         }
     }
 
-    /// Writes a diagnostics record with the probes' current readings to `/diagnostics`.
+    /// Writes a diagnostics record, its probe samples with it, to `/diagnostics`.
     pub fn write_diagnostics<const D: usize>(
         &mut self,
-        sim: &Simulation<D>,
+        _sim: &Simulation<D>,
         record: &Diagnostics,
     ) -> Result<(), OutputError> {
-        // The sampled values only: the exact solution beside them can cost more than a step.
-        let probes = sim.scene().probes.iter().map(|p| (p.name.clone(), sim.sample_temperature(&p.position))).collect();
-        let json = serde_json::to_vec(&DiagnosticsMessage { record, probes }).expect("diagnostics serialise");
+        let json = serde_json::to_vec(record).expect("diagnostics serialise");
         self.last_record = Some(log_time(record.time));
         self.write(self.diagnostics, log_time(record.time), json)
     }

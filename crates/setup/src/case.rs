@@ -474,8 +474,65 @@ fn default_diffusion_number() -> Real {
 #[serde(deny_unknown_fields)]
 pub struct ProbeSpec {
     pub name: String,
-    /// m.
-    pub position: Vec<Real>,
+    /// A point probe, m.
+    pub position: Option<Vec<Real>>,
+    /// A line of probes: `samples` points evenly spaced from `from` to `to` (both
+    /// included), m.
+    pub from: Option<Vec<Real>>,
+    pub to: Option<Vec<Real>>,
+    pub samples: Option<usize>,
+    /// What it samples (default: temperature); velocity, pressure and density are
+    /// for `[fluid]` cases.
+    #[serde(default = "default_quantities")]
+    pub quantities: Vec<ProbeQuantity>,
+}
+
+/// The most samples a line of probes takes.
+pub const MAX_PROBE_SAMPLES: usize = 10_000;
+
+fn default_quantities() -> Vec<ProbeQuantity> {
+    vec![ProbeQuantity::Temperature]
+}
+
+/// A field a probe samples.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeQuantity {
+    /// °C.
+    Temperature,
+    /// m/s, one value per axis (`velocity_x`, `velocity_y`, `velocity_z`).
+    Velocity,
+    /// Pa.
+    Pressure,
+    /// kg/m^D (2D: kg/m²).
+    Density,
+}
+
+impl ProbeQuantity {
+    pub fn name(self) -> &'static str {
+        match self {
+            ProbeQuantity::Temperature => "temperature",
+            ProbeQuantity::Velocity => "velocity",
+            ProbeQuantity::Pressure => "pressure",
+            ProbeQuantity::Density => "density",
+        }
+    }
+}
+
+impl ProbeSpec {
+    /// Where it samples: its point, or the points of its line, m.
+    pub fn points(&self) -> Vec<Vec<Real>> {
+        match (&self.position, &self.from, &self.to, self.samples) {
+            (Some(p), ..) => vec![p.clone()],
+            (None, Some(a), Some(b), Some(n)) => (0..n)
+                .map(|k| {
+                    let s = k as Real / (n - 1) as Real;
+                    a.iter().zip(b).map(|(x, y)| x + s * (y - x)).collect()
+                })
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
 }
 
 /// Exact solution the probes are compared with.
@@ -1105,12 +1162,48 @@ impl Case {
         let err = |key: &str, reason: String| Err(CaseError::new(file, key, reason));
         let d = self.case.dimension;
         for (k, p) in self.probes.iter().enumerate() {
-            check_point(file, &format!("probe[{k}].position"), &p.position, d)?;
-            if (0..d).any(|a| p.position[a] < self.domain.min[a] || p.position[a] > self.domain.max[a]) {
-                return err(&format!("probe[{k}].position"), format!("{:?} m lies outside the domain", p.position));
+            let key = |name: &str| format!("probe[{k}].{name}");
+            match (&p.position, &p.from, &p.to, p.samples) {
+                (Some(point), None, None, None) => check_point(file, &key("position"), point, d)?,
+                (None, Some(from), Some(to), Some(n)) => {
+                    check_point(file, &key("from"), from, d)?;
+                    check_point(file, &key("to"), to, d)?;
+                    if !(2..=MAX_PROBE_SAMPLES).contains(&n) {
+                        return err(&key("samples"), format!("a line takes 2 to {MAX_PROBE_SAMPLES} samples, got {n}"));
+                    }
+                }
+                _ => {
+                    return err(
+                        &key("position"),
+                        "a probe is a point (`position`) or a line (`from`, `to` and `samples`), one of the two".into(),
+                    );
+                }
+            }
+            for point in p.points() {
+                if (0..d).any(|a| point[a] < self.domain.min[a] || point[a] > self.domain.max[a]) {
+                    let which = if p.position.is_some() { "position" } else { "from" };
+                    return err(&key(which), format!("{point:?} m lies outside the domain"));
+                }
+            }
+            if p.quantities.is_empty() {
+                return err(&key("quantities"), "names nothing to sample".into());
+            }
+            if let Some(q) = p.quantities.iter().enumerate().find(|(i, q)| p.quantities[..*i].contains(q)) {
+                return err(&key("quantities"), format!("`{}` is listed twice", q.1.name()));
+            }
+            if self.fluid.is_none()
+                && let Some(q) = p.quantities.iter().find(|q| **q != ProbeQuantity::Temperature)
+            {
+                return err(
+                    &key("quantities"),
+                    format!(
+                        "`{}` needs a [fluid] case: in a static one nothing moves and there is no pressure",
+                        q.name()
+                    ),
+                );
             }
             if self.probes[..k].iter().any(|o| o.name == p.name) {
-                return err(&format!("probe[{k}].name"), format!("probe `{}` is defined twice", p.name));
+                return err(&key("name"), format!("probe `{}` is defined twice", p.name));
             }
         }
         Ok(())

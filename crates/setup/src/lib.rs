@@ -83,7 +83,12 @@ pub enum Reference {
 #[derive(Clone, Debug)]
 pub struct Probe<const D: usize> {
     pub name: String,
-    pub position: Vector<D>,
+    /// Its point, or the points of its line, m.
+    pub points: Vec<Vector<D>>,
+    /// What it samples, in the case's order.
+    pub quantities: Vec<case::ProbeQuantity>,
+    /// A line of probes (`from`, `to`, `samples`) rather than a point.
+    pub line: bool,
 }
 
 /// Material constants, SI units.
@@ -253,7 +258,12 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Setup<D>, 
         probes: case
             .probes
             .iter()
-            .map(|p| Probe { name: p.name.clone(), position: Vector::<D>::from_column_slice(&p.position) })
+            .map(|p| Probe {
+                name: p.name.clone(),
+                points: p.points().iter().map(|x| Vector::<D>::from_column_slice(x)).collect(),
+                quantities: p.quantities.clone(),
+                line: p.position.is_none(),
+            })
             .collect(),
         reference: reference(case, &materials),
         walls,

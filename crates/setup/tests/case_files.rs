@@ -386,7 +386,7 @@ fn a_region_that_holds_no_particle_is_refused_by_name() {
 fn set_appends_to_an_array_one_past_its_end() {
     let case = plate_with(&["probe.1.name=centre", "probe.1.position=[0.3, 0.2]"]).unwrap();
     assert_eq!(case.probes.len(), 2);
-    assert_eq!((case.probes[1].name.as_str(), case.probes[1].position.as_slice()), ("centre", &[0.3, 0.2][..]));
+    assert_eq!((case.probes[1].name.as_str(), case.probes[1].points()), ("centre", vec![vec![0.3, 0.2]]));
     // An appended element is validated like any: its missing keys are named.
     let e = plate_with(&["probe.1.name=centre"]).unwrap_err();
     assert!(e.to_string().contains("position"), "{e}");
@@ -396,4 +396,28 @@ fn set_appends_to_an_array_one_past_its_end() {
     assert_eq!(case.regions.len(), 1);
     let e = plate_with(&["probe.3.name=x"]).unwrap_err();
     assert!(e.reason.contains("index 1 appends one"), "{e}");
+}
+
+#[test]
+fn probes_are_points_or_lines_of_the_quantities_a_case_has() {
+    let line = ["probe.1.name=profile", "probe.1.from=[0.0, 0.2]", "probe.1.to=[0.6, 0.2]", "probe.1.samples=7"];
+    let case = plate_with(&line).unwrap();
+    let points = case.probes[1].points();
+    assert_eq!(points.len(), 7);
+    assert_eq!((points[0].clone(), points[6].clone()), (vec![0.0, 0.2], vec![0.6, 0.2]), "both ends included");
+    assert!((points[3][0] - 0.3).abs() < 1e-15);
+    fn with<'a>(line: &[&'a str], extra: &[&'a str]) -> Vec<&'a str> {
+        [line, extra].concat()
+    }
+    let with = |extra: &[&'static str]| with(&line, extra);
+    refused(&with(&["probe.1.samples=1"]), "probe[1].samples", "2 to 10000");
+    refused(&with(&["probe.1.to=[0.7, 0.2]"]), "probe[1].from", "outside the domain");
+    refused(&with(&["probe.1.position=[0.1, 0.1]"]), "probe[1].position", "one of the two");
+    refused(&["probe.1.name=half", "probe.1.from=[0.0, 0.2]"], "probe[1].position", "one of the two");
+    refused(&with(&["probe.1.quantities=[]"]), "probe[1].quantities", "nothing");
+    refused(&with(&["probe.1.quantities=[\"temperature\", \"temperature\"]"]), "probe[1].quantities", "twice");
+    // A static case has no flow to sample.
+    refused(&with(&["probe.1.quantities=[\"velocity\"]"]), "probe[1].quantities", "needs a [fluid] case");
+    let e = plate_with(&with(&["probe.1.quantities=[\"vorticity\"]"])).unwrap_err();
+    assert!(e.to_string().contains("vorticity"), "{e}");
 }

@@ -487,6 +487,7 @@ mod tests {
             min_spacing_ratio: None,
             wall_penetration_ratio: None,
             nusselt: BTreeMap::from([("x_min".to_string(), nusselt), ("x_max".to_string(), -nusselt)]),
+            probes: Vec::new(),
         }
     }
 
