@@ -82,6 +82,8 @@ pub fn plate_forms(report: &mut Report) -> Result<()> {
         a.scene().spacing,
         "error (°C)",
     )?;
+    let history = probe_history(&a, report)?;
+    report.push(checks.judge("probe_history", history, format!("largest error over the history {history:.3} °C"))?);
     let threads = rayon::current_num_threads();
     writeln!(
         report.body,
@@ -93,7 +95,10 @@ pub fn plate_forms(report: &mut Report) -> Result<()> {
          | NForm, ghosts held at T_wall instead of mirrored | {vc:.4} | {:+.4} | {:.4} |\n\n\
          Largest relative difference between the two forms' particle temperatures: {max_rel:.2e} (masses equal).\n\n\
          Wall time of the NForm run: {seconds:.3} s for {} steps on {threads} thread(s), {rate:.3e} particle-steps/s.\n\n\
-         ![temperature](plate-temperature.png)\n![error](plate-error.png)\n",
+         ![temperature](plate-temperature.png)\n![error](plate-error.png)\n\n\
+         The probe's history, sampled at every diagnostics record (the run's `/diagnostics` and the summary's \
+         `diagnostics[].probes` carry it), against the exact series at each record's time: largest difference \
+         {history:.3} °C.\n\n![probe history](plate-probe-history.png)\n",
         a.kernel().choice.name(),
         a.kernel().smoothing_length / a.scene().spacing,
         va - exact_value,
@@ -105,6 +110,37 @@ pub fn plate_forms(report: &mut Report) -> Result<()> {
         a.step_count,
     )?;
     Ok(())
+}
+
+/// The first probe's temperature at every diagnostics record of `sim` against the
+/// exact solution at each record's time, charted; the largest difference, °C.
+fn probe_history(sim: &Simulation<2>, report: &Report) -> Result<f64> {
+    let point = sim.scene().probes[0].points[0];
+    let mut simulated = Vec::new();
+    let mut exact_series = Vec::new();
+    for record in &sim.diagnostics {
+        let value = record.probes[0].values["temperature"][0].expect("the probe lies inside the plate");
+        let exact =
+            sph_integrate::probes::reference_temperature(sim.scene(), &point, record.time).expect("a reference");
+        simulated.push((record.time, value));
+        exact_series.push((record.time, exact));
+    }
+    // The first record is the initial state, where the exact series (a sum over modes)
+    // resolves the jump at the walls slowest; every later record counts.
+    let worst = simulated.iter().zip(&exact_series).skip(1).map(|(s, e)| (s.1 - e.1).abs()).fold(0.0, f64::max);
+    plot::line_chart(
+        &report.dir.join("plate-probe-history.png"),
+        &format!("Plate probe at ({}, {}) m: temperature history", point.x, point.y),
+        "t (s)",
+        "T (°C)",
+        &[
+            Series { label: "SPH, NForm, probe history".into(), points: simulated, dashed: false },
+            Series { label: "exact (double Fourier series)".into(), points: exact_series, dashed: true },
+        ],
+        false,
+        false,
+    )?;
+    Ok(worst)
 }
 
 /// Item 2: convergence at 20, 10, 5, 2.5 mm for each kernel.

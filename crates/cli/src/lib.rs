@@ -469,7 +469,11 @@ impl Progress {
     const TICKS: u64 = 1000;
 
     fn new(end: f64) -> Self {
-        let bar = ProgressBar::with_draw_target(Some(Self::TICKS), ProgressDrawTarget::stderr());
+        Self::drawn_to(end, ProgressDrawTarget::stderr())
+    }
+
+    fn drawn_to(end: f64, target: ProgressDrawTarget) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(Self::TICKS), target);
         bar.set_style(
             ProgressStyle::with_template("{bar:40} t = {msg}  eta {eta}")
                 .expect("static template")
@@ -477,15 +481,22 @@ impl Progress {
         );
         Progress { bar, end }
     }
+
+    /// Moves the bar to `time` of the end time: the fraction of simulated time, never
+    /// a step count (the step size changes as the run goes, so a count of steps
+    /// against the first estimate overshoots).
+    fn advance(&mut self, time: f64, step: u64) {
+        let tick = ((time / self.end).clamp(0.0, 1.0) * Self::TICKS as f64).floor() as u64;
+        if tick > self.bar.position() {
+            self.bar.set_position(tick);
+            self.bar.set_message(format!("{time:.4e} of {:.4e} s (step {step})", self.end));
+        }
+    }
 }
 
 impl<const D: usize> Observer<D> for Progress {
     fn step(&mut self, sim: &Simulation<D>, _: Option<&Diagnostics>) -> Result<Control, ObserverError> {
-        let tick = ((sim.time / self.end) * Self::TICKS as f64).floor() as u64;
-        if tick > self.bar.position() {
-            self.bar.set_position(tick.min(Self::TICKS));
-            self.bar.set_message(format!("{:.4e} of {:.4e} s (step {})", sim.time, self.end, sim.step_count));
-        }
+        self.advance(sim.time, sim.step_count);
         Ok(Control::Continue)
     }
 
@@ -738,5 +749,51 @@ fn summary<const D: usize>(
         output: output.map(|p| p.display().to_string()),
         resumed_from: plan.resume.as_ref().map(|p| p.display().to_string()),
         diagnostics: sim.diagnostics.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 40 x 40 cavity that showed "1600/980 steps ... eta 0s": its step size fell
+    /// as the flow started, so steps ran past the first estimate. In simulated time
+    /// the bar ends at its end, and stands where the run stands, whatever the steps.
+    #[test]
+    fn progress_counts_simulated_time_not_steps() {
+        let end = 2.0;
+        let mut progress = Progress::drawn_to(end, ProgressDrawTarget::hidden());
+        let (mut time, mut dt, mut step) = (0.0, 2.0e-3, 0);
+        while time < end {
+            // A step size that halves twice on the way: 1,750 steps, not the 1,000 of the first estimate.
+            dt = if time > 1.5 {
+                5.0e-4
+            } else if time > 1.0 {
+                1.0e-3
+            } else {
+                dt
+            };
+            time = (time + dt).min(end);
+            step += 1;
+            progress.advance(time, step);
+            let expected = (time / end * Progress::TICKS as f64).floor() as u64;
+            assert_eq!(progress.bar.position(), expected, "at t = {time}");
+            assert!(progress.bar.position() <= progress.bar.length().unwrap());
+        }
+        assert!(step > 1_500, "the step size fell: {step} steps");
+        assert_eq!(progress.bar.position(), Progress::TICKS);
+        assert!(progress.bar.message().contains("2.0000e0 of 2.0000e0 s"), "{}", progress.bar.message());
+    }
+
+    #[test]
+    fn progress_never_passes_its_end_nor_goes_back() {
+        let mut progress = Progress::drawn_to(1.0, ProgressDrawTarget::hidden());
+        progress.advance(0.5, 1);
+        progress.advance(0.25, 2);
+        assert_eq!(progress.bar.position(), 500);
+        progress.advance(1.0 + 1e-9, 3);
+        assert_eq!(progress.bar.position(), Progress::TICKS);
+        progress.advance(f64::NAN, 4);
+        assert_eq!(progress.bar.position(), Progress::TICKS);
     }
 }

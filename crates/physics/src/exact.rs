@@ -16,10 +16,14 @@ const FACTOR_TOLERANCE: Real = 1e-12;
 /// A safety cap on the number of odd terms (reached only for t ≲ 1e-12 L²/α).
 const MAX_TERMS: usize = 10_000_000;
 
+/// Below this k = α π² t / L² the Fourier series needs over 500 terms, and
+/// [`slab_factor`] sums the image series instead, which needs one or two there.
+const SHORT_TIME_K: Real = 1e-4;
+
 /// The 1D factor S(x, L, t) for 0 ≤ x ≤ L, diffusivity `alpha` in m²/s.
 ///
-/// The tail after term N is bounded by 4/(Nπ) e^{−k N²} / (1 − e^{−4kN}),
-/// k = α π² t / L², since every later term is smaller by at least e^{−4kN}.
+/// The Fourier series (Carslaw & Jaeger 1959, § 3.3) converges slowly at short times
+/// (about √(28/k) terms); there the image series of the same solution is used.
 pub fn slab_factor(x: Real, length: Real, alpha: Real, t: Real) -> Real {
     if x <= 0.0 || x >= length {
         return 0.0;
@@ -28,6 +32,14 @@ pub fn slab_factor(x: Real, length: Real, alpha: Real, t: Real) -> Real {
         return 1.0;
     }
     let k = alpha * PI * PI * t / (length * length);
+    if k < SHORT_TIME_K { slab_factor_images(x, length, alpha, t) } else { slab_factor_fourier(x, length, k) }
+}
+
+/// S by its Fourier series, k = α π² t / L².
+///
+/// The tail after term N is bounded by 4/(Nπ) e^{−k N²} / (1 − e^{−4kN}),
+/// since every later term is smaller by at least e^{−4kN}.
+fn slab_factor_fourier(x: Real, length: Real, k: Real) -> Real {
     let mut sum = 0.0;
     let mut n = 1usize;
     for _ in 0..MAX_TERMS {
@@ -42,6 +54,25 @@ pub fn slab_factor(x: Real, length: Real, alpha: Real, t: Real) -> Real {
         n += 2;
     }
     sum
+}
+
+/// S by images (Carslaw & Jaeger 1959, § 3.3 eq. 8, there about the slab's centre):
+/// S = 1 − Σ_{n≥0} (−1)^n {erfc[(nL + x)/(2√(αt))] + erfc[(nL + L − x)/(2√(αt))]},
+/// written with the distances to the two faces so that a point a hair from a face
+/// keeps its distance. The terms fall faster than geometrically; the sum stops when a
+/// pair is below the tolerance.
+fn slab_factor_images(x: Real, length: Real, alpha: Real, t: Real) -> Real {
+    let spread = 2.0 * (alpha * t).sqrt();
+    let mut sum = 0.0;
+    for n in 0..MAX_TERMS {
+        let images = n as Real * length;
+        let pair = libm::erfc((images + x) / spread) + libm::erfc((images + (length - x)) / spread);
+        sum += if n % 2 == 0 { pair } else { -pair };
+        if pair < FACTOR_TOLERANCE {
+            break;
+        }
+    }
+    1.0 - sum
 }
 
 /// Temperature in °C at `x` (m, each coordinate measured from the box's lower corner)
@@ -159,6 +190,31 @@ mod tests {
         assert!((f(0.3, 0.2, 1.0e5) - 1000.0).abs() < 1e-6);
         // Early on, the centre has not felt the walls.
         assert!(f(0.3, 0.2, 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn image_and_fourier_series_agree_where_both_converge() {
+        let len = 0.4;
+        for k in [1e-5, 1e-4, 1e-3, 1e-2, 0.1] {
+            let t = k * len * len / (ALPHA_STEEL * PI * PI);
+            for x in [1e-4, 0.003, 0.05, 0.17, 0.2, 0.39] {
+                let (images, fourier) = (slab_factor_images(x, len, ALPHA_STEEL, t), slab_factor_fourier(x, len, k));
+                assert!((images - fourier).abs() < 1e-10, "k = {k}, x = {x}: {images} vs {fourier}");
+            }
+        }
+    }
+
+    #[test]
+    fn short_times_follow_the_semi_infinite_solid() {
+        // t = 1e-182 s: the Fourier series would need ~1e90 terms; near a face the
+        // slab is a semi-infinite solid, S = erf(x / (2√(αt))).
+        let (len, t) = (0.1, 1e-182);
+        let spread = 2.0 * (ALPHA_STEEL * t).sqrt();
+        for x in [0.5 * spread, spread, 3.0 * spread] {
+            let s = slab_factor(x, len, ALPHA_STEEL, t);
+            assert!((s - libm::erf(x / spread)).abs() < 1e-14, "{s}");
+        }
+        assert_eq!(slab_factor(0.05, len, ALPHA_STEEL, t), 1.0);
     }
 
     #[test]

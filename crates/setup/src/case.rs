@@ -490,6 +490,10 @@ pub struct ProbeSpec {
 /// The most samples a line of probes takes.
 pub const MAX_PROBE_SAMPLES: usize = 10_000;
 
+/// The most diagnostics records (and so frames, which are written at records) a run
+/// keeps: records are held in memory for the summary, a few hundred bytes each.
+pub const MAX_RECORDS: usize = 1_000_000;
+
 fn default_quantities() -> Vec<ProbeQuantity> {
     vec![ProbeQuantity::Temperature]
 }
@@ -1127,6 +1131,26 @@ impl Case {
             && !(every.is_finite() && every > 0.0)
         {
             return err("time.frame_interval", format!("must be a positive time in s, got {every}"));
+        }
+        if t.output_interval.is_none() && t.end / 100.0 <= 0.0 {
+            return err(
+                "time.end",
+                format!("{:e} s is too short to divide into records (end / 100 underflows)", t.end),
+            );
+        }
+        for (key, every) in [("time.output_interval", t.output_interval), ("time.frame_interval", t.frame_interval)] {
+            let count = every.map_or(0.0, |every| (t.end / every).ceil());
+            if count > MAX_RECORDS as Real {
+                return err(
+                    key,
+                    format!(
+                        "time.end / {key} = {} s / {:e} s is {count:.3e} records, above the {MAX_RECORDS} a run \
+                         keeps (each is held in memory and written to the summary); sample less often",
+                        t.end,
+                        every.unwrap_or(0.0)
+                    ),
+                );
+            }
         }
         if let Some(tol) = t.steady_tolerance
             && !(tol.is_finite() && tol > 0.0 && tol < 1.0)

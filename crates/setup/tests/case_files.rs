@@ -338,6 +338,12 @@ fn runs_that_would_never_end_or_mean_nothing_are_refused() {
     refused(&["time.dt=1e-5", "time.max_steps=1000"], "time.dt", "above time.max_steps = 1000");
     refused(&["time.max_steps=0"], "time.max_steps", "at least 1");
     plate_with(&["time.dt=0.019", "time.max_steps=10000"]).expect("10,000 steps fit 10,000");
+    // Records (and the frames written at them) so dense that the schedule's own sum
+    // would stall (5e-324 s added to 1 s is 1 s) or memory would not hold them.
+    refused(&["time.output_interval=5e-324"], "time.output_interval", "records, above the 1000000");
+    refused(&["time.frame_interval=1e-6"], "time.frame_interval", "1.900e8 records");
+    refused(&["time.end=5e-324"], "time.end", "too short to divide into records");
+    plate_with(&["time.output_interval=0.0002"]).expect("950,000 records fit");
     // Scales f64 cannot compute with: the kernel's h^(D+2) under- or overflows.
     refused(
         &["domain.max=[3e-181, 2e-181]", "resolution.spacing=1e-182", "probe.0.position=[1e-181, 1e-181]"],
