@@ -163,6 +163,11 @@ impl Row {
     }
 }
 
+/// One run of the dam break (a/dx = 100: 20,000 fluid particles) for `steps` steps.
+pub(crate) fn dam_break_run(threads: usize, steps: u64) -> Result<Value> {
+    run_child(&dam_break(100, "20k", steps), threads)
+}
+
 fn run_child(config: &Config, threads: usize) -> Result<Value> {
     let case = sph_verification::CaseFolder::new(&crate::workspace_root(), config.case).case_file();
     let mut command = Command::new(std::env::current_exe()?);
@@ -194,7 +199,7 @@ fn fitted_exponent(points: &[(f64, f64)]) -> f64 {
     sxy / sxx
 }
 
-fn machine() -> String {
+pub(crate) fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
         .and_then(|t| {

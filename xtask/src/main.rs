@@ -13,6 +13,7 @@ mod chart;
 mod conduction;
 mod failure;
 mod fluid;
+mod machine;
 mod plot;
 mod report;
 mod table1;
@@ -41,7 +42,8 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | benc
   bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
           2 threads, with stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
           --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
-          output (DIR/output.md, DIR/output.json)";
+          output (DIR/output.md, DIR/output.json); `bench machine` measures memory bandwidth and peak flop rate and
+          places each pass of the dam break under them (DIR/machine.md, DIR/machine.json)";
 
 fn main() {
     match real_main() {
@@ -143,9 +145,12 @@ fn real_main() -> Result<i32> {
             let dir = dir("target/bench");
             match options.positional.first().map(String::as_str) {
                 Some("output") => bench::output_overhead(&dir)?,
+                Some("machine") => machine::machine(&dir)?,
                 None => bench::bench(&dir, options.only.as_deref())?,
                 Some(other) => {
-                    anyhow::bail!("unknown bench `{other}`: `cargo xtask bench` or `cargo xtask bench output`")
+                    anyhow::bail!(
+                        "unknown bench `{other}`: `cargo xtask bench`, `cargo xtask bench output` or `cargo xtask bench machine`"
+                    )
                 }
             }
             Ok(0)
