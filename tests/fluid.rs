@@ -80,6 +80,30 @@ fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
     assert_eq!(a, b);
 }
 
+/// The 3D fluid paths (six walls with their edges and corners, gravity along −z) are
+/// as deterministic as the 2D ones.
+#[test]
+fn a_3d_fluid_run_is_bitwise_identical_on_one_and_two_threads() {
+    let path = repo_root().join("cases/hydrostatic-tank-3d/hydrostatic-tank-3d.toml");
+    let case = Case::load(&path, &["time.end=0.02".into(), "resolution.spacing=0.01".into()]).unwrap();
+    let run = |threads| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut sim = Simulation::new(build_scene::<3>(&case, "hydrostatic-tank-3d").unwrap());
+            sim.run(&mut []).unwrap();
+            assert!(sim.status.is_completed(), "{}", sim.status.describe());
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let positions: Vec<f64> = sim.particles().position.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+            let velocity: Vec<f64> = sim.particles().velocity.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+            let pressure = sim.fluid().expect("a fluid case").pressure.clone();
+            (bits(&positions), bits(&velocity), bits(&pressure), sim.step_count)
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.3 > 50 && a.1.iter().any(|&v| f64::from_bits(v) != 0.0), "the column moves under its weight");
+    assert_eq!(a, b);
+}
+
 #[test]
 fn still_water_with_no_forces_stays_still() {
     // A lattice at ρ0 without gravity has zero pressure everywhere: nothing may move.

@@ -39,43 +39,95 @@ fn fluid_picture(
     Ok(plot::field_picture(&report.dir.join(file), title, &positions, &field[..n], sim.scene().spacing, unit)?)
 }
 
-/// Item 1: a still column settles to hydrostatic pressure.
-pub fn hydrostatic(report: &mut Report) -> Result<()> {
-    println!("fluid: hydrostatic tank");
-    let folder = report.case("hydrostatic-tank");
+/// What a still column settled to: the mid-depth row against the weight above it.
+struct Settled {
+    depth: Real,
+    mid_y: Real,
+    row: usize,
+    mid: Real,
+    expected: Real,
+    nominal: Real,
+    speed: Real,
+    steps: u64,
+    seconds: f64,
+}
+
+/// Runs the still column of case folder `name` to its end and judges it by the
+/// folder's `pressure` and `residual_speed` checks; the run, for pictures.
+fn still_column<const D: usize>(report: &mut Report, name: &str) -> Result<(Simulation<D>, Settled)> {
+    let folder = report.case(name);
     let case = folder.load(&[])?;
-    let mut sim = simulation::<2>(&case)?;
+    let mut sim = simulation::<D>(&case)?;
     let started = Instant::now();
     let end = sim.scene().time.end;
     advance(&mut sim, end)?;
     let seconds = started.elapsed().as_secs_f64();
-    let fluid = sim.fluid().expect("a fluid case");
-    let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[1]);
-    let (rho, g) = (sim.scene().materials[0].density, 9.81);
+    let up = D - 1;
+    let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[up]);
+    let (rho, g) = (sim.scene().materials[0].density, sim.scene().fluid().map_or(9.81, |f| -f.body_force.gravity[up]));
     let scale = rho * g * depth;
-    let width = sim.scene().domain_max.x - sim.scene().domain_min.x;
-    let row = mid_depth_row(&sim, depth, g, width).expect("a fluid case");
-    let (mid_y, mid, expected) = (row.y, row.pressure, row.weight);
-    let pressure_error = (mid - expected).abs() / scale;
-    let nominal = rho * g * (depth - mid_y);
+    let (min, max) = (sim.scene().domain_min, sim.scene().domain_max);
+    let section: Real = (0..up).map(|a| max[a] - min[a]).product();
+    let row = mid_depth_row(&sim, depth, g, section).expect("a fluid case");
+    let pressure_error = (row.pressure - row.weight).abs() / scale;
     let speed = sim.max_speed();
     let free_fall = (g * depth).sqrt();
     let checks = folder.checks()?;
-    let measured =
-        format!("{mid:.2} Pa vs the weight above, {expected:.2} Pa ({:.3} % of ρ g H)", 100.0 * pressure_error);
+    let measured = format!(
+        "{:.2} Pa vs the weight above, {:.2} Pa ({:.3} % of ρ g H)",
+        row.pressure,
+        row.weight,
+        100.0 * pressure_error
+    );
     report.push(checks.judge("pressure", pressure_error, measured)?);
     let measured = format!("{speed:.3e} m/s ({:.2e} √(g H))", speed / free_fall);
     report.push(checks.judge("residual_speed", speed / free_fall, measured)?);
-    let pressure = fluid.pressure.clone();
+    let settled = Settled {
+        depth,
+        mid_y: row.y,
+        row: row.count,
+        mid: row.pressure,
+        expected: row.weight,
+        nominal: rho * g * (depth - row.y),
+        speed,
+        steps: sim.step_count,
+        seconds,
+    };
+    Ok((sim, settled))
+}
+
+/// Item 1: a still column settles to hydrostatic pressure.
+pub fn hydrostatic(report: &mut Report) -> Result<()> {
+    println!("fluid: hydrostatic tank");
+    let (sim, s) = still_column::<2>(report, "hydrostatic-tank")?;
+    let pressure = sim.fluid().expect("a fluid case").pressure.clone();
     fluid_picture(report, &sim, "hydrostatic.png", "Hydrostatic tank after 2 s: pressure", &pressure, "p (Pa)")?;
     writeln!(
         report.body,
-        "## Fluid 1. Hydrostatic tank\n\n`cases/hydrostatic-tank/hydrostatic-tank.toml`: H = {depth} m of water (Tait, c0 = 10 √(gH), continuity density, \
-         free surface), ν = 5e-3 m²/s to damp the start-up waves; {} steps in {seconds:.1} s. Mean pressure of the \
-         mid-depth row (y = {mid_y:.4} m): {mid:.2} Pa against the weight of the fluid above it per unit width, {expected:.2} Pa \
-         (ρ0 g (H − y) with the unstrained depth would be {nominal:.2} Pa; the column has compressed by about g H/(2 c0²) = 0.5 %); \
-         largest speed {speed:.2e} m/s.\n\n![hydrostatic](hydrostatic.png)\n",
-        sim.step_count
+        "## Fluid 1. Hydrostatic tank\n\n`cases/hydrostatic-tank/hydrostatic-tank.toml`: H = {} m of water (Tait, c0 = 10 √(gH), continuity density, \
+         free surface), ν = 5e-3 m²/s to damp the start-up waves; {} steps in {:.1} s. Mean pressure of the \
+         mid-depth row (y = {:.4} m): {:.2} Pa against the weight of the fluid above it per unit width, {:.2} Pa \
+         (ρ0 g (H − y) with the unstrained depth would be {:.2} Pa; the column has compressed by about g H/(2 c0²) = 0.5 %); \
+         largest speed {:.2e} m/s.\n\n![hydrostatic](hydrostatic.png)\n",
+        s.depth, s.steps, s.seconds, s.mid_y, s.mid, s.expected, s.nominal, s.speed
+    )?;
+    Ok(())
+}
+
+/// Item 1 in 3D: the same column in a box, gravity along −z (issue 21's first check
+/// of the 3D fluid paths: walls, pressure, viscosity, gravity).
+pub fn hydrostatic_3d(report: &mut Report) -> Result<()> {
+    println!("fluid: hydrostatic tank, 3D");
+    let (sim, s) = still_column::<3>(report, "hydrostatic-tank-3d")?;
+    let (material, walls) = sim.counts();
+    writeln!(
+        report.body,
+        "## Fluid 1, 3D. Hydrostatic tank\n\n`cases/hydrostatic-tank-3d/hydrostatic-tank-3d.toml`: H = {} m of water in a \
+         0.1 m x 0.1 m box (Tait, c0 = 10 √(gH), continuity density, free surface, Wendland C2 at h = 1.3 dx), \
+         {material} fluid particles and {walls} wall ghosts; {} steps in {:.1} s. Mean pressure of the mid-depth \
+         layer ({} particles, z = {:.4} m): {:.2} Pa against the weight of the fluid above it per unit area, {:.2} Pa \
+         (ρ0 g (H − z) with the unstrained depth: {:.2} Pa); largest speed {:.2e} m/s.\n",
+        s.depth, s.steps, s.seconds, s.row, s.mid_y, s.mid, s.expected, s.nominal, s.speed
     )?;
     Ok(())
 }

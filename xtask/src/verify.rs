@@ -11,7 +11,7 @@ use crate::{cavity, chart, conduction, failure, fluid, plot};
 /// A verification section: its name (for `--only`) and what it runs.
 type Section = (&'static str, fn(&mut Report) -> Result<()>);
 
-const SECTIONS: [Section; 15] = [
+const SECTIONS: [Section; 16] = [
     ("plate", conduction::plate_forms),
     ("convergence", conduction::convergence),
     ("lattice", conduction::lattice_factors),
@@ -19,6 +19,7 @@ const SECTIONS: [Section; 15] = [
     ("two-materials", conduction::two_materials),
     ("cube", conduction::cube),
     ("hydrostatic", fluid::hydrostatic),
+    ("3d-hydrostatic", fluid::hydrostatic_3d),
     ("poiseuille", fluid::poiseuille),
     ("couette", fluid::couette),
     ("dam-break", fluid::dam_break),

@@ -4,31 +4,36 @@
 use sph_core::Real;
 use sph_integrate::Simulation;
 
-/// The mid-depth row of a still column of `depth` m under gravity `g` (m/s², along −y).
+/// The mid-depth row (in 3D, layer) of a still column of `depth` m under gravity `g`
+/// (m/s²) along the last axis, −y in 2D and −z in 3D.
 #[derive(Clone, Copy, Debug)]
 pub struct MidDepth {
     /// Height of the row, m.
     pub y: Real,
+    /// How many particles the row holds.
+    pub count: usize,
     /// Mean pressure of the row, Pa.
     pub pressure: Real,
-    /// The weight of the fluid above the row per unit width (half the row's own mass
-    /// counted), Pa: what hydrostatic balance says the row carries.
+    /// The weight of the fluid above the row per unit width (3D: area), half the row's
+    /// own mass counted, Pa: what hydrostatic balance says the row carries.
     pub weight: Real,
 }
 
-/// The row nearest `depth`/2 of a moving run in a box of width `width` m.
-pub fn mid_depth_row(sim: &Simulation<2>, depth: Real, g: Real, width: Real) -> Option<MidDepth> {
+/// The row nearest `depth`/2 of a moving run in a box of cross-section `section`
+/// (its width in 2D, m; its area in 3D, m²).
+pub fn mid_depth_row<const D: usize>(sim: &Simulation<D>, depth: Real, g: Real, section: Real) -> Option<MidDepth> {
     let fluid = sim.fluid()?;
     let p = sim.particles();
     let mc = sim.scene().material_count;
+    let up = D - 1;
     let mid_y = (0..mc)
-        .map(|i| p.position[i].y)
+        .map(|i| p.position[i][up])
         .min_by(|a, b| (a - 0.5 * depth).abs().total_cmp(&(b - 0.5 * depth).abs()))
         .unwrap_or(0.5 * depth);
     let in_row = |y: Real| (y - mid_y).abs() < 0.5 * sim.scene().spacing;
     let (mut sum, mut count, mut above) = (0.0, 0, 0.0);
     for i in 0..mc {
-        let y = p.position[i].y;
+        let y = p.position[i][up];
         if in_row(y) {
             sum += fluid.pressure[i];
             count += 1;
@@ -37,5 +42,5 @@ pub fn mid_depth_row(sim: &Simulation<2>, depth: Real, g: Real, width: Real) -> 
             above += p.mass[i];
         }
     }
-    Some(MidDepth { y: mid_y, pressure: sum / count as Real, weight: above * g / width })
+    Some(MidDepth { y: mid_y, count, pressure: sum / count as Real, weight: above * g / section })
 }
