@@ -59,23 +59,32 @@ fn a_blown_up_temperature_stops_the_run() {
     );
 }
 
+/// The bits of a run's positions, velocities, pressures and temperatures, and its step count.
+type RunBits = (Vec<u64>, Vec<u64>, Vec<u64>, u64, Vec<u64>);
+
+/// A short run of `case` (with `overrides`) on `threads` threads.
+fn run_bits<const D: usize>(case: &str, overrides: &[&str], threads: usize) -> RunBits {
+    let path = repo_root().join(format!("cases/{case}/{case}.toml"));
+    let case_file = Case::load(&path, &overrides.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut sim = Simulation::new(build_scene::<D>(&case_file, case).unwrap());
+        sim.run(&mut []).unwrap();
+        assert!(sim.status.is_completed(), "{}", sim.status.describe());
+        let bits = |v: &mut dyn Iterator<Item = f64>| v.map(f64::to_bits).collect::<Vec<_>>();
+        let p = sim.particles();
+        let positions = bits(&mut p.position.iter().flat_map(|x| x.iter().copied().collect::<Vec<_>>()));
+        let velocity = bits(&mut p.velocity.iter().flat_map(|v| v.iter().copied().collect::<Vec<_>>()));
+        let pressure = bits(&mut sim.fluid().expect("a fluid case").pressure.iter().copied());
+        let temperature = bits(&mut sim.temperature().iter().copied());
+        (positions, velocity, pressure, sim.step_count, temperature)
+    })
+}
+
 #[test]
 fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
-    let path = repo_root().join("cases/heated-box/heated-box.toml");
-    let case = Case::load(&path, &["time.end=0.01".into(), "resolution.spacing=0.005".into()]).unwrap();
-    let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mut sim = Simulation::new(build_scene::<2>(&case, "heated-box").unwrap());
-            sim.run(&mut []).unwrap();
-            assert!(sim.status.is_completed(), "{}", sim.status.describe());
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            let positions: Vec<f64> = sim.particles().position.iter().flat_map(|p| [p.x, p.y]).collect();
-            let velocity: Vec<f64> = sim.particles().velocity.iter().flat_map(|v| [v.x, v.y]).collect();
-            (bits(&positions), bits(&velocity), bits(sim.temperature()), sim.step_count)
-        })
-    };
-    let (a, b) = (run(1), run(2));
+    let overrides = ["time.end=0.01", "resolution.spacing=0.005"];
+    let (a, b) = (run_bits::<2>("heated-box", &overrides, 1), run_bits::<2>("heated-box", &overrides, 2));
     assert!(a.3 > 10);
     assert_eq!(a, b);
 }
@@ -84,22 +93,8 @@ fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
 /// as deterministic as the 2D ones.
 #[test]
 fn a_3d_fluid_run_is_bitwise_identical_on_one_and_two_threads() {
-    let path = repo_root().join("cases/hydrostatic-tank-3d/hydrostatic-tank-3d.toml");
-    let case = Case::load(&path, &["time.end=0.02".into(), "resolution.spacing=0.01".into()]).unwrap();
-    let run = |threads| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
-            let mut sim = Simulation::new(build_scene::<3>(&case, "hydrostatic-tank-3d").unwrap());
-            sim.run(&mut []).unwrap();
-            assert!(sim.status.is_completed(), "{}", sim.status.describe());
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            let positions: Vec<f64> = sim.particles().position.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-            let velocity: Vec<f64> = sim.particles().velocity.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
-            let pressure = sim.fluid().expect("a fluid case").pressure.clone();
-            (bits(&positions), bits(&velocity), bits(&pressure), sim.step_count)
-        })
-    };
-    let (a, b) = (run(1), run(2));
+    let (case, overrides) = ("hydrostatic-tank-3d", ["time.end=0.02", "resolution.spacing=0.01"]);
+    let (a, b) = (run_bits::<3>(case, &overrides, 1), run_bits::<3>(case, &overrides, 2));
     assert!(a.3 > 50 && a.1.iter().any(|&v| f64::from_bits(v) != 0.0), "the column moves under its weight");
     assert_eq!(a, b);
 }
