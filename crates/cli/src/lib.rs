@@ -353,14 +353,20 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
         s.spacing,
         sim.pair_count()
     )?;
-    writeln!(out, "  conduction: {:?} form, {:?} conductivity mean", s.conduction.form, s.conduction.mean)?;
+    match s.fluid() {
+        Some(f) if f.conduction.is_none() => writeln!(out, "  conduction: off (every conductivity is 0)")?,
+        _ => writeln!(out, "  conduction: {:?} form, {:?} conductivity mean", s.conduction.form, s.conduction.mean)?,
+    }
     match s.fluid() {
         Some(f) => writeln!(
             out,
-            "  fluid: {:?}, {:?} density, free surface {}, gravity {:?} m/s²",
-            f.equations_of_state[0],
-            f.density,
-            f.pressure.free_surface,
+            "  fluid: {}; {} density, {}, gravity {:?} m/s²",
+            f.equations_of_state[0].describe(),
+            match f.density {
+                sph_physics::density::DensityModel::Summation(_) => "summation",
+                sph_physics::density::DensityModel::Continuity(_) => "continuity",
+            },
+            if f.pressure.free_surface { "free surface (negative pressures clamped)" } else { "no free surface" },
             f.body_force.gravity.as_slice()
         )?,
         None => writeln!(out, "  static: particles never move (no pressure, viscosity or gravity)")?,

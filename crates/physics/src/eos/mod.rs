@@ -39,6 +39,38 @@ pub enum EquationOfState {
 }
 
 impl EquationOfState {
+    /// One line for people: the law, its paper equation and its constants with units.
+    pub fn describe(&self) -> String {
+        let expansion = |e: &sph_core::ThermalExpansion| {
+            if e.coefficient == 0.0 {
+                String::new()
+            } else {
+                format!(", thermal expansion β = {:e} 1/°C about {} °C", e.coefficient, e.reference_temperature)
+            }
+        };
+        match self {
+            EquationOfState::Linear(l) => format!(
+                "linear (eq. 8): c0 = {} m/s, ρ0 = {} kg/m^D, background pressure {} Pa{}",
+                l.sound_speed,
+                l.reference_density,
+                l.background_pressure,
+                expansion(&l.expansion)
+            ),
+            EquationOfState::Tait(t) => format!(
+                "Tait (eq. 9): c0 = {} m/s, γ = {}, ρ0 = {} kg/m^D, background pressure {} Pa{}",
+                t.sound_speed,
+                t.gamma,
+                t.reference_density,
+                t.background_pressure,
+                expansion(&t.expansion)
+            ),
+            EquationOfState::Temperature(t) => format!(
+                "temperature (eq. 10): p = {} T (ρ/ρ0)^{} Pa/°C, ρ0 = {} kg/m^D",
+                t.coefficient, t.gamma, t.reference_density
+            ),
+        }
+    }
+
     /// Pressure, Pa (2D: the same per unit depth), at density ρ (kg/m^D) and temperature T (°C).
     #[inline]
     pub fn pressure(&self, density: Real, temperature: Real) -> Real {
@@ -233,5 +265,24 @@ mod tests {
         assert!(eos.density(0.6, 80.0) < eos.density(0.6, 40.0));
         assert!(eos.density(0.6, -5.0).is_finite());
         assert_eq!(power(1.1, 8.0), 1.1f64.powi(8));
+    }
+
+    /// `sph-cli check` names the law, its equation and its constants with units.
+    #[test]
+    fn descriptions_name_the_law_its_equation_and_units() {
+        let tait = EquationOfState::Tait(Tait {
+            sound_speed: 10.0,
+            reference_density: 1000.0,
+            gamma: 7.0,
+            background_pressure: 0.0,
+            expansion: sph_core::ThermalExpansion { coefficient: 2e-4, reference_temperature: 20.0 },
+        });
+        let text = tait.describe();
+        for part in ["Tait (eq. 9)", "c0 = 10 m/s", "γ = 7", "ρ0 = 1000 kg/m^D", "β = 2e-4 1/°C about 20 °C"] {
+            assert!(text.contains(part), "{text} lacks {part}");
+        }
+        let eq10 =
+            EquationOfState::Temperature(TemperatureEos { coefficient: 0.01, reference_density: 1.0, gamma: 1.0 });
+        assert!(eq10.describe().starts_with("temperature (eq. 10)"), "{}", eq10.describe());
     }
 }
