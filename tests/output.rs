@@ -260,6 +260,12 @@ fn a_resumed_run_ends_bitwise_where_an_uninterrupted_one_does() {
         &["resolution.spacing=0.05", "time.end=0.02", "time.output_interval=0.001", "time.steady_window=0.004"],
         "cavity",
     );
+    // ... a 3D fluid (six walls, their edges and corners, gravity along −z) ...
+    assert_resume_is_bitwise(
+        "hydrostatic-tank-3d.toml",
+        &["resolution.spacing=0.01", "time.end=0.05", "time.output_interval=0.005"],
+        "column-3d",
+    );
     // ... and static conduction.
     assert_resume_is_bitwise("plate-conduction.toml", &["resolution.spacing=0.02"], "plate");
 }
