@@ -192,8 +192,32 @@ pub fn dam_break(report: &mut Report) -> Result<()> {
 /// Item 5: momentum in a periodic box.
 pub fn momentum(report: &mut Report) -> Result<()> {
     println!("fluid: momentum conservation");
-    let folder = report.case("periodic-shear");
-    let mut sim = simulation::<2>(&folder.load(&[])?)?;
+    let (worst, steps) = momentum_drift::<2>(report, "periodic-shear")?;
+    writeln!(
+        report.body,
+        "## Fluid 5. Momentum\n\n`cases/periodic-shear/periodic-shear.toml`: a band moving through a periodic box, {steps} steps; largest |P(t) − P(0)|/|P(0)| = {worst:.2e}.\n",
+    )?;
+    Ok(())
+}
+
+/// Item 5 in 3D: the same band in a box periodic along all three axes.
+pub fn momentum_3d(report: &mut Report) -> Result<()> {
+    println!("fluid: momentum conservation, 3D");
+    let (worst, steps) = momentum_drift::<3>(report, "periodic-shear-3d")?;
+    writeln!(
+        report.body,
+        "## Fluid 5, 3D. Momentum\n\n`cases/periodic-shear-3d/periodic-shear-3d.toml`: a band moving through a box \
+         periodic along x, y and z (1,000 particles, cubic spline at h = 1.3 dx), {steps} steps; largest \
+         |P(t) − P(0)|/|P(0)| = {worst:.2e}.\n",
+    )?;
+    Ok(())
+}
+
+/// Runs the periodic box of case folder `name`, sampling the total momentum 100 times,
+/// and judges the largest relative drift and the steps run by the folder's checks.
+fn momentum_drift<const D: usize>(report: &mut Report, name: &str) -> Result<(Real, u64)> {
+    let folder = report.case(name);
+    let mut sim = simulation::<D>(&folder.load(&[])?)?;
     let p0 = sim.momentum();
     let mut worst: Real = 0.0;
     run_sampled(&mut sim, 100, |s| {
@@ -204,12 +228,7 @@ pub fn momentum(report: &mut Report) -> Result<()> {
     let checks = folder.checks()?;
     report.push(checks.judge("drift", worst, format!("{worst:.2e} over {} steps", sim.step_count))?);
     report.push(checks.judge("steps", sim.step_count as Real, format!("{}", sim.step_count))?);
-    writeln!(
-        report.body,
-        "## Fluid 5. Momentum\n\n`cases/periodic-shear/periodic-shear.toml`: a band moving through a periodic box, {} steps; largest |P(t) − P(0)|/|P(0)| = {worst:.2e}.\n",
-        sim.step_count
-    )?;
-    Ok(())
+    Ok((worst, sim.step_count))
 }
 
 /// Item 6: total energy of a moving, conducting fluid in a closed adiabatic box.

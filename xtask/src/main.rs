@@ -28,7 +28,7 @@ use sph_verification::cases::de_vahl_davis::Model;
 const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
-          hydrostatic, 3d-hydrostatic, poiseuille, couette, dam-break, momentum, fluid-energy, cavity, chart, failure)\n\
+          hydrostatic, 3d-hydrostatic, poiseuille, couette, dam-break, momentum, 3d-momentum, fluid-energy, cavity, chart, failure)\n\
   table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity/peacock-cavity.toml), write DIR/table1.md and pictures\n\
           (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
           --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\

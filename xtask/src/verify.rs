@@ -11,7 +11,7 @@ use crate::{cavity, chart, conduction, failure, fluid, plot};
 /// A verification section: its name (for `--only`) and what it runs.
 type Section = (&'static str, fn(&mut Report) -> Result<()>);
 
-const SECTIONS: [Section; 16] = [
+const SECTIONS: [Section; 17] = [
     ("plate", conduction::plate_forms),
     ("convergence", conduction::convergence),
     ("lattice", conduction::lattice_factors),
@@ -24,6 +24,7 @@ const SECTIONS: [Section; 16] = [
     ("couette", fluid::couette),
     ("dam-break", fluid::dam_break),
     ("momentum", fluid::momentum),
+    ("3d-momentum", fluid::momentum_3d),
     ("fluid-energy", fluid::energy),
     ("cavity", cavity::verify),
     ("chart", chart::section),
