@@ -408,28 +408,41 @@ fn decompress_chunk(header: &mcap::records::ChunkHeader, data: &[u8]) -> Result<
     Ok(raw)
 }
 
-/// The records of a decompressed chunk, each length checked against what is left.
+/// The record at `offset` of `bytes`, its length checked against what is left before
+/// it is used: (opcode, body, the offset after it). `cut` says what a record running
+/// past the end means where the bytes come from.
+fn record_at<'a>(bytes: &'a [u8], offset: usize, cut: &str) -> Result<(u8, &'a [u8], usize), (usize, String)> {
+    if bytes.len() - offset < 9 {
+        return Err((offset, format!("a record header is cut off: {cut}")));
+    }
+    let opcode = bytes[offset];
+    let length = u64::from_le_bytes(bytes[offset + 1..offset + 9].try_into().expect("8 bytes"));
+    let start = offset + 9;
+    let available = (bytes.len() - start) as u64;
+    if length > available {
+        return Err((
+            offset,
+            format!("a record (opcode {opcode:#04x}) of {length} bytes has only {available} left: {cut}"),
+        ));
+    }
+    let end = start + length as usize;
+    Ok((opcode, &bytes[start..end], end))
+}
+
+/// A record's body parsed by its opcode.
+fn parse_at<'a>(opcode: u8, body: &'a [u8], offset: usize) -> Result<mcap::records::Record<'a>, (usize, String)> {
+    mcap::read::parse_record(opcode, body)
+        .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))
+}
+
+/// The records of a decompressed chunk.
 fn parse_records(raw: &[u8]) -> Result<Vec<mcap::records::Record<'static>>, (usize, String)> {
     let mut records = Vec::new();
     let mut offset = 0;
     while offset < raw.len() {
-        if raw.len() - offset < 9 {
-            return Err((offset, "a record header is cut off".into()));
-        }
-        let opcode = raw[offset];
-        let length = u64::from_le_bytes(raw[offset + 1..offset + 9].try_into().expect("8 bytes"));
-        let start = offset + 9;
-        if length > (raw.len() - start) as u64 {
-            return Err((
-                offset,
-                format!("a record (opcode {opcode:#04x}) claims {length} bytes, more than the chunk holds"),
-            ));
-        }
-        let body = &raw[start..start + length as usize];
-        let record = mcap::read::parse_record(opcode, body)
-            .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))?;
-        records.push(record.into_owned());
-        offset = start + length as usize;
+        let (opcode, body, next) = record_at(raw, offset, "the chunk is corrupted")?;
+        records.push(parse_at(opcode, body, offset)?.into_owned());
+        offset = next;
     }
     Ok(records)
 }
@@ -447,24 +460,8 @@ impl Walker {
     fn walk(&mut self, bytes: &[u8], file: &mut RunFile) -> Result<(), (usize, String)> {
         let mut offset = MAGIC.len();
         while offset < bytes.len() {
-            if bytes.len() - offset < 9 {
-                return Err((offset, "a record header is cut off: the file is truncated".into()));
-            }
-            let opcode = bytes[offset];
-            let length = u64::from_le_bytes(bytes[offset + 1..offset + 9].try_into().expect("8 bytes"));
-            let start = offset + 9;
-            let available = (bytes.len() - start) as u64;
-            if length > available {
-                return Err((
-                    offset,
-                    format!(
-                        "a record (opcode {opcode:#04x}) of {length} bytes has only {available} left: the file is truncated"
-                    ),
-                ));
-            }
-            let body = &bytes[start..start + length as usize];
-            let record = mcap::read::parse_record(opcode, body)
-                .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))?;
+            let (opcode, body, next) = record_at(bytes, offset, "the file is truncated")?;
+            let record = parse_at(opcode, body, offset)?;
             match record {
                 mcap::records::Record::Chunk { header, data } => {
                     // Parse the whole chunk before keeping any of it: a damaged chunk
@@ -477,7 +474,7 @@ impl Walker {
                     }
                 }
                 mcap::records::Record::Footer(_) => {
-                    let end = start + length as usize;
+                    let end = next;
                     if bytes.len() < end + MAGIC.len() || &bytes[end..end + MAGIC.len()] != MAGIC {
                         return Err((end, "the closing magic bytes after the footer are missing".into()));
                     }
@@ -489,7 +486,7 @@ impl Walker {
                 }
                 other => self.take(other, file).map_err(|m| (offset, m))?,
             }
-            offset = start + length as usize;
+            offset = next;
         }
         Ok(())
     }
