@@ -369,3 +369,44 @@ fn no_output_writes_no_file() {
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     assert!(json["output"].is_null());
 }
+
+/// Every panel of the shipped Foxglove layouts reads something a run writes: each
+/// topic a 3D panel draws is a channel of a 3D heated-cube run (`inspect` lists them),
+/// and each `/diagnostics.FIELD…` a plot follows is a field of its diagnostics records.
+#[test]
+fn the_foxglove_layouts_name_what_a_run_writes() {
+    let dir = scratch_dir("layouts");
+    let path = dir.join("cube.mcap");
+    let summary = dir.join("summary.json");
+    let o = run(
+        "vahl-davis-cube",
+        &["resolution.spacing=0.25", "time.end=0.001"],
+        &["--wall-ghosts", "--out", path.to_str().unwrap(), "--summary", summary.to_str().unwrap()],
+    );
+    assert_eq!(o.code, 0, "{}", o.stderr);
+    let channels = sph_cli(&["inspect", path.to_str().unwrap()]).stdout;
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let record = &json["diagnostics"][0];
+    for layout in ["sph-run-layout.json", "sph-cube-layout.json"] {
+        let file = sph_end_to_end::repo_root().join("foxglove").join(layout);
+        let text = std::fs::read_to_string(&file).unwrap();
+        let parsed: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{layout}: {e}"));
+        let panels = parsed["configById"].as_object().unwrap();
+        let (mut topics, mut plotted) = (0, 0);
+        for (id, panel) in panels {
+            for topic in panel["topics"].as_object().into_iter().flat_map(|t| t.keys()) {
+                assert!(channels.contains(topic.as_str()), "{layout}: panel {id} draws {topic}, which the run lacks");
+                topics += 1;
+            }
+            for path in panel["paths"].as_array().into_iter().flatten().filter_map(|p| p["value"].as_str()) {
+                let field = path.strip_prefix("/diagnostics.").unwrap_or_else(|| panic!("{layout}: {path}"));
+                let head = field.split(['.', '[']).next().unwrap();
+                assert!(!record[head].is_null(), "{layout}: panel {id} plots {path}, which the records lack");
+                plotted += 1;
+            }
+        }
+        assert!(topics >= 2 && plotted >= 2, "{layout}: {topics} topics and {plotted} plots checked");
+        let placed = parsed["layout"].to_string();
+        assert!(panels.keys().all(|id| placed.contains(id.as_str())), "{layout}: a panel is configured but not placed");
+    }
+}

@@ -119,8 +119,9 @@ fn shipped_cases_give_the_locked_bits() {
     // The share of each case's end time that keeps its run to a few seconds on 2 threads.
     let fraction = |name: &str| match name {
         "dam-break" => 0.08,
-        "hydrostatic-tank-3d" | "periodic-shear-3d" => 0.05,
+        "hydrostatic-tank-3d" | "periodic-shear-3d" | "duct-flow-3d" | "heated-box-3d" => 0.05,
         "vahl-davis-cavity" => 0.05,
+        "vahl-davis-cube" => 0.01,
         "peacock-cavity" => 0.1,
         "hydrostatic-tank" | "periodic-shear" => 0.25,
         "couette" | "poiseuille" | "heated-box" => 0.5,

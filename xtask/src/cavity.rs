@@ -44,10 +44,17 @@ fn extra_overrides() -> Vec<String> {
 /// Ra = 1e5 runs take an hour or more).
 pub fn run(folder: &CaseFolder, rayleigh: Real, model: Model, cells: usize) -> Result<Outcome> {
     let run = CavityRun { expansion: expansion(), ..CavityRun::new(rayleigh, model, cells) };
+    let mut progress = progress::<2>(run.end_time());
+    de_vahl_davis::run(folder, run, &extra_overrides(), &mut [&mut progress])
+}
+
+/// An observer printing a progress line (time, step, hot-wall Nu, wall seconds) every
+/// tenth of `end` (diffusion times): the long cavity runs take an hour or more.
+pub fn progress<const D: usize>(end: Real) -> OnStep<impl FnMut(&Simulation<D>, Option<&Diagnostics>) -> Control> {
     let started = Instant::now();
-    let tenth = 0.1 * run.end_time();
+    let tenth = 0.1 * end;
     let mut next = tenth;
-    let mut progress = OnStep(|s: &Simulation<2>, _: Option<&Diagnostics>| {
+    OnStep(move |s: &Simulation<D>, _: Option<&Diagnostics>| {
         if s.step_count.is_multiple_of(200) && s.time >= next && !s.finished() {
             let nusselt = s.diagnostics.last().and_then(|d| d.nusselt.get("x_min").copied()).unwrap_or(Real::NAN);
             eprintln!(
@@ -60,8 +67,7 @@ pub fn run(folder: &CaseFolder, rayleigh: Real, model: Model, cells: usize) -> R
             next = (s.time / tenth).floor() * tenth + tenth;
         }
         Control::Continue
-    });
-    de_vahl_davis::run(folder, run, &extra_overrides(), &mut [&mut progress])
+    })
 }
 
 /// `x` to `digits` decimals, or "–" where a run read back from an older

@@ -231,15 +231,29 @@ fn momentum_drift<const D: usize>(report: &mut Report, name: &str) -> Result<(Re
     Ok((worst, sim.step_count))
 }
 
-/// Item 6: total energy of a moving, conducting fluid in a closed adiabatic box.
-pub fn energy(report: &mut Report) -> Result<()> {
-    println!("fluid: energy with conduction");
+/// What the closed box's energy bookkeeping measured.
+struct Balance {
+    /// Largest |E(t) − E(0) − W_walls(t)| / KE(0).
+    worst: Real,
+    /// Largest |W_walls| / KE(0).
+    worst_wall: Real,
+    /// KE at the end over KE(0).
+    kinetic_left: Real,
+    /// Internal energy gained, J (J/m in 2D).
+    internal_gained: Real,
+    steps: u64,
+    seconds: f64,
+}
+
+/// Runs the closed box of case folder `name` at time.safety = 0.1, charts its energy
+/// into `picture` and judges the balance by the folder's `energy` check.
+fn energy_balance<const D: usize>(report: &mut Report, name: &str, picture: &str) -> Result<Balance> {
     // The walls' weights lag one step behind the fluid (fluid module docs), which makes
     // the bookkeeping of their work first order in dt: 15.8 % of KE(0) at the default
-    // step, 3.4 % at a quarter of it, 1.3 % at a tenth (measured). A tenth it is.
-    let folder = report.case("heated-box");
-    let mut sim = simulation::<2>(&folder.load(&["time.safety=0.1".to_string()])?)?;
-    let parts = |s: &Simulation<2>| {
+    // step, 3.4 % at a quarter of it, 1.3 % at a tenth (measured in 2D). A tenth it is.
+    let folder = report.case(name);
+    let mut sim = simulation::<D>(&folder.load(&["time.safety=0.1".to_string()])?)?;
+    let parts = |s: &Simulation<D>| {
         let wall_work = s.fluid().map_or(0.0, |f| f.wall_work);
         (s.kinetic_energy(), s.potential_energy(), s.elastic_energy(), s.thermal_energy(), wall_work)
     };
@@ -247,6 +261,7 @@ pub fn energy(report: &mut Report) -> Result<()> {
     let total0 = k0 + v0 + e0 + u0;
     let mut history = Vec::new();
     let (mut worst, mut worst_wall): (Real, Real) = (0.0, 0.0);
+    let started = Instant::now();
     run_sampled(&mut sim, 50, |s| {
         let (k, v, e, u, w) = parts(s);
         let change = (k + v + e + u - total0) / k0;
@@ -255,6 +270,7 @@ pub fn energy(report: &mut Report) -> Result<()> {
         worst_wall = worst_wall.max((w / k0).abs());
         history.push((s.time, k / k0, (u - u0) / k0, change, w / k0));
     })?;
+    let seconds = started.elapsed().as_secs_f64();
     anyhow::ensure!(sim.status.is_completed(), "{}", sim.status.describe());
     let (k, _, _, u, _) = parts(&sim);
     let curve = |label: &str, pick: fn(&(Real, Real, Real, Real, Real)) -> Real| Series {
@@ -263,8 +279,8 @@ pub fn energy(report: &mut Report) -> Result<()> {
         dashed: false,
     };
     plot::line_chart(
-        &report.dir.join("energy-fluid.png"),
-        "Closed box: energy / initial kinetic energy",
+        &report.dir.join(picture),
+        &format!("Closed box ({D}D): energy / initial kinetic energy"),
         "t (s)",
         "energy / KE(0)",
         &[
@@ -282,6 +298,13 @@ pub fn energy(report: &mut Report) -> Result<()> {
         100.0 * worst_wall
     );
     report.push(folder.checks()?.judge("energy", worst, measured)?);
+    Ok(Balance { worst, worst_wall, kinetic_left: k / k0, internal_gained: u - u0, steps: sim.step_count, seconds })
+}
+
+/// Item 6: total energy of a moving, conducting fluid in a closed adiabatic box.
+pub fn energy(report: &mut Report) -> Result<()> {
+    println!("fluid: energy with conduction");
+    let b = energy_balance::<2>(report, "heated-box", "energy-fluid.png")?;
     writeln!(
         report.body,
         "## Fluid 6. Energy with conduction\n\n`cases/heated-box/heated-box.toml`: a hot band stirring a closed box with adiabatic no-slip walls, gravity \
@@ -294,10 +317,31 @@ pub fn energy(report: &mut Report) -> Result<()> {
          weights lag a step behind the fluid, which makes their bookkeeping first order in dt: 15.8 % at the default step, \
          3.4 % at a quarter); KE fell to {:.1} % of its start and the internal energy gained {:.3e} J/m.\n\n\
          ![energy](energy-fluid.png)\n",
-        100.0 * worst_wall,
-        100.0 * worst,
-        100.0 * k / k0,
-        u - u0
+        100.0 * b.worst_wall,
+        100.0 * b.worst,
+        100.0 * b.kinetic_left,
+        b.internal_gained
+    )?;
+    Ok(())
+}
+
+/// Item 6 in 3D: the same bookkeeping in a closed box, gravity along −z.
+pub fn energy_3d(report: &mut Report) -> Result<()> {
+    println!("fluid: energy with conduction, 3D");
+    let b = energy_balance::<3>(report, "heated-box-3d", "energy-fluid-3d.png")?;
+    writeln!(
+        report.body,
+        "## Fluid 6, 3D. Energy with conduction\n\n`cases/heated-box-3d/heated-box-3d.toml`: a hot slab stirring a closed \
+         0.1 m box (12³ particles, cubic spline at h = 1.3 dx), adiabatic no-slip walls, gravity along −z, conduction and \
+         viscous heating on; the same terms as in 2D. {} steps in {:.1} s at time.safety = 0.1: the balance \
+         E(t) − E(0) − W_walls(t) stays within {:.2} % of KE(0), the walls' pressure work reaches {:.0} % of KE(0); KE fell \
+         to {:.1} % of its start and the internal energy gained {:.3e} J.\n\n![energy 3D](energy-fluid-3d.png)\n",
+        b.steps,
+        b.seconds,
+        100.0 * b.worst,
+        100.0 * b.worst_wall,
+        100.0 * b.kinetic_left,
+        b.internal_gained
     )?;
     Ok(())
 }
@@ -307,6 +351,30 @@ fn advance<const D: usize>(sim: &mut Simulation<D>, t: Real) -> Result<()> {
     run_to(sim, t)?;
     anyhow::ensure!(sim.status.is_completed(), "{}: {}", sim.scene().name, sim.status.describe());
     Ok(())
+}
+
+/// A start-up profile at `time` for the chart: the SPH rows (distance from the wall in
+/// m, u / steady peak) and the exact profile `exact(distance)` across `width`, the
+/// exact curve labelled on the `first` time only.
+fn profile_series(
+    first: bool,
+    time: Real,
+    rows: Vec<(Real, Real)>,
+    exact: impl Fn(Real) -> Real,
+    width: Real,
+) -> [Series; 2] {
+    let sph = Series {
+        label: format!("SPH t = {time:.3} s"),
+        points: rows.into_iter().map(|(y, u)| (y * 1000.0, u)).collect(),
+        dashed: false,
+    };
+    let points = (0..=100).map(|j| j as Real / 100.0 * width).map(|y| (y * 1000.0, exact(y))).collect();
+    [sph, Series { label: if first { "exact".into() } else { String::new() }, points, dashed: true }]
+}
+
+/// The start-up profiles of [`profile_series`] in one chart, `file` in the report's folder.
+fn profile_chart(report: &Report, file: &str, title: &str, series: &[Series]) -> Result<()> {
+    Ok(plot::line_chart(&report.dir.join(file), title, "y (mm)", "u / steady peak", series, false, false)?)
 }
 
 /// Items 2 and 3: start-up flows between plates against their series solutions.
@@ -347,31 +415,12 @@ fn startup_flow(report: &mut Report, name: &str, title: &str) -> Result<()> {
         worst = worst.max(error);
         writeln!(table, "| {:.4} | {fraction:.4} | {:.3} % |", sim.time, 100.0 * error)?;
         // Row averages for the chart.
-        series.push(Series {
-            label: format!("SPH t = {:.3} s", sim.time),
-            points: row_velocity(&sim).into_iter().map(|(y, u)| (y * 1000.0, u / peak)).collect(),
-            dashed: false,
-        });
-        series.push(Series {
-            label: if k == 0 { "exact".into() } else { String::new() },
-            points: (0..=100)
-                .map(|j| j as Real / 100.0 * width)
-                .map(|y| (y * 1000.0, exact(y, sim.time) / peak))
-                .collect(),
-            dashed: true,
-        });
+        let rows = row_velocity(&sim).into_iter().map(|(y, u)| (y, u / peak)).collect();
+        series.extend(profile_series(k == 0, sim.time, rows, |y| exact(y, sim.time) / peak, width));
     }
     let seconds = started.elapsed().as_secs_f64();
     let picture = format!("{}.png", title.to_lowercase());
-    plot::line_chart(
-        &report.dir.join(&picture),
-        &format!("{title} start-up flow"),
-        "y (mm)",
-        "u / steady peak",
-        &series,
-        false,
-        false,
-    )?;
+    profile_chart(report, &picture, &format!("{title} start-up flow"), &series)?;
     let measured = format!("{:.3} % of the steady peak (worst of 5 times)", 100.0 * worst);
     report.push(folder.checks()?.judge("linf", worst, measured)?);
     let (material, walls) = sim.counts();
@@ -380,6 +429,73 @@ fn startup_flow(report: &mut Report, name: &str, title: &str) -> Result<()> {
         "## Fluid: {title} start-up flow\n\n`cases/{name}/{name}.toml`: plates {width} m apart, ν = {nu:.3e} m²/s, steady peak {peak:.4e} m/s; \
          {material} fluid + {walls} wall particles, {} steps in {seconds:.2} s. Velocity of every particle against the series \
          solution (Morris, Fox & Zhu 1997):\n\n{table}\n![{title}]({picture})\n",
+        sim.step_count
+    )?;
+    Ok(())
+}
+
+/// Fluid 2, 3D: start-up flow in a square duct against the rectangular-duct series
+/// (issue 21): every particle's velocity at five times, the last one steady.
+pub fn duct_3d(report: &mut Report) -> Result<()> {
+    println!("fluid: square duct, 3D");
+    let folder = report.case("duct-flow-3d");
+    let case = folder.load(&[])?;
+    let mut sim = simulation::<3>(&case)?;
+    let (min, max) = (sim.scene().domain_min, sim.scene().domain_max);
+    let (width, height) = (max.y - min.y, max.z - min.z);
+    let water = &sim.scene().materials[0];
+    let nu = water.viscosity / water.density;
+    let force = case.fluid.as_ref().map_or(0.0, |f| f.gravity[0]);
+    let exact = |y: Real, z: Real, t: Real| exact::duct_startup(y - min.y, z - min.z, width, height, force, nu, t);
+    let peak = exact(min.y + width / 2.0, min.z + height / 2.0, 1e3 * width * width / nu);
+    let viscous_time = width * width / nu;
+    let end = sim.scene().time.end;
+    let started = Instant::now();
+    let mut table = String::from("| t (s) | t ν/a² | L∞ error / steady peak |\n|---|---|---|\n");
+    let (mut series, mut startup, mut steady) = (Vec::new(), 0.0 as Real, 0.0 as Real);
+    // The layer of particles just below the duct's middle, z = (n/2 − ½) dx.
+    let dx = sim.scene().spacing;
+    let layer_z = min.z + ((height / dx / 2.0).floor() - 0.5) * dx;
+    let fractions = [0.0225, 0.045, 0.1125, 0.225, end / viscous_time];
+    for (k, fraction) in fractions.into_iter().enumerate() {
+        advance(&mut sim, fraction * viscous_time)?;
+        let p = sim.particles();
+        let error = (0..sim.scene().material_count)
+            .map(|i| (p.velocity[i].x - exact(p.position[i].y, p.position[i].z, sim.time)).abs())
+            .fold(0.0, Real::max)
+            / peak;
+        if k + 1 < fractions.len() {
+            startup = startup.max(error)
+        } else {
+            steady = error
+        }
+        writeln!(table, "| {:.4} | {fraction:.4} | {:.3} % |", sim.time, 100.0 * error)?;
+        let mut rows: std::collections::BTreeMap<i64, (Real, Real, usize)> = Default::default();
+        for i in (0..sim.scene().material_count).filter(|&i| (p.position[i].z - layer_z).abs() < 0.25 * dx) {
+            let row = rows.entry(((p.position[i].y - min.y) / dx).floor() as i64).or_insert((p.position[i].y, 0.0, 0));
+            row.1 += p.velocity[i].x;
+            row.2 += 1;
+        }
+        let rows = rows.values().map(|&(y, u, n)| (y - min.y, u / n as Real / peak)).collect();
+        series.extend(profile_series(k == 0, sim.time, rows, |y| exact(min.y + y, layer_z, sim.time) / peak, width));
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    profile_chart(report, "duct-3d.png", "Square duct start-up flow (3D), layer below the middle", &series)?;
+    let checks = folder.checks()?;
+    report.push(checks.judge("steady", steady, format!("{:.3} % of the steady peak", 100.0 * steady))?);
+    report.push(checks.judge(
+        "startup",
+        startup,
+        format!("{:.3} % of the steady peak (worst of 4 times)", 100.0 * startup),
+    )?);
+    let (material, walls) = sim.counts();
+    writeln!(
+        report.body,
+        "## Fluid 2, 3D. Square duct\n\n`cases/duct-flow-3d/duct-flow-3d.toml`: a duct {width} m x {height} m across, periodic \
+         along x, driven by F = {force} m/s², ν = {nu:.3e} m²/s, steady centre speed {peak:.4e} m/s (0.0737 F a²/ν); \
+         {material} fluid particles and {walls} wall ghosts (cubic spline, h = 1.3 dx), {} steps in {seconds:.2} s. \
+         Velocity of every particle against the rectangular-duct series with its start-up transient \
+         (White 2006, § 3-3.3; `sph_physics::exact::duct_startup`):\n\n{table}\n![duct](duct-3d.png)\n",
         sim.step_count
     )?;
     Ok(())

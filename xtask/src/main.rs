@@ -9,6 +9,7 @@
 
 mod bench;
 mod cavity;
+mod cavity3d;
 mod chart;
 mod conduction;
 mod failure;
@@ -25,10 +26,11 @@ use anyhow::Result;
 use sph_core::Real;
 use sph_verification::cases::de_vahl_davis::Model;
 
-const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | bench> [--out DIR] [--threads N] [--only SECTION]\n\
+const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | chart | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
-          hydrostatic, 3d-hydrostatic, poiseuille, couette, dam-break, momentum, 3d-momentum, fluid-energy, cavity, chart, failure)\n\
+          hydrostatic, 3d-hydrostatic, poiseuille, couette, 3d-duct, dam-break, momentum, 3d-momentum, fluid-energy,
+          3d-fluid-energy, cavity, 3d-cube, chart, failure)\n\
   table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity/peacock-cavity.toml), write DIR/table1.md and pictures\n\
           (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
           --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
@@ -37,6 +39,9 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | chart | benc
           write DIR/cavity.md, pictures and DIR/cavity-runs.json (default target/verify); --cells N,M,\n\
           --ra A,B and --model boussinesq|equation_of_state pick the runs; --merge DIR,DIR makes one report\n\
           from earlier studies' cavity-runs.json (a later DIR's run replaces an earlier one's)\n\
+  cavity3d  the differentially heated cube, both buoyancy models, Ra = 1e4 and 1e5 at 10³, 13³, 16³ (--cells, --ra,\n\
+          --model pick runs); DIR/cavity3d.md, pictures, and DIR/cavity3d-runs.json, which keeps every run made\n\
+          (default target/cavity3d)\n\
   chart   speed against accuracy: the plate over spacing x kernel x h/dx x form, errors against wall time with the\n\
           Pareto front (DIR/chart.md and pictures; also a section of verify)\n\
   bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
@@ -140,6 +145,11 @@ fn real_main() -> Result<i32> {
         "table1" if options.convergence => table1::convergence(&root, &dir("target/verify")),
         "table1" => table1::main(&root, &dir("target/verify"), &options.overrides, &options.configs, options.check),
         "cavity" => cavity_task(&dir("target/verify"), options),
+        "cavity3d" => {
+            let rayleighs = if options.rayleighs.is_empty() { vec![1e4, 1e5] } else { options.rayleighs.clone() };
+            let models = if options.models.is_empty() { Model::BOTH.to_vec() } else { options.models.clone() };
+            cavity3d::main(&root, &dir("target/cavity3d"), &options.cells, &rayleighs, &models)
+        }
         "chart" => chart_task(&dir("target/verify")),
         "bench" => {
             let dir = dir("target/bench");

@@ -6,12 +6,12 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use crate::report::Report;
-use crate::{cavity, chart, conduction, failure, fluid, plot};
+use crate::{cavity, cavity3d, chart, conduction, failure, fluid, plot};
 
 /// A verification section: its name (for `--only`) and what it runs.
 type Section = (&'static str, fn(&mut Report) -> Result<()>);
 
-const SECTIONS: [Section; 17] = [
+const SECTIONS: [Section; 20] = [
     ("plate", conduction::plate_forms),
     ("convergence", conduction::convergence),
     ("lattice", conduction::lattice_factors),
@@ -22,11 +22,14 @@ const SECTIONS: [Section; 17] = [
     ("3d-hydrostatic", fluid::hydrostatic_3d),
     ("poiseuille", fluid::poiseuille),
     ("couette", fluid::couette),
+    ("3d-duct", fluid::duct_3d),
     ("dam-break", fluid::dam_break),
     ("momentum", fluid::momentum),
     ("3d-momentum", fluid::momentum_3d),
     ("fluid-energy", fluid::energy),
+    ("3d-fluid-energy", fluid::energy_3d),
     ("cavity", cavity::verify),
+    ("3d-cube", cavity3d::verify),
     ("chart", chart::section),
     ("failure", failure::section),
 ];

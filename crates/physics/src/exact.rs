@@ -144,6 +144,64 @@ pub fn poiseuille_startup(y: Real, width: Real, force: Real, nu: Real, t: Real) 
     steady - transient
 }
 
+/// Start-up flow in a rectangular duct 0 ≤ y ≤ `width`, 0 ≤ z ≤ `height`, driven
+/// along x by a body force `force` (m/s²) from rest at t = 0, no slip on all four
+/// walls: ν ∇²u + F = ∂u/∂t.
+///
+/// Steady part (White 2006, *Viscous Fluid Flow*, § 3-3.3, in corner coordinates, with
+/// a ≤ b the narrower side): the plane Poiseuille profile F y (a − y)/(2ν) less
+/// Σ_{n odd} 4 F a²/(ν π³ n³) sin(nπy/a) cosh(nπ(z − b/2)/a)/cosh(nπb/(2a)),
+/// which converges exponentially inside the duct. Transient: the double sine series
+/// Σ_{m,n odd} 16 F/(ν π² m n λ) sin(mπy/a) sin(nπz/b) exp(−ν λ t), λ = π²(m²/a² + n²/b²),
+/// subtracted; its terms are summed while exp(−ν λ t) > 1e-16, so its cost grows as
+/// 1/t (capped at [`DUCT_MAX_MODES`] odd modes per axis).
+pub fn duct_startup(y: Real, z: Real, width: Real, height: Real, force: Real, nu: Real, t: Real) -> Real {
+    if y <= 0.0 || y >= width || z <= 0.0 || z >= height {
+        return 0.0;
+    }
+    // The plane profile is taken across the narrower side, where the correction
+    // series converges fastest.
+    let (y, z, a, b) = if width <= height { (y, z, width, height) } else { (z, y, height, width) };
+    let scale = 4.0 * force * a * a / (nu * PI.powi(3));
+    let mut steady = force / (2.0 * nu) * y * (a - y);
+    let mut n = 1.0;
+    loop {
+        // cosh(x)/cosh(X) for 0 ≤ x ≤ X without overflow.
+        let (x, big_x) = ((n * PI * (z - b / 2.0) / a).abs(), n * PI * b / (2.0 * a));
+        let ratio = (x - big_x).exp() * (1.0 + (-2.0 * x).exp()) / (1.0 + (-2.0 * big_x).exp());
+        let bound = scale / (n * n * n) * ratio;
+        steady -= bound * (n * PI * y / a).sin();
+        if bound < 1e-16 * scale || n > 2.0 * DUCT_MAX_MODES as Real {
+            break;
+        }
+        n += 2.0;
+    }
+    if t <= 0.0 {
+        return 0.0;
+    }
+    // Modes with ν λ t > 37 weigh less than 1e-16 of the first.
+    let last = |length: Real| ((37.0 / (nu * t)).sqrt() * length / PI).min(2.0 * DUCT_MAX_MODES as Real);
+    let mut transient = 0.0;
+    let mut m = 1.0;
+    while m <= last(a).max(1.0) {
+        let mut n = 1.0;
+        while n <= last(b).max(1.0) {
+            let lambda = PI * PI * (m * m / (a * a) + n * n / (b * b));
+            transient += 16.0 * force / (nu * PI * PI * m * n * lambda)
+                * (m * PI * y / a).sin()
+                * (n * PI * z / b).sin()
+                * (-nu * lambda * t).exp();
+            n += 2.0;
+        }
+        m += 2.0;
+    }
+    steady - transient
+}
+
+/// The cap on the odd modes per axis that [`duct_startup`] sums (reached only for
+/// t ≲ 1e-6 L²/ν).
+pub const DUCT_MAX_MODES: usize = 3000;
+
 /// Start-up Couette flow: plate y = 0 at rest, plate y = `width` sliding at `speed`
 /// (m/s) from t = 0 (Morris, Fox & Zhu 1997, eq. 22):
 /// u = U y/L + Σ_{n≥1} 2U/(nπ) (−1)^n sin(nπy/L) exp(−n²π²νt/L²).
@@ -262,6 +320,42 @@ mod tests {
         let dcdt = (c(y, t + dt) - c(y, t - dt)) / (2.0 * dt);
         let d2c = (c(y + dy, t) - 2.0 * c(y, t) + c(y - dy, t)) / (dy * dy);
         assert!((dcdt - nu * d2c).abs() < 1e-3 * dcdt.abs());
+    }
+
+    #[test]
+    fn duct_flow_solves_its_equation_and_meets_known_limits() {
+        let (a, f, nu) = (1e-3, 1e-4, 1e-6);
+        let u = |y, z, t| duct_startup(y, z, a, a, f, nu, t);
+        // The square duct's centre speed, 0.0736713 F a²/ν, and its flow rate against
+        // White's (2006) eq. 3-48 for half-sides h = a/2:
+        // Q = 4 h⁴ F/(3ν) [1 − 192/π⁵ Σ_{i odd} tanh(iπ/2)/i⁵].
+        let peak = u(0.5 * a, 0.5 * a, 100.0);
+        assert!((peak / (f * a * a / nu) - 0.0736713).abs() < 1e-6, "{}", peak / (f * a * a / nu));
+        let sum: Real = (0..50).map(|k| (2 * k + 1) as Real).map(|i| (i * PI / 2.0).tanh() / i.powi(5)).sum();
+        let h = a / 2.0;
+        let rate = 4.0 * h.powi(4) * f / (3.0 * nu) * (1.0 - 192.0 / PI.powi(5) * sum);
+        let cells = 200;
+        let d = a / cells as Real;
+        let midpoint: Real = (0..cells * cells)
+            .map(|k| u((k / cells) as Real * d + d / 2.0, (k % cells) as Real * d + d / 2.0, 100.0) * d * d)
+            .sum();
+        assert!((midpoint / rate - 1.0).abs() < 1e-4, "flow rate {midpoint} vs {rate}");
+        let steady = u(0.3 * a, 0.2 * a, 100.0);
+        assert!((u(0.3 * a, 0.2 * a, 0.5) - steady).abs() < 1e-4 * peak);
+        assert!((u(0.2 * a, 0.3 * a, 100.0) - steady).abs() < 1e-14 * peak, "symmetric in y and z");
+        // Early on, away from the walls, the fluid accelerates freely: u = F t.
+        assert!((u(0.5 * a, 0.5 * a, 1e-3) - f * 1e-3).abs() < 1e-9 * f * 1e-3);
+        assert_eq!(u(0.5 * a, 0.0, 0.3), 0.0);
+        assert_eq!(u(0.5 * a, 0.5 * a, 0.0), 0.0);
+        // A duct 40 times wider than deep is plane Poiseuille flow at its middle.
+        let wide = duct_startup(20.0 * a, 0.3 * a, 40.0 * a, a, f, nu, 100.0);
+        assert!((wide - poiseuille_startup(0.3 * a, a, f, nu, 100.0)).abs() < 1e-12 * peak);
+        // The PDE: ∂u/∂t = ν (∂²u/∂y² + ∂²u/∂z²) + F.
+        let (y, z, t, d, dt) = (0.37 * a, 0.21 * a, 0.05, 1e-6, 1e-5);
+        let dudt = (u(y, z, t + dt) - u(y, z, t - dt)) / (2.0 * dt);
+        let laplacian =
+            (u(y + d, z, t) + u(y - d, z, t) + u(y, z + d, t) + u(y, z - d, t) - 4.0 * u(y, z, t)) / (d * d);
+        assert!((dudt - nu * laplacian - f).abs() < 1e-4 * f, "{dudt} vs {}", nu * laplacian + f);
     }
 
     #[test]

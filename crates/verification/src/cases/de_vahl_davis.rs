@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use sph_core::Real;
-use sph_integrate::{Diagnostics, Observer};
+use sph_integrate::{Diagnostics, Observer, Simulation};
 use sph_setup::SteadyTest;
 
 use crate::analysis::sampling::{VelocityField, refined_maximum, refined_minimum, stream_function_at_centre};
@@ -223,6 +223,45 @@ impl CavityRun {
     }
 }
 
+/// Runs the case folder's case with `overrides`, then `extra`, in `D` dimensions under
+/// `observers`: the finished simulation, why it stopped early if it did (a failed run
+/// is a result to report, not an error), and the wall seconds. Shared with the 3D cube.
+pub fn run_case<const D: usize>(
+    folder: &CaseFolder,
+    mut overrides: Vec<String>,
+    extra: &[String],
+    observers: &mut [&mut dyn Observer<D>],
+) -> Result<(Simulation<D>, Option<String>, Real)> {
+    overrides.extend_from_slice(extra);
+    let case = folder.load(&overrides)?;
+    let mut sim = crate::simulation::<D>(&case)?;
+    let started = Instant::now();
+    sim.run(observers).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let failure = (!sim.status.is_completed()).then(|| sim.status.describe());
+    Ok((sim, failure, started.elapsed().as_secs_f64()))
+}
+
+/// The mean Nusselt number of `face` over the steady window ending at `end` (the last
+/// records, when the run did not become steady).
+pub fn window_mean(diagnostics: &[Diagnostics], end: Real, face: &str) -> Real {
+    let recent: Vec<Real> = diagnostics
+        .iter()
+        .filter(|d| d.time >= end - STEADY_WINDOW)
+        .filter_map(|d| d.nusselt.get(face).copied())
+        .collect();
+    recent.iter().sum::<Real>() / recent.len().max(1) as Real
+}
+
+/// How a run ended, for a report: its failure, the time it became steady, or that it
+/// did not by `time`.
+pub fn settled_state(failure: &Option<String>, steady_time: Option<Real>, time: Real) -> String {
+    match (failure, steady_time) {
+        (Some(f), _) => f.clone(),
+        (None, Some(t)) => format!("steady at t = {t:.3}"),
+        (None, None) => format!("not steady by t = {time:.2}"),
+    }
+}
+
 /// What one run measured.
 #[derive(Clone, Debug)]
 pub struct Outcome {
@@ -266,26 +305,14 @@ pub fn run(
     extra: &[String],
     observers: &mut [&mut dyn Observer<2>],
 ) -> Result<Outcome> {
-    let mut overrides = run.overrides();
-    overrides.extend_from_slice(extra);
-    let case = folder.load(&overrides)?;
-    let mut sim = crate::simulation::<2>(&case)?;
-    let started = Instant::now();
-    sim.run(observers).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let wall_seconds = started.elapsed().as_secs_f64();
-    // A failed run is a result (reported, with NaN measurements), not an error.
-    let failure = (!sim.status.is_completed()).then(|| sim.status.describe());
+    let (sim, failure, wall_seconds) = run_case::<2>(folder, run.overrides(), extra, observers)?;
     let field = VelocityField::of(&sim).context("the cavity is a fluid case")?;
     let n = 400;
     let u_line = field.u_along_vertical(0.5, n);
     let v_line = field.v_along_horizontal(0.5, n);
     let ((y_umax, u_max), (x_vmax, v_max)) = (refined_maximum(&u_line), refined_maximum(&v_line));
     let ((y_umin, u_min), (x_vmin, v_min)) = (refined_minimum(&u_line), refined_minimum(&v_line));
-    // Means over the steady window (the last records when not steady).
-    let window_start = sim.time - STEADY_WINDOW;
-    let recent: Vec<&Diagnostics> = sim.diagnostics.iter().filter(|d| d.time >= window_start).collect();
-    let mean =
-        |face: &str| recent.iter().filter_map(|d| d.nusselt.get(face)).sum::<Real>() / recent.len().max(1) as Real;
+    let mean = |face: &str| window_mean(&sim.diagnostics, sim.time, face);
     let grid = 16;
     let arrows = (0..grid * grid)
         .map(|k| {
@@ -361,11 +388,7 @@ impl Outcome {
             Model::EquationOfState => ("(u_max + |u_min|)/2 on x = ½", "(v_max + |v_min|)/2 on y = ½"),
         };
         let fill = [("name", name.as_str()), ("u", u_item), ("v", v_item)];
-        let steady = match (&self.failure, self.steady_time) {
-            (Some(f), _) => f.clone(),
-            (None, Some(t)) => format!("steady at t = {t:.3}"),
-            (None, None) => format!("not steady by t = {:.2}", self.time),
-        };
+        let steady = settled_state(&self.failure, self.steady_time, self.time);
         let mut list =
             vec![checks.judge_flag("steady", &fill, self.failure.is_none() && self.steady_time.is_some(), steady)?];
         if self.failure.is_some() {

@@ -6,8 +6,11 @@
 //!   buoyancy models, from Ra to g and c0;
 //! - [`peacock`]: the paper's Table 1 (natural convection from the EOS of eq. 10),
 //!   with the measures behind its verdicts and the trends the paper states;
+//! - [`heated_cube`]: the differentially heated cube in 3D against Tric et al. (2000)
+//!   and Fusegi et al. (1991), the cavity's parameters with a third axis;
 //! - [`dam_break`]: the collapse of a water column against Martin & Moyce (1952).
 
 pub mod dam_break;
 pub mod de_vahl_davis;
+pub mod heated_cube;
 pub mod peacock;

@@ -1,0 +1,338 @@
+//! `cargo xtask cavity3d`: the differentially heated cube (issue 21) with both buoyancy
+//! models against Tric et al. (2000) and Fusegi et al. (1991): the study's schedule,
+//! its report (DIR/cavity3d.md), pictures of the mid-plane, the resolution chart, and
+//! the `cargo xtask verify` section. The case's parameterisation, the run and its
+//! measures are `sph_verification::cases::heated_cube`; the tolerances are the
+//! folder's checks.
+//!
+//! The study keeps every run it has made in DIR/cavity3d-runs.json (a later run of the
+//! same Ra, model and resolution replaces an earlier one), so the long runs can be
+//! made one `--cells` at a time and the report always covers them all.
+//!
+//! Knobs for studies: `CUBE_KERNEL=NAME:H_OVER_DX` replaces the kernel, `CUBE_SET` adds
+//! `;`-separated `KEY=VALUE` overrides to every run.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use serde_json::json;
+use sph_core::{KernelChoice, Real};
+use sph_verification::CaseFolder;
+use sph_verification::cases::de_vahl_davis::{Model, STEADY_KINETIC_TOLERANCE, STEADY_TOLERANCE, STEADY_WINDOW};
+use sph_verification::cases::heated_cube::{self, CubeRun, Outcome};
+
+use crate::plot;
+use crate::report::Report;
+
+/// Particles per side in `cargo xtask verify` (CI).
+pub const VERIFY_CELLS: usize = 10;
+/// The default study's resolutions (particles per side).
+pub const DEFAULT_CELLS: [usize; 3] = [10, 13, 16];
+
+/// The study's run of `ra`, `model`, `cells`, with the kernel `CUBE_KERNEL=NAME:H_OVER_DX`
+/// where set (for kernel studies), else the study's own.
+fn cube_run(ra: Real, model: Model, cells: usize) -> Result<CubeRun> {
+    let mut run = CubeRun::new(ra, model, cells);
+    if let Ok(choice) = std::env::var("CUBE_KERNEL") {
+        let parsed = choice.split_once(':').and_then(|(name, ratio)| {
+            Some((KernelChoice::ALL.into_iter().find(|k| k.name() == name)?, ratio.parse::<Real>().ok()?))
+        });
+        (run.kernel, run.smoothing_ratio) =
+            parsed.with_context(|| format!("CUBE_KERNEL=`{choice}`: expected NAME:H_OVER_DX"))?;
+    }
+    Ok(run)
+}
+
+/// Runs one cube with a progress line every tenth of its end time.
+fn run(folder: &CaseFolder, run: CubeRun) -> Result<Outcome> {
+    let mut progress = crate::cavity::progress::<3>(run.cavity.end_time());
+    // `CUBE_SET`: `;`-separated KEY=VALUE overrides of every run, for studies.
+    let extra: Vec<String> = std::env::var("CUBE_SET")
+        .map(|list| list.split(';').filter(|s| !s.trim().is_empty()).map(String::from).collect())
+        .unwrap_or_default();
+    heated_cube::run(folder, run, &extra, &mut [&mut progress])
+}
+
+/// What the report keeps of a run: its scalars (the particle fields are pictured, not stored).
+fn record(o: &Outcome, peak_bytes: Option<u64>) -> serde_json::Value {
+    json!({
+        "rayleigh": o.run.cavity.rayleigh, "model": o.run.cavity.model.key(), "cells": o.run.cavity.cells,
+        "kernel": o.run.kernel.name(), "smoothing_ratio": o.run.smoothing_ratio, "particles": o.particles, "wall_ghosts": o.wall_ghosts,
+        "steps": o.steps, "time": o.time, "steady_time": o.steady_time, "wall_seconds": o.wall_seconds,
+        "threads": rayon::current_num_threads(), "peak_resident_bytes": peak_bytes,
+        "nusselt_hot": o.nusselt_hot, "nusselt_cold": o.nusselt_cold, "mach": o.mach, "failure": o.failure,
+        "nusselt_history": o.diagnostics.iter().filter_map(|d| d.nusselt.get("x_min").map(|&n| [d.time, n])).collect::<Vec<_>>(),
+    })
+}
+
+fn same_run(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+    ["rayleigh", "model", "cells", "kernel", "smoothing_ratio"].iter().all(|k| a[k] == b[k])
+}
+
+/// The temperature of the mid-plane y = L/2 with the in-plane velocity as arrows.
+fn picture(o: &Outcome, path: &Path) -> Result<()> {
+    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let c = &o.run.cavity;
+    let state = match (&o.failure, o.steady_time) {
+        (Some(_), _) => format!("at failure, t = {:.3}", o.time),
+        (None, Some(_)) => "steady".to_string(),
+        (None, None) => format!("t = {:.2}, not steady", o.time),
+    };
+    let title =
+        format!("Ra = {:.0e}, {}, {}³, mid-plane y = L/2 (up: z), {state}", c.rayleigh, c.model.label(), c.cells);
+    // Arrows of one layer (every other particle of the layer below the plane).
+    let spacing = 1.0 / c.cells as Real;
+    let longest = o.plane_velocity.iter().map(|v| v.0.hypot(v.1)).fold(0.0, Real::max).max(1e-300);
+    let scale = 0.9 * spacing / longest;
+    let arrows: Vec<(Real, Real, Real, Real)> = o
+        .plane_positions
+        .iter()
+        .zip(&o.plane_velocity)
+        .enumerate()
+        .filter(|(k, _)| k % 2 == 0)
+        .map(|(_, (&(x, z), &(u, w)))| (x, z, u * scale, w * scale))
+        .collect();
+    plot::draw_field_with_arrows(
+        &root,
+        &title,
+        &o.plane_positions,
+        &o.plane_temperature,
+        spacing,
+        "T (°C)",
+        Some((0.0, 1.0)),
+        &arrows,
+    )?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// A cut-away 3D view: the half y ≥ L/2 of the cube's particles coloured by
+/// temperature, seen from the front (−y) and above, so the mid-plane section and the
+/// top and heated faces of the back half show.
+fn view_3d(o: &Outcome, path: &Path) -> Result<()> {
+    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let c = &o.run.cavity;
+    let title = format!("Ra = {:.0e}, {}, {}³: T in the half y ≥ L/2", c.rayleigh, c.model.label(), c.cells);
+    let mut chart = ChartBuilder::on(&root).caption(title, ("sans-serif", 20)).margin(20).build_cartesian_3d(
+        0.0..1.0,
+        0.0..1.0,
+        0.0..1.0,
+    )?;
+    chart.with_projection(|mut p| {
+        p.yaw = -0.5;
+        p.pitch = 0.45;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart.configure_axes().x_labels(3).y_labels(3).z_labels(3).draw()?;
+    // Back to front: the chart's axes are (x, z up, y into the page).
+    let mut back: Vec<usize> = (0..o.positions.len()).filter(|&i| o.positions[i][1] >= 0.5).collect();
+    let depth = |i: usize| o.positions[i][1] - 0.6 * o.positions[i][2] - 0.3 * o.positions[i][0];
+    back.sort_by(|&a, &b| depth(b).total_cmp(&depth(a)));
+    let size = (160.0 / c.cells as Real).clamp(3.0, 12.0) as i32;
+    chart.draw_series(back.iter().map(|&i| {
+        let [x, y, z] = o.positions[i];
+        Circle::new((x, z, y), size, sph_io::picture::colour_map(o.temperature[i].clamp(0.0, 1.0)).filled())
+    }))?;
+    root.present().with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn view_name(run: &CubeRun) -> String {
+    picture_name(run).replace("cube-", "cube3d-")
+}
+
+fn picture_name(run: &CubeRun) -> String {
+    let c = &run.cavity;
+    format!("cube-ra{:.0e}-{}-{}.png", c.rayleigh, c.model.key(), c.cells)
+}
+
+/// The study: each Ra × model × resolution (ascending, so the process's peak resident
+/// memory after each run is that run's own). Writes DIR/cavity3d.md, pictures and
+/// DIR/cavity3d-runs.json.
+pub fn main(root: &Path, dir: &Path, cells: &[usize], rayleighs: &[Real], models: &[Model]) -> Result<i32> {
+    std::fs::create_dir_all(dir)?;
+    plot::register_font()?;
+    let folder = CaseFolder::new(root, heated_cube::FOLDER);
+    let runs_file = dir.join("cavity3d-runs.json");
+    let mut records: Vec<serde_json::Value> = match std::fs::read_to_string(&runs_file) {
+        Ok(text) => serde_json::from_str(&text).with_context(|| format!("reading {}", runs_file.display()))?,
+        Err(_) => Vec::new(),
+    };
+    let mut cells = if cells.is_empty() { DEFAULT_CELLS.to_vec() } else { cells.to_vec() };
+    cells.sort_unstable();
+    for &n in &cells {
+        for &ra in rayleighs {
+            for &model in models {
+                let r = cube_run(ra, model, n)?;
+                eprintln!("cavity3d: {} ...", r.name());
+                let o = run(&folder, r)?;
+                if let Some(f) = &o.failure {
+                    eprintln!("  failed: {f}");
+                }
+                eprintln!(
+                    "  Nu hot {:.4}, cold {:.4}, {}, {} steps in {:.0} s",
+                    o.nusselt_hot,
+                    o.nusselt_cold,
+                    o.steady_time.map_or("not steady".to_string(), |t| format!("steady at {t:.3}")),
+                    o.steps,
+                    o.wall_seconds
+                );
+                picture(&o, &dir.join(picture_name(&r)))?;
+                view_3d(&o, &dir.join(view_name(&r)))?;
+                let new = record(&o, sph_io::peak_resident_bytes());
+                records.retain(|old| !same_run(old, &new));
+                records.push(new);
+                std::fs::write(&runs_file, serde_json::to_string_pretty(&records)?)?;
+            }
+        }
+    }
+    write_report(&folder, dir, &records)?;
+    Ok(0)
+}
+
+/// A number from a record, NaN where absent.
+fn number(v: &serde_json::Value, key: &str) -> Real {
+    v[key].as_f64().unwrap_or(Real::NAN)
+}
+
+/// DIR/cavity3d.md from every run recorded, with the resolution chart.
+fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) -> Result<()> {
+    let mut records = records.to_vec();
+    records.sort_by(|a, b| {
+        (number(a, "rayleigh"), a["model"].as_str(), number(a, "cells"))
+            .partial_cmp(&(number(b, "rayleigh"), b["model"].as_str(), number(b, "cells")))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let checks = folder.checks()?;
+    let target = checks.spec("nusselt")?.tolerance.clone();
+    let mut md =
+        String::from("# The differentially heated cube against Tric et al. (2000) and Fusegi et al. (1991)\n\n");
+    writeln!(
+        md,
+        "`cargo xtask cavity3d`: cases/vahl-davis-cube/vahl-davis-cube.toml, Pr = 0.71, β ΔT = 0.1, gravity along −z, the \
+         square cavity's c0 and background pressures (sph_verification::cases::de_vahl_davis), cubic spline at h = 1.3 dx. \
+         Nu: the mean over the steady window ({STEADY_WINDOW} diffusion times) of each heated wall's conduction heat rate, \
+         Q L/(A κ ΔT). Steady: both walls' window means within {} % and the kinetic energy's within {} %. Target: the hot \
+         wall within {target} of Tric et al., the hot and cold walls within 1 % of each other. Wall times on this machine \
+         with the threads given; memory is the process's peak resident set after the run (runs in ascending size).\n",
+        100.0 * STEADY_TOLERANCE,
+        100.0 * STEADY_KINETIC_TOLERANCE
+    )?;
+    md.push_str(
+        "| Ra | model | kernel | particles | + wall ghosts | steps | steady at | wall s (threads) | peak MB | Nu hot | Nu cold | Tric (2000) | vs Tric | Fusegi (1991) | vs Fusegi | hot − cold | targets |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut series: Vec<plot::Series> = Vec::new();
+    for v in &records {
+        let (ra, n) = (number(v, "rayleigh"), number(v, "cells"));
+        let model = v["model"].as_str().and_then(Model::parse).context("a record's model")?;
+        let r = heated_cube::reference(folder, ra)?;
+        let (hot, cold) = (number(v, "nusselt_hot"), number(v, "nusselt_cold"));
+        let passes = |id: &str, value: Real| -> Result<bool> { Ok(checks.judge(id, value, String::new())?.pass) };
+        let met = v["failure"].is_null()
+            && v["steady_time"].is_number()
+            && passes("nusselt", (hot / r.tric - 1.0).abs())?
+            && passes("balance", (hot - cold).abs() / hot)?;
+        let steady = match (v["failure"].as_str(), v["steady_time"].as_f64()) {
+            (Some(f), _) => format!("failed: {f}"),
+            (None, Some(t)) => format!("{t:.3}"),
+            (None, None) => format!("not by {:.2}", number(v, "time")),
+        };
+        writeln!(
+            md,
+            "| {ra:.0e} | {} | {}, h = {} dx | {n}³ | {} | {} | {steady} | {:.0} ({}) | {:.0} | {hot:.4} | {cold:.4} | {} | {:+.2} % | {} | {:+.2} % | {:.2} % | {} |",
+            model.label(),
+            v["kernel"].as_str().unwrap_or("?"),
+            number(v, "smoothing_ratio"),
+            v["wall_ghosts"],
+            v["steps"],
+            number(v, "wall_seconds"),
+            v["threads"],
+            number(v, "peak_resident_bytes") / 1e6,
+            r.tric,
+            100.0 * (hot / r.tric - 1.0),
+            r.fusegi,
+            100.0 * (hot / r.fusegi - 1.0),
+            100.0 * (hot - cold).abs() / hot,
+            if met { "met" } else { "not met" },
+        )?;
+        let label = format!(
+            "Ra = {ra:.0e}, {}, {} h = {} dx",
+            model.label(),
+            v["kernel"].as_str().unwrap_or("?"),
+            number(v, "smoothing_ratio")
+        );
+        let point = (number(v, "wall_seconds"), (hot / r.tric - 1.0).abs().max(1e-4));
+        match series.iter_mut().find(|s| s.label == label) {
+            Some(s) => s.points.push(point),
+            None => series.push(plot::Series { label, points: vec![point], dashed: model == Model::EquationOfState }),
+        }
+    }
+    for s in &mut series {
+        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    plot::line_chart(
+        &dir.join("cube-error-vs-time.png"),
+        "Heated cube: hot-wall Nu against Tric et al. (2000)",
+        "wall time (s)",
+        "|Nu / Nu_Tric − 1|",
+        &series,
+        true,
+        true,
+    )?;
+    md.push_str("\n![error against wall time](cube-error-vs-time.png)\n\n");
+    for v in &records {
+        let model = v["model"].as_str().and_then(Model::parse).context("a record's model")?;
+        let run = CubeRun::new(number(v, "rayleigh"), model, number(v, "cells") as usize);
+        for name in [picture_name(&run), view_name(&run)] {
+            if dir.join(&name).exists() {
+                writeln!(md, "![{name}]({name})")?;
+            }
+        }
+    }
+    let path = dir.join("cavity3d.md");
+    std::fs::write(&path, md)?;
+    println!("cavity3d report written to {}", path.display());
+    Ok(())
+}
+
+/// The `cargo xtask verify` section: Ra = 1e4, both models, at `VERIFY_CELLS`³,
+/// judged by the folder's checks with the tolerance that fits that resolution.
+pub fn verify(report: &mut Report) -> Result<()> {
+    println!("cube: the differentially heated cube, Ra = 1e4, both buoyancy models, {VERIFY_CELLS}³");
+    let folder = report.case(heated_cube::FOLDER);
+    let checks = folder.checks()?;
+    let r = heated_cube::reference(&folder, 1e4)?;
+    let mut body = format!(
+        "\n## The differentially heated cube (Ra = 1e4, {VERIFY_CELLS}³)\n\n\
+         `cases/vahl-davis-cube/vahl-davis-cube.toml` at {VERIFY_CELLS}³ (`cargo xtask cavity3d` runs the resolution \
+         study). Hot-wall Nu against Tric et al. (2000) {}, Fusegi et al. (1991) {}:\n\n\
+         | model | steps | wall s | Nu hot | Nu cold | vs Tric |\n|---|---|---|---|---|---|\n",
+        r.tric, r.fusegi
+    );
+    for model in Model::BOTH {
+        let o = run(&folder, cube_run(1e4, model, VERIFY_CELLS)?)?;
+        report.extend(o.checks(&r, &checks, true))?;
+        writeln!(
+            body,
+            "| {} | {} | {:.0} | {:.4} | {:.4} | {:+.2} % |",
+            model.label(),
+            o.steps,
+            o.wall_seconds,
+            o.nusselt_hot,
+            o.nusselt_cold,
+            100.0 * o.errors(&r).0
+        )?;
+        let (name, view) = (picture_name(&o.run), view_name(&o.run));
+        picture(&o, &report.dir.join(&name))?;
+        view_3d(&o, &report.dir.join(&view))?;
+        writeln!(body, "\n![{name}]({name}) ![{view}]({view})\n")?;
+    }
+    report.body.push_str(&body);
+    Ok(())
+}
