@@ -374,7 +374,7 @@ fn profile_series(
 
 /// The start-up profiles of [`profile_series`] in one chart, `file` in the report's folder.
 fn profile_chart(report: &Report, file: &str, title: &str, series: &[Series]) -> Result<()> {
-    Ok(plot::line_chart(&report.dir.join(file), title, "y (mm)", "u / steady peak", series, false, false)?)
+    plot::line_chart(&report.dir.join(file), title, "y (mm)", "u / steady peak", series, false, false)
 }
 
 /// Items 2 and 3: start-up flows between plates against their series solutions.
