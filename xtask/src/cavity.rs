@@ -35,7 +35,12 @@ fn expansion() -> Real {
 
 /// Extra `KEY=VALUE` overrides of every run: `CAVITY_SET`, `;`-separated.
 fn extra_overrides() -> Vec<String> {
-    std::env::var("CAVITY_SET")
+    env_overrides("CAVITY_SET")
+}
+
+/// `KEY=VALUE` overrides from the `;`-separated environment variable `name` (none if unset).
+pub fn env_overrides(name: &str) -> Vec<String> {
+    std::env::var(name)
         .map(|extra| extra.split(';').filter(|s| !s.trim().is_empty()).map(String::from).collect())
         .unwrap_or_default()
 }
@@ -146,8 +151,6 @@ pub fn table(folder: &CaseFolder, outcomes: &[Outcome]) -> Result<String> {
 
 /// The temperature field with velocity arrows.
 pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
-    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
-    root.fill(&WHITE)?;
     let state = match (&o.failure, o.steady_time) {
         (Some(_), _) => format!("T and velocity at failure, t = {:.3}", o.time),
         (None, Some(_)) => "steady T and velocity".to_string(),
@@ -158,16 +161,22 @@ pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
     let scale = 0.9 / 16.0 / longest;
     let arrows: Vec<(Real, Real, Real, Real)> =
         o.arrows.iter().map(|&(x, y, u, v)| (x, y, u * scale, v * scale)).collect();
-    plot::draw_field_with_arrows(
-        &root,
-        &title,
-        &o.positions,
-        &o.temperature,
-        1.0 / o.run.cells as Real,
-        "T (°C)",
-        Some((0.0, 1.0)),
-        &arrows,
-    )?;
+    temperature_picture(path, &title, &o.positions, &o.temperature, 1.0 / o.run.cells as Real, &arrows)
+}
+
+/// A temperature field on the cavities' 0-1 °C scale with velocity arrows (x, y, dx,
+/// dy in plot units) over it, as a 760 x 640 PNG at `path`.
+pub fn temperature_picture(
+    path: &Path,
+    title: &str,
+    positions: &[(Real, Real)],
+    temperature: &[Real],
+    spacing: Real,
+    arrows: &[(Real, Real, Real, Real)],
+) -> Result<()> {
+    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    plot::draw_field_with_arrows(&root, title, positions, temperature, spacing, "T (°C)", Some((0.0, 1.0)), arrows)?;
     root.present().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

@@ -48,11 +48,7 @@ fn cube_run(ra: Real, model: Model, cells: usize) -> Result<CubeRun> {
 /// Runs one cube with a progress line every tenth of its end time.
 fn run(folder: &CaseFolder, run: CubeRun) -> Result<Outcome> {
     let mut progress = crate::cavity::progress::<3>(run.cavity.end_time());
-    // `CUBE_SET`: `;`-separated KEY=VALUE overrides of every run, for studies.
-    let extra: Vec<String> = std::env::var("CUBE_SET")
-        .map(|list| list.split(';').filter(|s| !s.trim().is_empty()).map(String::from).collect())
-        .unwrap_or_default();
-    heated_cube::run(folder, run, &extra, &mut [&mut progress])
+    heated_cube::run(folder, run, &crate::cavity::env_overrides("CUBE_SET"), &mut [&mut progress])
 }
 
 /// What the report keeps of a run: its scalars (the particle fields are pictured, not stored).
@@ -73,8 +69,6 @@ fn same_run(a: &serde_json::Value, b: &serde_json::Value) -> bool {
 
 /// The temperature of the mid-plane y = L/2 with the in-plane velocity as arrows.
 fn picture(o: &Outcome, path: &Path) -> Result<()> {
-    let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
-    root.fill(&WHITE)?;
     let c = &o.run.cavity;
     let state = match (&o.failure, o.steady_time) {
         (Some(_), _) => format!("at failure, t = {:.3}", o.time),
@@ -83,7 +77,7 @@ fn picture(o: &Outcome, path: &Path) -> Result<()> {
     };
     let title =
         format!("Ra = {:.0e}, {}, {}³, mid-plane y = L/2 (up: z), {state}", c.rayleigh, c.model.label(), c.cells);
-    // Arrows of one layer (every other particle of the layer below the plane).
+    // Arrows on every other particle of the two layers, so that they stay legible.
     let spacing = 1.0 / c.cells as Real;
     let longest = o.plane_velocity.iter().map(|v| v.0.hypot(v.1)).fold(0.0, Real::max).max(1e-300);
     let scale = 0.9 * spacing / longest;
@@ -95,18 +89,7 @@ fn picture(o: &Outcome, path: &Path) -> Result<()> {
         .filter(|(k, _)| k % 2 == 0)
         .map(|(_, (&(x, z), &(u, w)))| (x, z, u * scale, w * scale))
         .collect();
-    plot::draw_field_with_arrows(
-        &root,
-        &title,
-        &o.plane_positions,
-        &o.plane_temperature,
-        spacing,
-        "T (°C)",
-        Some((0.0, 1.0)),
-        &arrows,
-    )?;
-    root.present().with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    crate::cavity::temperature_picture(path, &title, &o.plane_positions, &o.plane_temperature, spacing, &arrows)
 }
 
 /// A cut-away 3D view: the half y ≥ L/2 of the cube's particles coloured by
@@ -233,11 +216,12 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
         let model = v["model"].as_str().and_then(Model::parse).context("a record's model")?;
         let r = heated_cube::reference(folder, ra)?;
         let (hot, cold) = (number(v, "nusselt_hot"), number(v, "nusselt_cold"));
+        let (error, balance) = heated_cube::errors(hot, cold, &r);
         let passes = |id: &str, value: Real| -> Result<bool> { Ok(checks.judge(id, value, String::new())?.pass) };
         let met = v["failure"].is_null()
             && v["steady_time"].is_number()
-            && passes("nusselt", (hot / r.tric - 1.0).abs())?
-            && passes("balance", (hot - cold).abs() / hot)?;
+            && passes("nusselt", error.abs())?
+            && passes("balance", balance)?;
         let steady = match (v["failure"].as_str(), v["steady_time"].as_f64()) {
             (Some(f), _) => format!("failed: {f}"),
             (None, Some(t)) => format!("{t:.3}"),
@@ -255,10 +239,10 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
             v["threads"],
             number(v, "peak_resident_bytes") / 1e6,
             r.tric,
-            100.0 * (hot / r.tric - 1.0),
+            100.0 * error,
             r.fusegi,
             100.0 * (hot / r.fusegi - 1.0),
-            100.0 * (hot - cold).abs() / hot,
+            100.0 * balance,
             if met { "met" } else { "not met" },
         )?;
         let label = format!(
@@ -267,7 +251,7 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
             v["kernel"].as_str().unwrap_or("?"),
             number(v, "smoothing_ratio")
         );
-        let point = (number(v, "wall_seconds"), (hot / r.tric - 1.0).abs().max(1e-4));
+        let point = (number(v, "wall_seconds"), error.abs().max(1e-4));
         match series.iter_mut().find(|s| s.label == label) {
             Some(s) => s.points.push(point),
             None => series.push(plot::Series { label, points: vec![point], dashed: model == Model::EquationOfState }),

@@ -202,10 +202,16 @@ impl CavityRun {
 
     /// The case overrides: g from Ra, c0 from δ, p_b, the resolution and the steady test.
     pub fn overrides(&self) -> Vec<String> {
+        self.overrides_with(&format!("[0.0, {}]", -self.gravity()), SMOOTHING_RATIO)
+    }
+
+    /// [`CavityRun::overrides`] with the gravity vector (a TOML array, m/s²) and h/dx
+    /// given: the 3D cube's, whose gravity points along −z.
+    pub fn overrides_with(&self, gravity: &str, smoothing_ratio: Real) -> Vec<String> {
         vec![
             format!("resolution.spacing={}", 1.0 / self.cells as Real),
-            format!("resolution.smoothing_length_ratio={SMOOTHING_RATIO}"),
-            format!("fluid.gravity=[0.0, {}]", -self.gravity()),
+            format!("resolution.smoothing_length_ratio={smoothing_ratio}"),
+            format!("fluid.gravity={gravity}"),
             format!(
                 "fluid.equation_of_state={{kind=\"linear\", sound_speed={}, background_pressure={}}}",
                 self.sound_speed(),

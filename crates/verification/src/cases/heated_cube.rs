@@ -73,16 +73,10 @@ impl CubeRun {
         format!("cube Ra = {:.0e}, {}, {}³", c.rayleigh, c.model.label(), c.cells)
     }
 
-    /// The case overrides: the square cavity's, with gravity along −z.
+    /// The case overrides: the square cavity's, with gravity along −z and this kernel.
     pub fn overrides(&self) -> Vec<String> {
-        let c = &self.cavity;
-        let mut list: Vec<String> = c
-            .overrides()
-            .into_iter()
-            .filter(|o| !o.starts_with("fluid.gravity=") && !o.starts_with("resolution.smoothing_length_ratio="))
-            .collect();
-        list.push(format!("fluid.gravity=[0.0, 0.0, {}]", -c.gravity()));
-        list.push(format!("resolution.smoothing_length_ratio={}", self.smoothing_ratio));
+        let gravity = format!("[0.0, 0.0, {}]", -self.cavity.gravity());
+        let mut list = self.cavity.overrides_with(&gravity, self.smoothing_ratio);
         list.push(format!("resolution.kernel=\"{}\"", self.kernel.name()));
         list
     }
@@ -152,11 +146,17 @@ pub fn run(
     })
 }
 
+/// The hot wall's Nu against Tric et al. and the walls' disagreement
+/// |Nu_hot − Nu_cold| / Nu_hot, as fractions (also for runs read back from a report).
+pub fn errors(nusselt_hot: Real, nusselt_cold: Real, r: &Reference) -> (Real, Real) {
+    (nusselt_hot / r.tric - 1.0, (nusselt_hot - nusselt_cold).abs() / nusselt_hot)
+}
+
 impl Outcome {
     /// The hot wall's Nu against Tric et al., and the walls' disagreement
     /// |Nu_hot − Nu_cold| / Nu_hot, as fractions.
     pub fn errors(&self, r: &Reference) -> (Real, Real) {
-        (self.nusselt_hot / r.tric - 1.0, (self.nusselt_hot - self.nusselt_cold).abs() / self.nusselt_hot)
+        errors(self.nusselt_hot, self.nusselt_cold, r)
     }
 
     /// This run judged by the case folder's `checks`: steady state (`steady`, or at
