@@ -108,12 +108,20 @@ impl<const D: usize, const F: usize> LinearFit<D, F> {
     /// The fitted value of field `k` at the point; the Shepard mean where the fit is
     /// singular (samples on a line), `None` without samples.
     pub fn value_of(&self, k: usize) -> Option<Real> {
+        self.values().map(|values| values[k])
+    }
+
+    /// The fitted values of all `F` fields at the point, from one elimination of the
+    /// moment matrix carrying every right-hand side: each field gets the same bits
+    /// [`Self::value_of`] would alone. The Shepard means where the fit is singular (or a
+    /// fitted value is not finite), `None` without samples.
+    pub fn values(&self) -> Option<[Real; F]> {
         let n = D + 1;
         if self.moment[0][0] <= 0.0 {
             return None;
         }
-        let shepard = self.rhs[k][0] / self.moment[0][0];
-        let (mut m, mut v) = (self.moment, self.rhs[k]);
+        let shepard: [Real; F] = std::array::from_fn(|k| self.rhs[k][0] / self.moment[0][0]);
+        let (mut m, mut v) = (self.moment, self.rhs);
         // Gaussian elimination with partial pivoting on the small symmetric system.
         for col in 0..n {
             let pivot = (col..n).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs())).unwrap_or(col);
@@ -121,22 +129,28 @@ impl<const D: usize, const F: usize> LinearFit<D, F> {
                 return Some(shepard);
             }
             m.swap(col, pivot);
-            v.swap(col, pivot);
-            let (pivot_row, pivot_value) = (m[col], v[col]);
+            for field in &mut v {
+                field.swap(col, pivot);
+            }
+            let pivot_row = m[col];
             for row in col + 1..n {
                 let f = m[row][col] / pivot_row[col];
                 for (entry, &p) in m[row][col..n].iter_mut().zip(&pivot_row[col..n]) {
                     *entry -= f * p;
                 }
-                v[row] -= f * pivot_value;
+                for field in &mut v {
+                    field[row] -= f * field[col];
+                }
             }
         }
-        let mut x = [0.0; 4];
-        for row in (0..n).rev() {
-            let tail: Real = (row + 1..n).map(|c| m[row][c] * x[c]).sum();
-            x[row] = (v[row] - tail) / m[row][row];
-        }
-        Some(if x[0].is_finite() { x[0] } else { shepard })
+        Some(std::array::from_fn(|k| {
+            let mut x = [0.0; 4];
+            for row in (0..n).rev() {
+                let tail: Real = (row + 1..n).map(|c| m[row][c] * x[c]).sum();
+                x[row] = (v[k][row] - tail) / m[row][row];
+            }
+            if x[0].is_finite() { x[0] } else { shepard[k] }
+        }))
     }
 }
 
@@ -178,6 +192,45 @@ mod tests {
         assert!((fit.value().unwrap() - f(&point)).abs() < 1e-12);
         assert!((sf / sw - f(&point)).abs() > 1e-2);
         assert!(LinearFit::<2>::new(1.0).value().is_none());
+    }
+
+    /// Several fields through one elimination: each exact for a linear field (a wall
+    /// ghost's temperature and velocity in 3D), and bit for bit what a fit of that field
+    /// alone gives; samples on a line fall back to every field's Shepard mean.
+    #[test]
+    fn fields_fitted_together_match_each_fitted_alone() {
+        let fields = [
+            |p: &Vector<3>| 1.0 - 3.0 * p.x + 0.5 * p.y,
+            |p: &Vector<3>| 0.2 * p.z - p.y,
+            |p: &Vector<3>| 4.0 + p.x + p.y + p.z,
+            |p: &Vector<3>| -7.0 * p.x * 1.5,
+        ];
+        let point = Vector::<3>::new(0.005, 0.3, 0.2);
+        let mut together = LinearFit::<3, 4>::new(0.02);
+        let mut alone: Vec<LinearFit<3>> = (0..4).map(|_| LinearFit::<3>::new(0.02)).collect();
+        let mut line = LinearFit::<3, 4>::new(0.02);
+        for i in 0..4 {
+            for j in 0..5 {
+                for k in 0..5 {
+                    let x =
+                        Vector::<3>::new(0.005 + 0.01 * i as Real, 0.28 + 0.01 * j as Real, 0.18 + 0.01 * k as Real);
+                    let w = 1.0 / (1.0 + (x - point).norm_squared() * 1e4);
+                    together.add_all(w, &(x - point), fields.map(|f| f(&x)));
+                    for (fit, f) in alone.iter_mut().zip(&fields) {
+                        fit.add(w, &(x - point), f(&x));
+                    }
+                }
+            }
+            let on_line = Vector::<3>::new(0.01 * i as Real, 0.0, 0.0);
+            line.add_all(1.0, &on_line, [1.0, 2.0, 3.0, i as Real]);
+        }
+        let values = together.values().unwrap();
+        for k in 0..4 {
+            assert!((values[k] - fields[k](&point)).abs() < 1e-12, "field {k}: {}", values[k]);
+            assert_eq!(values[k].to_bits(), alone[k].value().unwrap().to_bits(), "field {k}");
+        }
+        assert_eq!(line.values(), Some([1.0, 2.0, 3.0, 1.5]));
+        assert!(LinearFit::<3, 4>::new(1.0).values().is_none());
     }
 
     #[test]

@@ -115,17 +115,12 @@ impl<const D: usize> WallGhosts<D> {
     pub fn state(&self, fluid: &FluidSide<'_, D>, eos: &EquationOfState, g: usize) -> GhostState<D> {
         let w = fluid.first_ghost + g;
         let sums = self.neighbour_sums(fluid, g);
-        let fit = self.mirror_fit(fluid, g);
-        let mirror_velocity = || -> Option<Vector<D>> {
-            let mut v = Vector::<D>::zeros();
-            for a in 0..D {
-                v[a] = fit.value_of(if a < 2 { 1 + a } else { 3 })?;
-            }
-            Some(v)
-        };
+        // One elimination for the temperature and every velocity component.
+        let fitted = self.mirror_fit(fluid, g).values();
+        let mirror_velocity = || fitted.map(|f| Vector::<D>::from_fn(|a, _| f[if a < 2 { 1 + a } else { 3 }]));
         let thermal = &self.thermal[g];
         let interior = match thermal.interior() {
-            Interior::MirrorPoint => fit.value_of(0),
+            Interior::MirrorPoint => fitted.map(|f| f[0]),
             Interior::NeighbourMean => sums.temperature(),
             Interior::Nothing => None,
         };
@@ -170,7 +165,7 @@ impl<const D: usize> WallGhosts<D> {
             }
             let t = fluid.temperature[f];
             sums.add(
-                fluid.kernel.value(r_wf.norm()),
+                fluid.kernel.value(r_wf.norm_squared().sqrt()),
                 &r_wf,
                 fluid.pressure[f],
                 fluid.density[f],
@@ -192,11 +187,14 @@ impl<const D: usize> WallGhosts<D> {
         }
         let support2 = fluid.kernel.support_radius() * fluid.kernel.support_radius();
         let mirror = &self.mirror[g];
-        for &f in fluid.mirror_neighbours.of(row as usize) {
+        // The lists are in ascending index, fluid before ghosts: the fit reads the fluid only.
+        let near = fluid.mirror_neighbours.of(row as usize);
+        let fluid_part = &near[..near.partition_point(|&f| (f as usize) < fluid.first_ghost)];
+        for &f in fluid_part {
             let f = f as usize;
             let r = fluid.space.delta(mirror, &fluid.position[f]);
             let d2 = r.norm_squared();
-            if f < fluid.first_ghost && d2 < support2 {
+            if d2 < support2 {
                 let v = &fluid.velocity[f];
                 fit.add_all(
                     fluid.kernel.value(d2.sqrt()),
