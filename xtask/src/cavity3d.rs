@@ -198,7 +198,8 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
     writeln!(
         md,
         "`cargo xtask cavity3d`: cases/vahl-davis-cube/vahl-davis-cube.toml, Pr = 0.71, β ΔT = 0.1, gravity along −z, the \
-         square cavity's c0 and background pressures (sph_verification::cases::de_vahl_davis), cubic spline at h = 1.3 dx. \
+         square cavity's c0 and background pressures (sph_verification::cases::de_vahl_davis), the kernel each row \
+         names (the case file's Wendland C2 at h = 1.5 dx unless `CUBE_KERNEL` chose another). \
          Nu: the mean over the steady window ({STEADY_WINDOW} diffusion times) of each heated wall's conduction heat rate, \
          Q L/(A κ ΔT). Steady: both walls' window means within {} % and the kinetic energy's within {} %. Target: the hot \
          wall within {target} of Tric et al., the hot and cold walls within 1 % of each other. Wall times on this machine \
