@@ -13,6 +13,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use plotters::prelude::*;
+use rayon::prelude::*;
 use sph_core::Real;
 use sph_integrate::run::OnStep;
 use sph_integrate::{Control, Diagnostics, Simulation};
@@ -49,13 +50,18 @@ pub fn env_overrides(name: &str) -> Vec<String> {
 /// Ra = 1e5 runs take an hour or more).
 pub fn run(folder: &CaseFolder, rayleigh: Real, model: Model, cells: usize) -> Result<Outcome> {
     let run = CavityRun { expansion: expansion(), ..CavityRun::new(rayleigh, model, cells) };
-    let mut progress = progress::<2>(run.end_time());
+    let label = format!("Ra = {rayleigh:e}, {}, {cells}²", model.label());
+    let mut progress = progress::<2>(label, run.end_time());
     de_vahl_davis::run(folder, run, &extra_overrides(), &mut [&mut progress])
 }
 
-/// An observer printing a progress line (time, step, hot-wall Nu, wall seconds) every
-/// tenth of `end` (diffusion times): the long cavity runs take an hour or more.
-pub fn progress<const D: usize>(end: Real) -> OnStep<impl FnMut(&Simulation<D>, Option<&Diagnostics>) -> Control> {
+/// An observer printing a progress line (the run's `label`, time, step, hot-wall Nu,
+/// wall seconds) every tenth of `end` (diffusion times): the long cavity runs take an
+/// hour or more, and verify runs several side by side.
+pub fn progress<const D: usize>(
+    label: String,
+    end: Real,
+) -> OnStep<impl FnMut(&Simulation<D>, Option<&Diagnostics>) -> Control> {
     let started = Instant::now();
     let tenth = 0.1 * end;
     let mut next = tenth;
@@ -63,7 +69,7 @@ pub fn progress<const D: usize>(end: Real) -> OnStep<impl FnMut(&Simulation<D>, 
         if s.step_count.is_multiple_of(200) && s.time >= next && !s.finished() {
             let nusselt = s.diagnostics.last().and_then(|d| d.nusselt.get("x_min").copied()).unwrap_or(Real::NAN);
             eprintln!(
-                "  t = {:.3} of {:.3} diffusion times, step {}, hot-wall Nu {nusselt:.4}, {:.0} s",
+                "  {label}: t = {:.3} of {:.3} diffusion times, step {}, hot-wall Nu {nusselt:.4}, {:.0} s",
                 s.time,
                 s.scene().time.end,
                 s.step_count,
@@ -415,14 +421,14 @@ pub fn verify(report: &mut Report) -> Result<()> {
     println!("cavity: de Vahl Davis (1983), Ra = 1e3 and 1e4, both buoyancy models, {VERIFY_CELLS}²");
     let folder = report.case(de_vahl_davis::FOLDER);
     let checks = folder.checks()?;
-    let mut outcomes = Vec::new();
-    for ra in [1e3, 1e4] {
+    // The four runs side by side: their bits do not depend on the threads they get, and
+    // two small runs keep 2 cores busier than one.
+    let runs: Vec<(Real, Model)> = [1e3, 1e4].into_iter().flat_map(|ra| Model::BOTH.map(|m| (ra, m))).collect();
+    let outcomes =
+        runs.par_iter().map(|&(ra, model)| run(&folder, ra, model, VERIFY_CELLS)).collect::<Result<Vec<_>>>()?;
+    for (&(ra, _), o) in runs.iter().zip(&outcomes) {
         let r: Reference = de_vahl_davis::reference(&folder, ra)?;
-        for model in Model::BOTH {
-            let o = run(&folder, ra, model, VERIFY_CELLS)?;
-            report.extend(o.checks(&r, &checks))?;
-            outcomes.push(o);
-        }
+        report.extend(o.checks(&r, &checks))?;
     }
     let mut body = String::from("\n## The de Vahl Davis cavity (Ra = 1e3, 1e4)\n\n");
     body.push_str(&table(&folder, &outcomes)?);

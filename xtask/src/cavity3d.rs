@@ -17,6 +17,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use plotters::prelude::*;
+use rayon::prelude::*;
 use serde_json::json;
 use sph_core::{KernelChoice, Real};
 use sph_verification::CaseFolder;
@@ -47,7 +48,8 @@ fn cube_run(ra: Real, model: Model, cells: usize) -> Result<CubeRun> {
 
 /// Runs one cube with a progress line every tenth of its end time.
 fn run(folder: &CaseFolder, run: CubeRun) -> Result<Outcome> {
-    let mut progress = crate::cavity::progress::<3>(run.cavity.end_time());
+    let label = format!("Ra = {:e}, {}, {}³", run.cavity.rayleigh, run.cavity.model.label(), run.cavity.cells);
+    let mut progress = crate::cavity::progress::<3>(label, run.cavity.end_time());
     heated_cube::run(folder, run, &crate::cavity::env_overrides("CUBE_SET"), &mut [&mut progress])
 }
 
@@ -300,8 +302,12 @@ pub fn verify(report: &mut Report) -> Result<()> {
          | model | steps | wall s | Nu hot | Nu cold | vs Tric |\n|---|---|---|---|---|---|\n",
         r.tric, r.fusegi
     );
-    for model in Model::BOTH {
-        let o = run(&folder, cube_run(1e4, model, VERIFY_CELLS)?)?;
+    // Both models side by side (bits do not depend on the threads a run gets).
+    let outcomes = Model::BOTH
+        .par_iter()
+        .map(|&model| run(&folder, cube_run(1e4, model, VERIFY_CELLS)?))
+        .collect::<Result<Vec<_>>>()?;
+    for (model, o) in Model::BOTH.into_iter().zip(outcomes) {
         report.extend(o.checks(&r, &checks, true))?;
         writeln!(
             body,

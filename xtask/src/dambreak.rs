@@ -7,15 +7,16 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde_json::json;
 use sph_core::Real;
 use sph_verification::CaseFolder;
-
-use crate::plot;
+use sph_verification::analysis::hydrostatic::density_and_gravity;
 use sph_verification::analysis::pressure_noise::pressure_noise;
 use sph_verification::analysis::surge_front::{beside_delayed, fit_delay};
 use sph_verification::cases::dam_break::{self, GATE_DELAY};
+
+use crate::plot;
 
 /// Column width a of the shipped case, m.
 const WIDTH: Real = 0.05715;
@@ -82,7 +83,8 @@ pub fn main(root: &Path, dir: &Path, columns: &[usize], only: Option<&str>, extr
             let (sim, o) = dam_break::run(&folder, &overrides, |sim, t| {
                 for mark in PICTURE_TIMES {
                     if t >= mark && !noise.iter().any(|&(m, _)| m == mark) {
-                        let scale = 1000.0 * 9.81 * 2.0 * WIDTH;
+                        let (rho, g) = density_and_gravity(sim).context("the dam break needs a fluid")?;
+                        let scale = rho * g * 2.0 * WIDTH;
                         noise.push((mark, pressure_noise(sim) / scale));
                         let file = format!("dambreak-v{index}-{n}-T{mark}.png");
                         let title = format!("{} at a/dx = {n}, T = {t:.2}: pressure", variant.name);

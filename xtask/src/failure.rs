@@ -19,11 +19,20 @@ use crate::table1;
 /// The factors on the controller's step (`time.step_factor`).
 const FACTORS: [Real; 7] = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0];
 
+/// The map's γ axis; verify runs only the γ = 1 column, the one its check reads.
+const GAMMAS: [Real; 8] = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0];
+
 pub fn section(report: &mut Report) -> Result<()> {
     time_step(report)?;
-    eos_map(report)?;
+    // The whole map is 56 runs (about 5 min on 2 cores): a study, `cargo xtask eosmap`.
+    eos_map(report, &GAMMAS[..1])?;
     kernels(report)?;
     Ok(())
+}
+
+/// `cargo xtask eosmap`: the EOS map over every γ.
+pub fn eos_map_full(report: &mut Report) -> Result<()> {
+    eos_map(report, &GAMMAS)
 }
 
 /// One forced-step run.
@@ -181,40 +190,45 @@ const CLASSES: [(&str, RGBColor); 6] = [
     ("collapse", RGBColor(215, 48, 39)),
 ];
 
-fn eos_map(report: &mut Report) -> Result<()> {
+fn eos_map(report: &mut Report, gammas: &[Real]) -> Result<()> {
     println!("failure map 2: the EOS of eq. 10 over γ × c0²");
-    let gammas: Vec<Real> = (1..=8).map(Real::from).collect();
     let coefficients = [0.001, 0.00316, 0.01, 0.0316, 0.1, 0.316, 1.0];
     let reduced = ["resolution.spacing=0.05".to_string()];
     let folder = report.case(peacock::FOLDER);
     let mut cells = Vec::new();
     for &c in &coefficients {
-        for &g in &gammas {
+        for &g in gammas {
             let o = table1::run_config(&folder, g, c, &reduced, None)?;
             println!("  γ = {g}, c0² = {c}: {} ({})", class(&o), o.status);
             cells.push((g, c, class(&o), o));
         }
     }
     let paper = peacock::paper_table(&folder)?;
-    let mut body = String::from(
+    let mut body = format!(
         "### 2. The paper's EOS (eq. 10) over γ × c0²\n\nThe Table 1 cavity on 20 × 20 particles to 500 s at every \
          γ = 1 … 8 and c0² on a log grid from 0.001 to 1 Pa/°C, each cell coloured by the Table 1 verdict (the \
          classification of `cargo xtask table1`: clumping above 5 % of particles paired closer than 0.5 dx; \
          convection, minor, restricted or none by the departure from pure conduction and the coherence of the \
          mean flow; collapse: the run stopped on a stability status). Circles: the paper's twelve Table 1 \
-         points.\n\n| c0² \\ γ |",
+         points.{}\n\n| c0² \\ γ |",
+        if gammas.len() < GAMMAS.len() {
+            " Verify runs the γ = 1 column, which its check reads; `cargo xtask eosmap` runs every γ \
+             (`target/verify/eosmap.md`)."
+        } else {
+            ""
+        }
     );
-    for g in &gammas {
+    for g in gammas {
         write!(body, " {g} |")?;
     }
     body.push_str("\n|---|");
-    for _ in &gammas {
+    for _ in gammas {
         body.push_str("---|");
     }
     body.push('\n');
     for &c in coefficients.iter().rev() {
         write!(body, "| {c} |")?;
-        for &g in &gammas {
+        for &g in gammas {
             let cell = cells.iter().find(|x| x.0 == g && x.1 == c).expect("every cell ran");
             write!(body, " {} |", cell.2)?;
         }
@@ -227,7 +241,14 @@ fn eos_map(report: &mut Report) -> Result<()> {
         root.fill(&WHITE)?;
         let (y0, y1) = (-3.25, 0.25);
         let mut chart = ChartBuilder::on(&root)
-            .caption("Eq. 10 over γ × c0² (20², 500 s): verdict per cell", ("sans-serif", 22))
+            .caption(
+                if gammas.len() < GAMMAS.len() {
+                    "Eq. 10 at γ = 1 (20², 500 s; every γ: cargo xtask eosmap)"
+                } else {
+                    "Eq. 10 over γ × c0² (20², 500 s): verdict per cell"
+                },
+                ("sans-serif", 22),
+            )
             .margin(16)
             .x_label_area_size(50)
             .y_label_area_size(70)

@@ -5,11 +5,11 @@
 use std::fmt::Write as _;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use sph_core::Real;
 use sph_integrate::Simulation;
 use sph_physics::exact;
-use sph_verification::analysis::hydrostatic::mid_depth_row;
+use sph_verification::analysis::hydrostatic::{density_and_gravity, mid_depth_row};
 use sph_verification::analysis::profiles::row_velocity;
 use sph_verification::analysis::surge_front::beside_delayed;
 use sph_verification::cases::dam_break::{self, GATE_DELAY};
@@ -52,7 +52,7 @@ fn still_column<const D: usize>(report: &mut Report, name: &str) -> Result<(Simu
     let seconds = started.elapsed().as_secs_f64();
     let up = D - 1;
     let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[up]);
-    let (rho, g) = (sim.scene().materials[0].density, sim.scene().fluid().map_or(9.81, |f| -f.body_force.gravity[up]));
+    let (rho, g) = density_and_gravity(&sim).context("a still column needs a fluid")?;
     let scale = rho * g * depth;
     let (min, max) = (sim.scene().domain_min, sim.scene().domain_max);
     let section: Real = (0..up).map(|a| max[a] - min[a]).product();

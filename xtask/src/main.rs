@@ -29,7 +29,7 @@ use anyhow::Result;
 use sph_core::Real;
 use sph_verification::cases::de_vahl_davis::Model;
 
-const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | dambreak | lidcavity | chart | bench> [--out DIR] [--threads N] [--only SECTION]\n\
+const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | dambreak | lidcavity | chart | eosmap | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
           --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
           hydrostatic, 3d-hydrostatic, poiseuille, couette, 3d-duct, dam-break, lid-cavity, momentum, 3d-momentum, fluid-energy,
@@ -54,6 +54,8 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           against Ghia et al. (1982); DIR/lidcavity.md and DIR/lidcavity.json (default target/lidcavity)\n\
   chart   speed against accuracy: the plate over spacing x kernel x h/dx x form, errors against wall time with the\n\
           Pareto front (DIR/chart.md and pictures; also a section of verify)\n\
+  eosmap  where the EOS of eq. 10 fails: the Table 1 cavity at 20² over γ = 1-8 × c0² = 0.001-1 (56 runs, about 5 min on
+          2 cores; verify runs the γ = 1 column); DIR/eosmap.md and DIR/failure-eos-map.png (default target/verify)\n\
   bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
           2 threads, with stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
           --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
@@ -160,7 +162,14 @@ fn real_main() -> Result<i32> {
             let models = if options.models.is_empty() { Model::BOTH.to_vec() } else { options.models.clone() };
             cavity3d::main(&root, &dir("target/cavity3d"), &options.cells, &rayleighs, &models)
         }
-        "chart" => chart_task(&dir("target/verify")),
+        "chart" => {
+            let report = verify::verify(&root, &dir("target/verify"), Some("chart"))?;
+            section_task(&dir("target/verify"), "chart.md", "Speed against accuracy", &report)
+        }
+        "eosmap" => {
+            let report = verify::run_sections(&root, &dir("target/verify"), [failure::eos_map_full as _])?;
+            section_task(&dir("target/verify"), "eosmap.md", "Where methods fail: the EOS of eq. 10", &report)
+        }
         "dambreak" => {
             let dir = dir("target/dambreak");
             match options.positional.first().map(String::as_str) {
@@ -213,12 +222,12 @@ fn cavity_task(dir: &std::path::Path, options: Options) -> Result<i32> {
     cavity::main(&root, dir, &options.cells, &rayleighs, &models)
 }
 
-/// `cargo xtask chart`: the verify section alone, into DIR/chart.md.
-fn chart_task(dir: &std::path::Path) -> Result<i32> {
-    let report = verify::verify(&workspace_root(), dir, Some("chart"))?;
+/// `cargo xtask chart` and `eosmap`: one section's report into DIR/FILE; exit 1 on a
+/// failed check.
+fn section_task(dir: &std::path::Path, file: &str, title: &str, report: &report::Report) -> Result<i32> {
     let failed = report.checks.iter().filter(|c| !c.pass).count();
-    let path = dir.join("chart.md");
-    std::fs::write(&path, format!("# Speed against accuracy\n\n{}", report.body))?;
+    let path = dir.join(file);
+    std::fs::write(&path, format!("# {title}\n\n{}", report.body))?;
     println!("report: {} ({} checks, {failed} failed)", path.display(), report.checks.len());
     Ok(if failed == 0 { 0 } else { 1 })
 }

@@ -11,10 +11,10 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde_json::json;
 use sph_core::{Real, Vector};
-use sph_verification::analysis::hydrostatic::mid_depth_row;
+use sph_verification::analysis::hydrostatic::{density_and_gravity, mid_depth_row};
 use sph_verification::analysis::pressure_noise::pressure_noise;
 use sph_verification::analysis::sampling::pressure_at;
 use sph_verification::cases::dam_break;
@@ -71,7 +71,7 @@ pub fn tank(root: &Path, dir: &Path) -> Result<i32> {
             let depth = case.domain.fill_max.as_ref().map_or(0.1, |f| f[1]);
             let width = case.domain.max[0] - case.domain.min[0];
             let mut sim = simulation::<2>(&case)?;
-            let (rho, g) = (sim.scene().materials[0].density, 9.81);
+            let (rho, g) = density_and_gravity(&sim).context("the tank needs a fluid")?;
             let started = Instant::now();
             run_to(&mut sim, Real::INFINITY)?;
             let seconds = started.elapsed().as_secs_f64();
@@ -133,7 +133,7 @@ pub fn settle(root: &Path, dir: &Path, columns: &[usize], extra: &[String]) -> R
     plot::register_font()?;
     let folder = CaseFolder::new(root, dam_break::FOLDER);
     let columns = if columns.is_empty() { vec![25, 50] } else { columns.to_vec() };
-    let (rho, g) = (1000.0, 9.81);
+    let (rho, g) = density_and_gravity(&simulation::<2>(&folder.load(&[])?)?).context("the dam break needs a fluid")?;
     let depth = 2.0 * WIDTH * WIDTH / (TANK_LENGTH * WIDTH);
     let foot = Vector::<2>::new(TANK_LENGTH * WIDTH - FOOT * WIDTH, FOOT * WIDTH);
     let expected = rho * g * (depth - foot.y);

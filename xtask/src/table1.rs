@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use plotters::prelude::*;
+use rayon::prelude::*;
 use sph_core::Real;
 use sph_integrate::{Diagnostics, Observer};
 use sph_verification::CaseFolder;
@@ -240,6 +241,36 @@ fn snapshot_settings() -> insta::Settings {
 }
 
 /// `cargo xtask table1 [--out DIR] [--set KEY=VALUE]... [--config GAMMA,C0SQ]... [--check]`.
+/// The line `cargo xtask table1` prints as a row finishes.
+fn row_line(o: &Outcome, r: &PaperRow) -> String {
+    format!(
+        "γ = {}, c0² = {}: {} at t = {:.1} s, {} steps, {:.1} s; max ρ dev {:.1} % (paper {}), 500 s {:.1} % (paper {}), \
+         max speed {:.2e} (paper {:.2e}), mean flow {:.2e}, coherence {:.2}, clumped {:.2} %, thermal departure {:.4}, \
+         Nu hot {:.2} cold {:.2}, deepest wall excursion {:.2} dx: {} (paper: {})",
+        o.gamma,
+        o.coefficient,
+        o.status,
+        o.time,
+        o.steps,
+        o.wall_seconds,
+        o.max_density_deviation,
+        r.max_density_deviation.map_or("n/a".into(), |v| format!("{v}")),
+        o.end_density_deviation,
+        r.end_density_deviation,
+        o.end_max_speed,
+        r.end_max_speed,
+        o.mean_flow.max,
+        o.coherence(),
+        100.0 * o.clumped_fraction,
+        o.thermal_departure,
+        o.nusselt_hot,
+        o.nusselt_cold,
+        o.wall_penetration,
+        o.verdict,
+        r.convection
+    )
+}
+
 pub fn main(root: &Path, dir: &Path, overrides: &[String], configs: &[(Real, Real)], check: bool) -> Result<i32> {
     std::fs::create_dir_all(dir)?;
     plot::register_font()?;
@@ -248,46 +279,27 @@ pub fn main(root: &Path, dir: &Path, overrides: &[String], configs: &[(Real, Rea
         .into_iter()
         .filter(|r| configs.is_empty() || configs.iter().any(|&(g, c)| g == r.gamma && c == r.coefficient))
         .collect();
-    let (mut outcomes, mut runs) = (Vec::new(), Vec::new());
     let started = Instant::now();
-    for r in &paper {
-        let run = dir.join(format!("table1-gamma{}-c{}.mcap", r.gamma, r.coefficient));
-        let o = run_config(&folder, r.gamma, r.coefficient, overrides, Some(&run))?;
-        runs.push(run);
-        println!(
-            "γ = {}, c0² = {}: {} at t = {:.1} s, {} steps, {:.1} s; max ρ dev {:.1} % (paper {}), 500 s {:.1} % (paper {}), \
-             max speed {:.2e} (paper {:.2e}), mean flow {:.2e}, coherence {:.2}, clumped {:.2} %, thermal departure {:.4}, \
-             Nu hot {:.2} cold {:.2}, deepest wall excursion {:.2} dx: {} (paper: {})",
-            o.gamma,
-            o.coefficient,
-            o.status,
-            o.time,
-            o.steps,
-            o.wall_seconds,
-            o.max_density_deviation,
-            r.max_density_deviation.map_or("n/a".into(), |v| format!("{v}")),
-            o.end_density_deviation,
-            r.end_density_deviation,
-            o.end_max_speed,
-            r.end_max_speed,
-            o.mean_flow.max,
-            o.coherence(),
-            100.0 * o.clumped_fraction,
-            o.thermal_departure,
-            o.nusselt_hot,
-            o.nusselt_cold,
-            o.wall_penetration,
-            o.verdict,
-            r.convection
-        );
-        outcomes.push(o);
-    }
+    let runs: Vec<PathBuf> =
+        paper.iter().map(|r| dir.join(format!("table1-gamma{}-c{}.mcap", r.gamma, r.coefficient))).collect();
+    // The rows run side by side on the one pool: a run's bits do not depend on the
+    // threads it gets, and two small runs keep 2 cores busier than one (about 10 %
+    // off the sweep); each row's wall time is then its share of the machine.
+    let outcomes = paper
+        .par_iter()
+        .zip(&runs)
+        .map(|(r, run)| {
+            let o = run_config(&folder, r.gamma, r.coefficient, overrides, Some(run))?;
+            println!("{}", row_line(&o, r));
+            Ok(o)
+        })
+        .collect::<Result<Vec<Outcome>>>()?;
     let total = started.elapsed().as_secs_f64();
     pictures(&outcomes, &runs, dir)?;
     let trend_list = trends(&outcomes);
     let mut text = format!(
         "# Table 1 of Peacock & Holmes, reproduced\n\n`cargo xtask table1`{}: {} runs of `cases/peacock-cavity/peacock-cavity.toml` \
-         ({} particles each) in {total:.0} s on {} thread(s). Paper values after the slash; \
+         ({} particles each) in {total:.0} s on {} thread(s), the rows side by side. Paper values after the slash; \
          deviations are |ρ − ρ0|/ρ0 over all particles.\n\n{}\n## Trends the paper states\n\n\
          | claim | measured | reproduced |\n|---|---|---|\n",
         if overrides.is_empty() { String::new() } else { format!(" with `--set {}`", overrides.join(" --set ")) },

@@ -37,13 +37,22 @@ const SECTIONS: [Section; 21] = [
 
 /// Runs every section whose name contains `only` (all of them without a filter).
 pub fn verify(root: &Path, dir: &Path, only: Option<&str>) -> Result<Report> {
+    let chosen = SECTIONS.iter().filter(|(name, _)| only.is_none_or(|o| name.contains(o)));
+    run_sections(root, dir, chosen.map(|(_, section)| *section))
+}
+
+/// Runs `sections` in order into one report under `dir` (verify, or a study such as
+/// `cargo xtask eosmap` that is one section's longer form).
+pub fn run_sections(
+    root: &Path,
+    dir: &Path,
+    sections: impl IntoIterator<Item = fn(&mut Report) -> Result<()>>,
+) -> Result<Report> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     plot::register_font()?;
     let mut report = Report::new(dir, root);
-    for (name, section) in SECTIONS {
-        if only.is_none_or(|o| name.contains(o)) {
-            section(&mut report)?;
-        }
+    for section in sections {
+        section(&mut report)?;
     }
     Ok(report)
 }

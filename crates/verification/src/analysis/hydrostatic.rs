@@ -19,6 +19,13 @@ pub struct MidDepth {
     pub weight: Real,
 }
 
+/// The still column's weight scale: the first material's rest density (kg/m^D) and
+/// the gravity down the last axis (m/s²), `None` for a scene without a fluid.
+pub fn density_and_gravity<const D: usize>(sim: &Simulation<D>) -> Option<(Real, Real)> {
+    let gravity = -sim.scene().fluid()?.body_force.gravity[D - 1];
+    Some((sim.scene().materials.first()?.density, gravity))
+}
+
 /// The row nearest `depth`/2 of a moving run in a box of cross-section `section`
 /// (its width in 2D, m; its area in 3D, m²).
 pub fn mid_depth_row<const D: usize>(sim: &Simulation<D>, depth: Real, g: Real, section: Real) -> Option<MidDepth> {

@@ -55,37 +55,21 @@ pub fn run(folder: &CaseFolder, overrides: &[String]) -> Result<(Simulation<2>, 
         folder.reference("ghia_1982_u_vertical.tsv")?.curve("y", "u")?.into_iter().filter(interior).collect();
     let v_reference: Vec<_> =
         folder.reference("ghia_1982_v_horizontal.tsv")?.curve("x", "v")?.into_iter().filter(interior).collect();
-    let end = sim.scene().time.end;
     let started = Instant::now();
-    let kinetic_energy = |sim: &Simulation<2>| -> Real {
-        let p = sim.particles();
-        (0..sim.scene().material_count).map(|i| 0.5 * p.mass[i] * p.velocity[i].norm_squared()).sum()
+    let sample = |sim: &Simulation<2>| -> Result<Vec<Real>> {
+        let field = VelocityField::of(sim).ok_or_else(|| anyhow::anyhow!("the lid cavity moves no fluid"))?;
+        let u = u_reference.iter().map(|&(y, _)| field.at(0.5 * length, y * length).0 / lid);
+        let v = v_reference.iter().map(|&(x, _)| field.at(x * length, 0.5 * length).1 / lid);
+        Ok(u.chain(v).collect())
     };
-    // Kinetic energy at every snapshot time of the last two tenths, profiles over the last.
-    let mut energies: Vec<Real> = Vec::new();
-    let mut snapshots: Vec<Vec<Real>> = Vec::new();
-    for k in 0..2 * SNAPSHOTS {
-        let at = end * (1.0 - SAMPLE_EVERY * (2 * SNAPSHOTS - 1 - k) as Real);
-        crate::run_to(&mut sim, at)?;
-        if !sim.status.is_completed() {
-            break;
-        }
-        energies.push(kinetic_energy(&sim));
-        if k >= SNAPSHOTS {
-            let field = VelocityField::of(&sim).ok_or_else(|| anyhow::anyhow!("the lid cavity moves no fluid"))?;
-            let u = u_reference.iter().map(|&(y, _)| field.at(0.5 * length, y * length).0 / lid);
-            let v = v_reference.iter().map(|&(x, _)| field.at(x * length, 0.5 * length).1 / lid);
-            snapshots.push(u.chain(v).collect());
-        }
-    }
+    let (energies, snapshots) = last_tenths(&mut sim, sample)?;
     let wall_seconds = started.elapsed().as_secs_f64();
     let stopped = (!sim.status.is_completed() || snapshots.len() < SNAPSHOTS).then(|| sim.status.describe());
     let mean = |values: &[Real]| values.iter().sum::<Real>() / values.len().max(1) as Real;
     let (earlier, later) = energies.split_at(energies.len().min(SNAPSHOTS));
     let unsteadiness = if stopped.is_some() { Real::NAN } else { ((mean(later) - mean(earlier)) / mean(later)).abs() };
     let points = u_reference.len() + v_reference.len();
-    let profile: Vec<Real> =
-        (0..points).map(|p| snapshots.iter().map(|s| s[p]).sum::<Real>() / snapshots.len().max(1) as Real).collect();
+    let profile: Vec<Real> = (0..points).map(|p| mean(&snapshots.iter().map(|s| s[p]).collect::<Vec<_>>())).collect();
     // A point no particle reaches (NaN) counts as infinitely wrong, never as 0.
     let largest = |d: &mut dyn Iterator<Item = Real>| {
         d.map(|d| if d.is_nan() { Real::INFINITY } else { d.abs() }).fold(0.0, Real::max)
@@ -106,4 +90,31 @@ pub fn run(folder: &CaseFolder, overrides: &[String]) -> Result<(Simulation<2>, 
         wall_seconds,
     };
     Ok((sim, outcome))
+}
+
+/// Runs `sim` to its end through the snapshot times of the last two tenths: the fluid's
+/// kinetic energy (J/m) at each of them, and `sample` at each of the last tenth's. Both
+/// end early where the run stops.
+fn last_tenths(
+    sim: &mut Simulation<2>,
+    sample: impl Fn(&Simulation<2>) -> Result<Vec<Real>>,
+) -> Result<(Vec<Real>, Vec<Vec<Real>>)> {
+    let end = sim.scene().time.end;
+    let kinetic_energy = |sim: &Simulation<2>| -> Real {
+        let p = sim.particles();
+        (0..sim.scene().material_count).map(|i| 0.5 * p.mass[i] * p.velocity[i].norm_squared()).sum()
+    };
+    let (mut energies, mut snapshots) = (Vec::new(), Vec::new());
+    for k in 0..2 * SNAPSHOTS {
+        let at = end * (1.0 - SAMPLE_EVERY * (2 * SNAPSHOTS - 1 - k) as Real);
+        crate::run_to(sim, at)?;
+        if !sim.status.is_completed() {
+            break;
+        }
+        energies.push(kinetic_energy(sim));
+        if k >= SNAPSHOTS {
+            snapshots.push(sample(sim)?);
+        }
+    }
+    Ok((energies, snapshots))
 }
