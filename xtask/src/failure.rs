@@ -192,6 +192,7 @@ const CLASSES: [(&str, RGBColor); 6] = [
 
 fn eos_map(report: &mut Report, gammas: &[Real]) -> Result<()> {
     println!("failure map 2: the EOS of eq. 10 over γ × c0²");
+    let column_only = gammas.len() < GAMMAS.len();
     let coefficients = [0.001, 0.00316, 0.01, 0.0316, 0.1, 0.316, 1.0];
     let reduced = ["resolution.spacing=0.05".to_string()];
     let folder = report.case(peacock::FOLDER);
@@ -211,7 +212,7 @@ fn eos_map(report: &mut Report, gammas: &[Real]) -> Result<()> {
          convection, minor, restricted or none by the departure from pure conduction and the coherence of the \
          mean flow; collapse: the run stopped on a stability status). Circles: the paper's twelve Table 1 \
          points.{}\n\n| c0² \\ γ |",
-        if gammas.len() < GAMMAS.len() {
+        if column_only {
             " Verify runs the γ = 1 column, which its check reads; `cargo xtask eosmap` runs every γ \
              (`target/verify/eosmap.md`)."
         } else {
@@ -242,7 +243,7 @@ fn eos_map(report: &mut Report, gammas: &[Real]) -> Result<()> {
         let (y0, y1) = (-3.25, 0.25);
         let mut chart = ChartBuilder::on(&root)
             .caption(
-                if gammas.len() < GAMMAS.len() {
+                if column_only {
                     "Eq. 10 at γ = 1 (20², 500 s; every γ: cargo xtask eosmap)"
                 } else {
                     "Eq. 10 over γ × c0² (20², 500 s): verdict per cell"

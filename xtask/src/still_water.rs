@@ -133,7 +133,10 @@ pub fn settle(root: &Path, dir: &Path, columns: &[usize], extra: &[String]) -> R
     plot::register_font()?;
     let folder = CaseFolder::new(root, dam_break::FOLDER);
     let columns = if columns.is_empty() { vec![25, 50] } else { columns.to_vec() };
-    let (rho, g) = density_and_gravity(&simulation::<2>(&folder.load(&[])?)?).context("the dam break needs a fluid")?;
+    // ρ0 and g from the case file itself: building a scene for two numbers is not needed.
+    let case = folder.load(extra)?;
+    let g = -case.fluid.as_ref().context("the dam break needs a fluid")?.gravity[1];
+    let rho = case.materials.first().context("the dam break needs a material")?.density;
     let depth = 2.0 * WIDTH * WIDTH / (TANK_LENGTH * WIDTH);
     let foot = Vector::<2>::new(TANK_LENGTH * WIDTH - FOOT * WIDTH, FOOT * WIDTH);
     let expected = rho * g * (depth - foot.y);

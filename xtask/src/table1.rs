@@ -240,7 +240,6 @@ fn snapshot_settings() -> insta::Settings {
     settings
 }
 
-/// `cargo xtask table1 [--out DIR] [--set KEY=VALUE]... [--config GAMMA,C0SQ]... [--check]`.
 /// The line `cargo xtask table1` prints as a row finishes.
 fn row_line(o: &Outcome, r: &PaperRow) -> String {
     format!(
@@ -271,6 +270,7 @@ fn row_line(o: &Outcome, r: &PaperRow) -> String {
     )
 }
 
+/// `cargo xtask table1 [--out DIR] [--set KEY=VALUE]... [--config GAMMA,C0SQ]... [--check]`.
 pub fn main(root: &Path, dir: &Path, overrides: &[String], configs: &[(Real, Real)], check: bool) -> Result<i32> {
     std::fs::create_dir_all(dir)?;
     plot::register_font()?;
