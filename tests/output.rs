@@ -34,6 +34,7 @@ fn write_run<const D: usize>(
         case_file,
         case_toml: case.resolved_toml.clone(),
         threads: 1,
+        ranks: 1,
         dimension: D,
         spacing: sim.scene().spacing,
         temperature_range: (0.0, 100.0),

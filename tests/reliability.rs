@@ -277,6 +277,7 @@ fn ctrl_c_just_after_a_frame_writes_it_once() {
         case_file: file.clone(),
         case_toml: case.resolved_toml.clone(),
         threads: 1,
+        ranks: 1,
         dimension: 2,
         spacing: 0.02,
         temperature_range: (0.0, 100.0),

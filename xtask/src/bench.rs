@@ -20,7 +20,7 @@ use sph_integrate::run::OnStep;
 use sph_integrate::{Control, Diagnostics, Simulation, Stop};
 use sph_setup::{Case, build_scene};
 
-fn median(mut v: Vec<f64>) -> f64 {
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }

@@ -8,6 +8,7 @@
 //! `bench` stands alone.
 
 mod bench;
+mod bench_ranks;
 mod cavity;
 mod cavity3d;
 mod chart;
@@ -60,7 +61,8 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           2 threads, with stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
           --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
           output (DIR/output.md, DIR/output.json); `bench machine` measures memory bandwidth and peak flop rate and
-          places each pass of the dam break under them (DIR/machine.md, DIR/machine.json)";
+          places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the\n\
+          plate at 10k-160k particles as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md)";
 
 fn main() {
     match real_main() {
@@ -185,10 +187,11 @@ fn real_main() -> Result<i32> {
             match options.positional.first().map(String::as_str) {
                 Some("output") => bench::output_overhead(&dir)?,
                 Some("machine") => machine::machine(&dir)?,
+                Some("ranks") => bench_ranks::bench_ranks(&dir)?,
                 None => bench::bench(&dir, options.only.as_deref())?,
                 Some(other) => {
                     anyhow::bail!(
-                        "unknown bench `{other}`: `cargo xtask bench`, `cargo xtask bench output` or `cargo xtask bench machine`"
+                        "unknown bench `{other}`: `cargo xtask bench`, `cargo xtask bench output`, `cargo xtask bench machine` or `cargo xtask bench ranks`"
                     )
                 }
             }

@@ -35,6 +35,7 @@ pub fn run_config(
         case_file: folder.case_file().display().to_string(),
         case_toml: case.resolved_toml.clone(),
         threads: rayon::current_num_threads(),
+        ranks: 1,
         dimension: 2,
         spacing: case.resolution.spacing,
         temperature_range: (40.0, 80.0),

@@ -20,13 +20,14 @@ pub fn inspect(path: &Path, out: &mut dyn Write) -> anyhow::Result<i32> {
     }
     writeln!(
         out,
-        "  run: case `{}` ({}D) from {}, {} {} (git {}), {} thread(s){}",
+        "  run: case `{}` ({}D) from {}, {} {} (git {}), {}{} thread(s){}",
         get("case_name"),
         get("dimension"),
         get("case_file"),
         get("program"),
         get("version"),
         get("git_revision"),
+        m.get("ranks").filter(|r| *r != "1").map(|r| format!("{r} ranks x ")).unwrap_or_default(),
         get("threads"),
         m.get("resumed_from").map(|r| format!(", resumed from {r}")).unwrap_or_default()
     )?;

@@ -19,7 +19,12 @@ use sph_io::{RunFile, RunMetadata, RunSummary, RunWriter};
 use sph_setup::{Case, build_scene};
 
 mod commands;
+#[cfg(feature = "mpi")]
+pub mod mpi_ranks;
 mod outputs;
+
+/// The ranks of a run launched by `mpirun` (the `mpi` feature), shared by its stages.
+pub type Ranks = std::sync::Arc<dyn sph_core::Communicator>;
 
 /// Set by the Ctrl-C handler; the time loop stops after the step in progress.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -186,6 +191,21 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
+    execute_on(args, out, err, None)
+}
+
+/// [`execute`] as one of several ranks (`mpirun -n N sph-cli ...`, the `mpi` feature):
+/// `run` spreads a static case over the ranks ([`Simulation::new_on_ranks`]); rank 0
+/// alone prints, writes the run's one MCAP file and its summary, and runs every other
+/// command. An error on any rank is printed with its rank; the caller then ends them all.
+pub fn execute_on<I, T>(args: I, out: &mut dyn Write, err: &mut dyn Write, ranks: Option<Ranks>) -> i32
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let rank = ranks.as_ref().map_or(0, |r| r.rank());
+    let mut sink = std::io::sink();
+    let out: &mut dyn Write = if rank == 0 { out } else { &mut sink };
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
         Err(e) => {
@@ -198,8 +218,9 @@ where
     let (out, err) = (&mut QuietWhenClosed::new(out), &mut QuietWhenClosed::new(err));
     let result = match cli.command {
         Command::Run { case, summary, threads, memory, output } => {
-            run(&case, summary.as_deref(), threads, &memory, &output, out)
+            run(&case, summary.as_deref(), threads, &memory, &output, ranks.as_ref(), out)
         }
+        _ if rank > 0 => Ok(0),
         Command::Check { case, memory } => check(&case, &memory, out),
         Command::Inspect { file } => commands::inspect(&file, out),
         Command::Replay { file, frame, time, png, field, range, walls, size, overwrite } => {
@@ -211,7 +232,8 @@ where
     match result {
         Ok(code) => code,
         Err(e) => {
-            let _ = writeln!(err, "error: {e:#}");
+            let on = if ranks.is_some() { format!("rank {rank}: ") } else { String::new() };
+            let _ = writeln!(err, "{on}error: {e:#}");
             2
         }
     }
@@ -408,9 +430,12 @@ fn run(
     threads: Option<usize>,
     memory: &MemoryArgs,
     output: &OutputArgs,
+    ranks: Option<&Ranks>,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
     let case = load(args)?;
+    // Rank 0 writes the run's files; the others write nothing.
+    let lead = ranks.is_none_or(|r| r.rank() == 0);
     let file = args.case.display().to_string();
     memory_guard(&case, memory, &file)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
@@ -433,14 +458,14 @@ fn run(
     let request = outputs::Request {
         case: &args.case,
         out: output.out.as_deref(),
-        summary,
-        no_output: output.no_output,
+        summary: summary.filter(|_| lead),
+        no_output: output.no_output || !lead,
         resume: output.resume.as_deref(),
         overwrite: output.overwrite,
     };
     let outputs = outputs::Outputs::claim(&request, Path::new("."))?;
     let created = outputs.created();
-    let result = with_dimension!(case, &file, |setup| run_scene(setup, &plan, outputs, &pool, out));
+    let result = with_dimension!(case, &file, |setup| run_scene(setup, &plan, outputs, &pool, ranks, out));
     if result.is_err() {
         outputs::Outputs::discard_unwritten(&created);
     }
@@ -536,6 +561,7 @@ fn open_output<const D: usize>(
         case_file: plan.case_file.clone(),
         case_toml: plan.case_toml.clone(),
         threads,
+        ranks: sim.rank().1,
         dimension: D,
         spacing: sim.scene().spacing,
         temperature_range: plan.temperature_range,
@@ -558,11 +584,15 @@ fn run_scene<const D: usize>(
     plan: &RunPlan,
     outputs: outputs::Outputs,
     pool: &rayon::ThreadPool,
+    ranks: Option<&Ranks>,
     out: &mut dyn Write,
 ) -> anyhow::Result<i32> {
     let threads = pool.current_num_threads();
     let resume = plan.resume.as_deref().map(|p| resume_source(p, plan)).transpose()?;
-    let mut sim = pool.install(|| Simulation::new(setup));
+    let mut sim = match ranks {
+        Some(ranks) => pool.install(|| Simulation::new_on_ranks(setup, ranks.clone())).map_err(anyhow::Error::msg)?,
+        None => pool.install(|| Simulation::new(setup)),
+    };
     sim.check_step_estimate(&plan.case_file)?;
     let (material, walls) = sim.counts();
     if let Some((_, saved)) = &resume {
@@ -596,7 +626,10 @@ fn run_scene<const D: usize>(
             time.output_interval
         )?;
     }
-    let (mut progress, mut interrupt) = (Progress::new(sim.scene().time.end), Interrupt);
+    let end = sim.scene().time.end;
+    let progress =
+        if sim.rank().0 == 0 { Progress::new(end) } else { Progress::drawn_to(end, ProgressDrawTarget::hidden()) };
+    let (mut progress, mut interrupt) = (progress, Interrupt);
     let started = Instant::now();
     let first_step = sim.step_count;
     pool.install(|| -> anyhow::Result<()> {
@@ -626,11 +659,17 @@ fn run_scene<const D: usize>(
         initial_limits: limits,
     };
     report_run(&sim, &rates, threads, out)?;
+    let exchange = sim.exchange_by_rank();
+    if let Some(sent) = exchange.iter().map(|e| e[0]).max() {
+        writeln!(out, "halo per step: up to {sent} temperatures sent by a rank (summary: exchange_per_step)")?;
+    }
     if let Some(path) = &output {
         writeln!(out, "run written to {} (sph-cli inspect / replay / export read it)", path.display())?;
     }
     if let Some(file) = summary_file {
-        let path = file.write(&summary(&sim, plan, &rates, threads, output.as_deref()))?;
+        let mut summary = summary(&sim, plan, &rates, threads, output.as_deref());
+        summary.exchange_per_step = exchange;
+        let path = file.write(&summary)?;
         writeln!(out, "summary written to {}", path.display())?;
     }
     Ok(match sim.status {
@@ -657,11 +696,15 @@ fn report_run<const D: usize>(
 ) -> anyhow::Result<()> {
     writeln!(
         out,
-        "{}: {} steps to t = {} s in {:.3} s on {threads} thread(s), {:.3e} particle-steps/s",
+        "{}: {} steps to t = {} s in {:.3} s on {}{threads} thread(s), {:.3e} particle-steps/s",
         sim.status.describe(),
         sim.step_count,
         sim.time,
         rates.wall_seconds,
+        match sim.rank().1 {
+            1 => String::new(),
+            ranks => format!("{ranks} ranks x "),
+        },
         rates.particle_steps_per_second
     )?;
     let ranked = sim.stage_times.ranked();
@@ -740,6 +783,8 @@ fn summary<const D: usize>(
         pair_interactions_per_second: sim.pair_interactions as f64 / rates.wall_seconds.max(1e-9),
         peak_memory_bytes: sph_io::peak_resident_bytes(),
         threads,
+        ranks: sim.rank().1,
+        exchange_per_step: Vec::new(),
         stage_seconds: ranked.iter().map(|(stage, s)| (stage.name().to_string(), *s)).collect(),
         status: sim.status.word().into(),
         message: (!sim.status.is_completed()).then(|| sim.status.describe()),

@@ -6,9 +6,13 @@
 //! generics, so a 2D scene stores two coordinates per particle and pays nothing
 //! for 3D.
 
+pub mod exact_sum;
 pub mod profile;
+pub mod ranks;
 
+pub use exact_sum::ExactSum;
 pub use profile::{Stage, StageTimes};
+pub use ranks::Communicator;
 
 use serde::{Deserialize, Serialize};
 

@@ -23,10 +23,12 @@ pub enum Stage {
     Conduction,
     /// Time-step limits, stability checks and diagnostics records.
     Bookkeeping,
+    /// Across ranks (`mpirun`): halo exchanges, gathers for records, agreeing on stops.
+    Exchange,
 }
 
 impl Stage {
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::Integrate,
         Stage::Neighbours,
         Stage::Density,
@@ -34,6 +36,7 @@ impl Stage {
         Stage::Forces,
         Stage::Conduction,
         Stage::Bookkeeping,
+        Stage::Exchange,
     ];
 
     pub fn name(self) -> &'static str {
@@ -45,6 +48,7 @@ impl Stage {
             Stage::Forces => "forces",
             Stage::Conduction => "conduction",
             Stage::Bookkeeping => "bookkeeping",
+            Stage::Exchange => "exchange",
         }
     }
 }
@@ -52,7 +56,7 @@ impl Stage {
 /// Accumulated wall time of each [`Stage`], s.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct StageTimes {
-    seconds: [f64; 7],
+    seconds: [f64; 8],
 }
 
 impl StageTimes {

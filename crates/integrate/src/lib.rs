@@ -23,6 +23,7 @@ pub mod checkpoint;
 pub mod diagnostics;
 pub mod limits;
 pub mod probes;
+mod ranks;
 pub mod run;
 pub mod stability;
 pub mod status;
@@ -93,6 +94,8 @@ pub struct Simulation<const D: usize> {
     pub pair_interactions: u64,
     /// Where the current [`Simulation::run_until`] stops, s (at most the end time).
     stop_time: Real,
+    /// This rank's share of a static scene run over several ranks ([`ranks`]).
+    share: Option<Box<ranks::StaticShare>>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -135,6 +138,7 @@ impl<const D: usize> Simulation<D> {
             pair_interactions: 0,
             temperature_bounds: None,
             stop_time: scene.time.end,
+            share: None,
             particles,
             scene,
         };
@@ -146,6 +150,77 @@ impl<const D: usize> Simulation<D> {
         sim.update_limits();
         sim.record_diagnostics();
         sim
+    }
+
+    /// [`Simulation::new`] for one of several ranks (`mpirun`): this rank keeps the rows
+    /// of its slab of the scene and exchanges the rest ([`ranks`]); every rank ends with
+    /// the single-process run's bits. Static scenes only so far: a moving one is refused
+    /// with the reason.
+    pub fn new_on_ranks(setup: Setup<D>, comm: std::sync::Arc<dyn sph_core::Communicator>) -> Result<Self, String> {
+        if setup.scene.moving() {
+            return Err(format!(
+                "case `{}` moves (a fluid): runs over several ranks take static scenes (conduction) so far; \
+                 run it as one process (threads: --threads N)",
+                setup.scene.name
+            ));
+        }
+        let mut sim = Simulation::new(setup);
+        if comm.size() > 1
+            && let Solver::Static(st) = &mut sim.solver
+        {
+            let share = ranks::StaticShare::new(comm, &sim.scene, &sim.particles.position, &st.operator);
+            // The full operator's rows are held by their owners now.
+            st.operator = share.operator.rows_of(&[]);
+            sim.share = Some(Box::new(share));
+        }
+        Ok(sim)
+    }
+
+    /// (rank, ranks) of this process: (0, 1) unless run by [`Simulation::new_on_ranks`].
+    pub fn rank(&self) -> (usize, usize) {
+        self.share.as_ref().map_or((0, 1), |s| (s.comm.rank(), s.comm.size()))
+    }
+
+    /// Particles this rank sends to and receives from the others per step (0 on one).
+    pub fn halo_counts(&self) -> (usize, usize) {
+        self.share.as_ref().map_or((0, 0), |s| s.halo_counts())
+    }
+
+    /// On several ranks, what each moves per step in 8-byte values: [halo temperatures
+    /// sent, received, words of the exact wall-heat sum's all-reduce]; a step also takes two all-reduces of
+    /// one value (the stability check, the stop). Collective: every rank calls it. Empty
+    /// on one process.
+    pub fn exchange_by_rank(&self) -> Vec<[usize; 3]> {
+        self.share.as_ref().map_or(Vec::new(), |s| s.exchange_by_rank())
+    }
+
+    /// On several ranks: every material temperature from its owner, and every wall ghost
+    /// from its image, onto this rank, so that the state is whole (records, frames, the
+    /// end of a run). Nothing on one.
+    fn gather(&mut self) {
+        let Some(share) = self.share.as_mut() else { return };
+        let started = std::time::Instant::now();
+        share.gather_temperatures(&mut self.particles.temperature);
+        step::update_ghosts(&self.scene, &mut self.particles.temperature, 0..self.scene.walls.image.len());
+        self.stage_times.lap(sph_core::Stage::Exchange, started);
+    }
+
+    /// The stop every rank takes: the strongest any rank's observers asked for (an
+    /// interrupt arrives at each rank on its own). The stop itself on one rank.
+    fn agree(&self, stopped: Option<Stop>) -> Option<Stop> {
+        let Some(share) = &self.share else { return stopped };
+        let code = |s: Option<Stop>| match s {
+            None => 0,
+            Some(Stop::Requested) => 1,
+            Some(Stop::Steady) => 2,
+            Some(Stop::Interrupted) => 3,
+        };
+        match share.comm.max(code(stopped)) {
+            0 => None,
+            1 => Some(Stop::Requested),
+            2 => Some(Stop::Steady),
+            _ => Some(Stop::Interrupted),
+        }
     }
 
     /// The range of a static scene's initial and fixed wall temperatures, °C.
@@ -197,6 +272,7 @@ impl<const D: usize> Simulation<D> {
         if !(self.time >= self.next_output * (1.0 - 1e-12) || self.finished()) {
             return false;
         }
+        self.gather();
         self.diagnostics.push(self.diagnostics());
         while self.next_output <= self.time * (1.0 + 1e-12) {
             self.next_output += interval;
@@ -273,10 +349,13 @@ impl<const D: usize> Simulation<D> {
         Ok(())
     }
 
-    /// Neighbour pairs (self pairs excluded) in the current interaction lists.
+    /// Neighbour pairs (self pairs excluded) in the current interaction lists, over every rank.
     pub fn pair_count(&self) -> usize {
         match &self.solver {
-            Solver::Static(st) => st.operator.neighbours.len(),
+            Solver::Static(st) => match &self.share {
+                Some(share) => share.total_pairs,
+                None => st.operator.neighbours.len(),
+            },
             Solver::Fluid(f) => f.fields.pairs,
         }
     }
@@ -308,15 +387,11 @@ impl<const D: usize> Simulation<D> {
         let times = &mut self.stage_times;
         let status = match (&mut self.solver, &self.scene.model) {
             (Solver::Static(st), _) => {
-                step::static_step(
-                    &self.scene,
-                    &mut self.particles,
-                    st,
-                    &self.heat_capacity_mass,
-                    dt,
-                    &mut self.wall_heat,
-                    times,
-                );
+                let (particles, hcm, heat) = (&mut self.particles, &self.heat_capacity_mass, &mut self.wall_heat);
+                match self.share.as_mut() {
+                    Some(share) => step::static_step_shared(&self.scene, particles, share, hcm, dt, heat, times),
+                    None => step::static_step(&self.scene, particles, st, hcm, dt, heat, times),
+                }
                 None
             }
             (Solver::Fluid(f), Model::Fluid(model)) => {
@@ -350,7 +425,18 @@ impl<const D: usize> Simulation<D> {
 
     /// The first material particle whose temperature is not finite or, in a static
     /// scene, left the range of the initial and wall temperatures ([`stability`]).
-    fn temperature_check(&self, limiter: Limiter) -> Option<Status> {
+    /// On several ranks each checks its own particles, and if any finds one, all gather
+    /// and take the same first particle.
+    fn temperature_check(&mut self, limiter: Limiter) -> Option<Status> {
+        if let Some(share) = self.share.as_mut() {
+            let range = stability::checked_range(self.temperature_bounds);
+            let t = &self.particles.temperature;
+            let found = share.owned.iter().any(|&i| !stability::in_range(t[i], range));
+            if !share.any(found) {
+                return None;
+            }
+            share.gather_temperatures(&mut self.particles.temperature);
+        }
         let at = (self.time, self.step_count, limiter);
         stability::temperature_check(&self.particles, self.scene.material_count, self.temperature_bounds, at)
     }

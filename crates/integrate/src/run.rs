@@ -104,7 +104,10 @@ impl<const D: usize> Simulation<D> {
                     stopped.get_or_insert(why);
                 }
             }
+            stopped = self.agree(stopped);
         }
+        // Observers' last look and the caller see the whole state (on several ranks).
+        self.gather();
         let end = match stopped {
             Some(why) => End::Stopped(why),
             None => End::Finished,

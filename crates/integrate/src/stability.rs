@@ -82,6 +82,20 @@ pub fn wall_penetration<const D: usize>(scene: &Scene<D>, particles: &Particles<
     deepest
 }
 
+/// The temperatures [`temperature_check`] accepts, °C: `bounds` widened by 1 % of their
+/// span, or every finite value.
+pub(crate) fn checked_range(bounds: Option<[Real; 2]>) -> (Real, Real) {
+    match bounds {
+        Some([low, high]) => (low - 0.01 * (high - low), high + 0.01 * (high - low)),
+        None => (Real::NEG_INFINITY, Real::INFINITY),
+    }
+}
+
+/// Whether `t` is finite and within `(low, high)` of [`checked_range`].
+pub(crate) fn in_range(t: Real, (low, high): (Real, Real)) -> bool {
+    t.is_finite() && t >= low && t <= high
+}
+
 /// The first material particle (lowest index, on any thread count) whose temperature
 /// is not finite or, in a static scene (`bounds`), lies outside the range of the
 /// initial and wall temperatures widened by 1 % (forward Euler within its stability
@@ -93,13 +107,10 @@ pub fn temperature_check<const D: usize>(
     bounds: Option<[Real; 2]>,
     (time, step, limiter): (Real, u64, Limiter),
 ) -> Option<Status> {
-    let (low, high) = match bounds {
-        Some([low, high]) => (low - 0.01 * (high - low), high + 0.01 * (high - low)),
-        None => (Real::NEG_INFINITY, Real::INFINITY),
-    };
+    let range = checked_range(bounds);
     let t = &particles.temperature[..material_count];
     // One sequential pass: a few microseconds, less than a parallel one costs to start.
-    let i = t.iter().position(|&t| !(t.is_finite() && t >= low && t <= high))?;
+    let i = t.iter().position(|&t| !in_range(t, range))?;
     let position = particles.position[i].iter().copied().collect();
     if !t[i].is_finite() {
         return Some(Status::NonFinite { quantity: "temperature".into(), particle: i, position, time, step, limiter });

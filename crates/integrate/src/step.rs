@@ -3,12 +3,14 @@
 
 use std::time::Instant;
 
-use sph_core::{Particles, Real, Stage, StageTimes};
+use sph_core::{ExactSum, Particles, Real, Stage, StageTimes};
 use sph_physics::conduction::operator::StaticConduction;
 use sph_physics::fluid::Workspace;
 use sph_physics::walls::WallGhosts;
 use sph_physics::{FluidFields, FluidModel};
 use sph_setup::Scene;
+
+use crate::ranks::StaticShare;
 
 /// Static conduction: the rates of the operator, T ← T + dt q/(m c), then the wall
 /// ghosts from their images ([`sph_physics::walls::thermal`]).
@@ -30,13 +32,48 @@ pub(crate) fn static_step<const D: usize>(
     for i in 0..first_ghost {
         t[i] += dt * st.heat_rate[i] / heat_capacity_mass[i];
     }
-    // Sequential sum: the same order on any thread count.
-    *wall_heat += dt * st.wall_rate.iter().sum::<Real>();
-    for (g, (&image, thermal)) in scene.walls.image.iter().zip(&scene.walls.thermal).enumerate() {
-        let interior = image.map(|k| t[k]);
-        t[first_ghost + g] = thermal.temperature(interior, t[first_ghost + g]);
-    }
+    // An exact sum: the same bits whatever splits the rows (threads, ranks).
+    *wall_heat += dt * ExactSum::of(&st.wall_rate).value();
+    update_ghosts(scene, t, 0..scene.walls.image.len());
     times.lap(Stage::Integrate, started);
+}
+
+/// [`static_step`] on one rank's share ([`crate::ranks`]): its rows, its particles, the
+/// halo sent on, then the ghosts its rows read. The same arithmetic in the same order,
+/// so the same bits.
+pub(crate) fn static_step_shared<const D: usize>(
+    scene: &Scene<D>,
+    particles: &mut Particles<D>,
+    share: &mut StaticShare,
+    heat_capacity_mass: &[Real],
+    dt: Real,
+    wall_heat: &mut Real,
+    times: &mut StageTimes,
+) {
+    let started = Instant::now();
+    let first_ghost = scene.material_count;
+    let t = &mut particles.temperature;
+    share.operator.heat_rates_of(&share.owned, t, first_ghost, &mut share.heat_rate, &mut share.wall_rate);
+    let started = times.lap(Stage::Conduction, started);
+    for (k, &i) in share.owned.iter().enumerate() {
+        t[i] += dt * share.heat_rate[k] / heat_capacity_mass[i];
+    }
+    let started = times.lap(Stage::Integrate, started);
+    *wall_heat += dt * share.wall_rate_sum();
+    share.exchange_halo(t);
+    let started = times.lap(Stage::Exchange, started);
+    update_ghosts(scene, t, share.ghosts.iter().copied());
+    times.lap(Stage::Integrate, started);
+}
+
+/// The wall ghosts `ghosts` (0-based among the ghosts) of a static scene from their
+/// images ([`sph_physics::walls::thermal`]).
+pub(crate) fn update_ghosts<const D: usize>(scene: &Scene<D>, t: &mut [Real], ghosts: impl Iterator<Item = usize>) {
+    let first_ghost = scene.material_count;
+    for g in ghosts {
+        let interior = scene.walls.image[g].map(|k| t[k]);
+        t[first_ghost + g] = scene.walls.thermal[g].temperature(interior, t[first_ghost + g]);
+    }
 }
 
 /// What a fluid step reads besides the state it advances.

@@ -58,7 +58,13 @@ pub struct RunSummary {
     pub pair_interactions_per_second: f64,
     /// Peak resident memory of the process (Linux VmHWM), bytes; null where unknown.
     pub peak_memory_bytes: Option<u64>,
+    /// Rayon threads of each process.
     pub threads: usize,
+    /// Processes (MPI ranks) the run was spread over; 1 unless run under `mpirun`.
+    pub ranks: usize,
+    /// On several ranks, what each rank moves per step, in 8-byte values: [halo
+    /// temperatures sent, received, words of the exact wall-heat sum's all-reduce]; empty on one process.
+    pub exchange_per_step: Vec<[usize; 3]>,
     /// Wall time of the time loop by stage of the step (`sph_integrate::Stage`), most
     /// expensive first, s; output writing is not in any stage.
     pub stage_seconds: Vec<(String, f64)>,

@@ -129,6 +129,8 @@ pub struct RunMetadata {
     /// The case as resolved after `--set` overrides (TOML text).
     pub case_toml: String,
     pub threads: usize,
+    /// Processes (MPI ranks) the run was spread over; 1 unless run under `mpirun`.
+    pub ranks: usize,
     pub dimension: usize,
     /// Lattice spacing dx, m.
     pub spacing: f64,
@@ -150,6 +152,7 @@ impl RunMetadata {
         m.insert("version".into(), env!("CARGO_PKG_VERSION").into());
         m.insert("git_revision".into(), option_env!("SPH_GIT_REVISION").unwrap_or("unknown").into());
         m.insert("threads".into(), self.threads.to_string());
+        m.insert("ranks".into(), self.ranks.to_string());
         m.insert("dimension".into(), self.dimension.to_string());
         m.insert("spacing".into(), format!("{:e}", self.spacing));
         m.insert("temperature_range".into(), format!("{:e},{:e}", self.temperature_range.0, self.temperature_range.1));

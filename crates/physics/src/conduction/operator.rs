@@ -137,11 +137,50 @@ impl ConductionOperator {
         });
     }
 
+    /// [`ConductionOperator::heat_rates`] of an operator holding only `particles`' rows
+    /// ([`ConductionOperator::rows_of`]): row k is particle `particles[k]`, summed as the
+    /// full operator sums it, so each rate is bitwise the same.
+    pub fn heat_rates_of(
+        &self,
+        particles: &[usize],
+        temperature: &[Real],
+        first_ghost: usize,
+        total: &mut [Real],
+        from_walls: &mut [Real],
+    ) {
+        total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate().for_each(|(k, (q, w))| {
+            (*q, *w) = self.row_flows_at(k, particles[k], temperature, first_ghost);
+        });
+    }
+
+    /// The rows of `particles` alone, in that order (a rank's share of a static scene).
+    pub fn rows_of(&self, particles: &[usize]) -> ConductionOperator {
+        let mut part = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        for &i in particles {
+            let range = self.offsets[i]..self.offsets[i + 1];
+            part.neighbours.extend_from_slice(&self.neighbours[range.clone()]);
+            part.coefficient.extend_from_slice(&self.coefficient[range]);
+            part.offsets.push(part.neighbours.len());
+        }
+        part
+    }
+
+    /// The columns of row `row`.
+    pub fn columns(&self, row: usize) -> &[u32] {
+        &self.neighbours[self.offsets[row]..self.offsets[row + 1]]
+    }
+
     /// (q_i, the part of q_i from columns `first_ghost..`) for one row.
     #[inline]
     pub fn row_flows(&self, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
+        self.row_flows_at(i, i, temperature, first_ghost)
+    }
+
+    /// [`ConductionOperator::row_flows`] of row `row`, which belongs to particle `i`.
+    #[inline]
+    fn row_flows_at(&self, row: usize, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
         let ti = temperature[i];
-        let range = self.offsets[i]..self.offsets[i + 1];
+        let range = self.offsets[row]..self.offsets[row + 1];
         let (mut total, mut wall) = (0.0, 0.0);
         for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
             let flow = c * (ti - temperature[j as usize]);

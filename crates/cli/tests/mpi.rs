@@ -1,0 +1,153 @@
+//! `mpirun -n N sph-cli run CASE` (the `mpi` feature; `.ci/run` installs OpenMPI and
+//! runs these): static cases on 2 and 3 ranks write the single-process run's file,
+//! message for message and byte for byte; a resumed run continues bitwise on another
+//! rank count; Ctrl-C on the launcher closes the file; a fluid is refused with the
+//! reason; an error on one rank ends every rank.
+
+#![cfg(feature = "mpi")]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use sph_io::RunFile;
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sph-mpi-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `sph-cli` on `ranks` processes (1: no launcher at all).
+fn sph_cli(ranks: usize) -> Command {
+    let binary = env!("CARGO_BIN_EXE_sph-cli");
+    let mut c = if ranks == 1 {
+        Command::new(binary)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args(["--oversubscribe", "-n", &ranks.to_string(), binary]);
+        // CI machines run as root; OpenMPI refuses root unless told.
+        c.env("OMPI_ALLOW_RUN_AS_ROOT", "1").env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+        c
+    };
+    c.current_dir(repo_root());
+    c
+}
+
+fn run(ranks: usize, case: &str, sets: &[&str], extra: &[&str]) -> Output {
+    let mut c = sph_cli(ranks);
+    c.args(["run", case, "--threads", "1"]).args(extra);
+    for s in sets {
+        c.args(["--set", s]);
+    }
+    c.output().unwrap()
+}
+
+fn text(output: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr))
+}
+
+/// Every message of a run file: (topic, log time, bytes).
+fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
+    let file = RunFile::open(path).unwrap();
+    assert!(file.damage.is_none() && file.closed, "{}: {:?}", path.display(), file.damage);
+    file.messages.iter().map(|m| (file.channels[m.channel].topic.clone(), m.log_time, m.data.clone())).collect()
+}
+
+/// The plate (2D) and the cube (3D), static conduction, on 1, 2 and 3 ranks: the same
+/// frames, records and resumable states, bit for bit; the file says how it was run.
+#[test]
+fn static_cases_on_two_and_three_ranks_write_the_single_process_bits() {
+    let dir = scratch("static");
+    let cases = [
+        ("cases/plate-conduction/plate-conduction.toml", vec!["resolution.spacing=0.02", "time.end=60"]),
+        ("cases/cube-conduction/cube-conduction.toml", vec!["resolution.spacing=0.01", "time.end=10"]),
+    ];
+    for (case, sets) in &cases {
+        let mut reference = None;
+        for ranks in [1, 2, 3] {
+            let out = dir.join(format!("{}-{ranks}.mcap", if case.contains("cube") { "cube" } else { "plate" }));
+            let output = run(ranks, case, sets, &["--out", out.to_str().unwrap()]);
+            assert_eq!(output.status.code(), Some(0), "{case} on {ranks}: {}", text(&output));
+            let file = RunFile::open(&out).unwrap();
+            assert_eq!(file.metadata["ranks"], ranks.to_string());
+            if ranks > 1 {
+                assert!(text(&output).contains(&format!("on {ranks} ranks x 1 thread(s)")), "{}", text(&output));
+            }
+            let written = messages(&out);
+            assert!(written.iter().filter(|m| m.0 == "/state").count() >= 2, "{case}: frames with states");
+            match &reference {
+                None => reference = Some(written),
+                Some(one) => assert!(&written == one, "{case}: {ranks} ranks wrote other bytes than one process"),
+            }
+        }
+    }
+}
+
+/// Ctrl-C on `mpirun` stops every rank after the same step; rank 0 closes the file with
+/// a last frame, and the run resumes on another rank count to the uninterrupted bits.
+#[test]
+fn an_interrupted_run_resumes_bitwise_on_another_rank_count() {
+    let dir = scratch("resume");
+    let case = "cases/plate-conduction/plate-conduction.toml";
+    // About 51,000 steps: 10 s or so, so that the interrupt lands mid-run.
+    let sets = ["time.end=20000", "time.output_interval=100", "time.frame_interval=500"];
+    let whole = dir.join("whole.mcap");
+    let output = run(1, case, &sets, &["--out", whole.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output));
+
+    let cut = dir.join("cut.mcap");
+    let mut c = sph_cli(2);
+    c.args(["run", case, "--threads", "1", "--out", cut.to_str().unwrap()]);
+    for s in &sets {
+        c.args(["--set", s]);
+    }
+    let child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let started = Instant::now();
+    while RunFile::open(&cut).map_or(0, |f| f.frame_times().len()) < 3 {
+        assert!(started.elapsed() < Duration::from_secs(60), "no frames appeared");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(Command::new("kill").arg("-INT").arg(child.id().to_string()).status().unwrap().success());
+    let output = child.wait_with_output().unwrap();
+    assert!(text(&output).contains("interrupted at t ="), "{}", text(&output));
+    let file = RunFile::open(&cut).unwrap();
+    assert!(file.damage.is_none() && file.closed, "{:?}", file.damage);
+    let stopped = file.last_complete_state().unwrap();
+    assert!(stopped.time < 20000.0, "interrupted before the end: {}", stopped.time);
+
+    let resumed = dir.join("resumed.mcap");
+    let output = run(3, case, &sets, &["--resume", cut.to_str().unwrap(), "--out", resumed.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output));
+    let (a, b) = (RunFile::open(&whole).unwrap(), RunFile::open(&resumed).unwrap());
+    let (a, b) = (a.last_complete_state().unwrap(), b.last_complete_state().unwrap());
+    let bits = |t: &[f64]| t.iter().map(|t| t.to_bits()).collect::<Vec<_>>();
+    assert_eq!((a.time, a.step_count), (b.time, b.step_count));
+    assert!(bits(&a.temperature) == bits(&b.temperature), "resumed on 3 ranks, other temperatures");
+    assert_eq!(a.wall_heat.to_bits(), b.wall_heat.to_bits());
+    assert_eq!(a.diagnostics, b.diagnostics);
+}
+
+/// A fluid is refused on several ranks with the reason (exit 2, bad input), and an
+/// error on rank 0 alone (an output that exists) ends every rank at once.
+#[test]
+fn refusals_and_errors_end_every_rank() {
+    let dir = scratch("errors");
+    let output = run(2, "cases/dam-break/dam-break.toml", &[], &["--no-output"]);
+    assert_eq!(output.status.code(), Some(2), "{}", text(&output));
+    assert!(text(&output).contains("static scenes (conduction) so far"), "{}", text(&output));
+
+    let taken = dir.join("taken.mcap");
+    std::fs::write(&taken, b"someone's data").unwrap();
+    let started = Instant::now();
+    let output = run(3, "cases/plate-conduction/plate-conduction.toml", &[], &["--out", taken.to_str().unwrap()]);
+    assert_ne!(output.status.code(), Some(0));
+    assert!(text(&output).contains("rank 0: error:") && text(&output).contains("existing file"), "{}", text(&output));
+    assert!(started.elapsed() < Duration::from_secs(30), "every rank ended");
+    assert_eq!(std::fs::read(&taken).unwrap(), b"someone's data");
+}
