@@ -460,7 +460,8 @@ fn run(
         out: output.out.as_deref(),
         summary: summary.filter(|_| lead),
         no_output: output.no_output || !lead,
-        resume: output.resume.as_deref(),
+        // The file a run resumes into is rank 0's too: the others only read it.
+        resume: output.resume.as_deref().filter(|_| lead),
         overwrite: output.overwrite,
     };
     let outputs = outputs::Outputs::claim(&request, Path::new("."))?;

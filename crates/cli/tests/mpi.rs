@@ -131,6 +131,13 @@ fn an_interrupted_run_resumes_bitwise_on_another_rank_count() {
     assert!(bits(&a.temperature) == bits(&b.temperature), "resumed on 3 ranks, other temperatures");
     assert_eq!(a.wall_heat.to_bits(), b.wall_heat.to_bits());
     assert_eq!(a.diagnostics, b.diagnostics);
+
+    // Without --out the run continues into the file it resumes: rank 0 writes it, the
+    // other ranks only read it.
+    let output = run(2, case, &sets, &["--resume", cut.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(0), "{}", text(&output));
+    let into = RunFile::open(&cut).unwrap().last_complete_state().unwrap();
+    assert!(bits(&into.temperature) == bits(&a.temperature) && into.step_count == a.step_count);
 }
 
 /// A fluid is refused on several ranks with the reason (exit 2, bad input), and an
