@@ -44,7 +44,7 @@ use std::collections::BTreeMap;
 
 use sph_core::{ParticleKind, Particles, Real, Vector};
 use sph_physics::conduction::Conduction;
-use sph_physics::conduction::operator::StaticConduction;
+use sph_physics::conduction::operator::{ConductionOperator, StaticConduction};
 use sph_physics::fluid::Workspace;
 use sph_physics::{FluidFields, FluidModel, Kernel};
 use sph_setup::{Model, Scene, Setup};
@@ -170,7 +170,7 @@ impl<const D: usize> Simulation<D> {
         {
             let share = ranks::StaticShare::new(comm, &sim.scene, &sim.particles.position, &st.operator);
             // The full operator's rows are held by their owners now.
-            st.operator = share.operator.rows_of(&[]);
+            st.operator = ConductionOperator::empty();
             sim.share = Some(Box::new(share));
         }
         Ok(sim)

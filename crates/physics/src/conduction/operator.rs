@@ -80,13 +80,18 @@ impl ConductionOperator {
                 (cols, coef)
             })
             .collect();
-        let mut op = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        let mut op = ConductionOperator::empty();
         for (cols, coef) in rows {
             op.neighbours.extend_from_slice(&cols);
             op.coefficient.extend_from_slice(&coef);
             op.offsets.push(op.neighbours.len());
         }
         op
+    }
+
+    /// An operator of no rows.
+    pub fn empty() -> ConductionOperator {
+        ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() }
     }
 
     pub fn rows(&self) -> usize {
@@ -114,7 +119,7 @@ impl ConductionOperator {
     /// The ghost columns (`first_ghost..`) alone, the same rows in the same order: the
     /// face heat of each diagnostics record reads these, a few per cent of the pairs.
     pub fn ghost_columns(&self, first_ghost: usize) -> ConductionOperator {
-        let mut part = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        let mut part = ConductionOperator::empty();
         for i in 0..self.rows() {
             let range = self.offsets[i]..self.offsets[i + 1];
             for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
@@ -155,7 +160,7 @@ impl ConductionOperator {
 
     /// The rows of `particles` alone, in that order (a rank's share of a static scene).
     pub fn rows_of(&self, particles: &[usize]) -> ConductionOperator {
-        let mut part = ConductionOperator { offsets: vec![0], neighbours: Vec::new(), coefficient: Vec::new() };
+        let mut part = ConductionOperator::empty();
         for &i in particles {
             let range = self.offsets[i]..self.offsets[i + 1];
             part.neighbours.extend_from_slice(&self.neighbours[range.clone()]);
