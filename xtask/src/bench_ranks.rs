@@ -1,6 +1,7 @@
 //! `cargo xtask bench ranks`: the rank count as a dimension of the benchmarks. The
-//! static scenes (the ones that run over MPI ranks so far): the plate (2D) at about 10k,
-//! 40k and 160k particles and the cube (3D) at 8k and 64k, each as 1 rank x 1 thread,
+//! static scenes: the plate (2D) at about 10k, 40k and 160k particles and the cube (3D)
+//! at 8k and 64k; the fluids: the dam break and the Peacock cavity at 40k and 160k;
+//! each as 1 rank x 1 thread,
 //! 1 x 2 and 2 x 1, each a fresh `sph-cli run` (built with `--features mpi`, under
 //! `mpirun` for 2 ranks) without output, timed by its summary; the exchange stage and
 //! the values moved per step beside it, a check that every layout ends with the same
@@ -15,13 +16,20 @@ use anyhow::{Context, Result};
 use serde_json::{Value, json};
 
 /// One benchmark scene: (name, case folder, nominal size, spacing m, simulated end s).
-/// The end times give about 2,000, 800 and 400 steps of the plate, 300 and 200 of the cube.
-const SCENES: [(&str, &str, &str, f64, f64); 5] = [
+/// The end times give about 2,000, 800 and 400 steps of the plate, 300 and 200 of the
+/// cube, and of the fluids: the dam break (column a = 0.05715 m at a/dx = 141 and 282,
+/// 40k and 160k fluid particles; about 200 steps) and the Peacock cavity (200² and 400²;
+/// 150 and 80 steps).
+const SCENES: [(&str, &str, &str, f64, f64); 9] = [
     ("plate", "plate-conduction", "10k", 0.005, 781.0),
     ("plate", "plate-conduction", "40k", 0.0025, 78.1),
     ("plate", "plate-conduction", "160k", 0.00125, 9.77),
     ("cube", "cube-conduction", "8k", 0.005, 117.0),
     ("cube", "cube-conduction", "64k", 0.0025, 19.5),
+    ("dam break", "dam-break", "40k", 0.05715 / 141.0, 0.0018),
+    ("dam break", "dam-break", "160k", 0.05715 / 282.0, 0.0009),
+    ("Peacock cavity", "peacock-cavity", "40k", 0.005, 15.3),
+    ("Peacock cavity", "peacock-cavity", "160k", 0.0025, 4.08),
 ];
 
 /// (ranks, threads per rank).
@@ -91,11 +99,13 @@ pub fn bench_ranks(dir: &Path) -> Result<()> {
     writeln!(
         text,
         "# Benchmarks across ranks\n\n`cargo xtask bench ranks` on {}. The static scenes (the plate, 2D; the cube, \
-         3D) to a fixed simulated time, no output; each entry is the median of {REPEATS} fresh runs (`mpirun -n 2 --bind-to none` \
+         3D) and the fluids (the dam break, the Peacock cavity; 2D) to a fixed simulated time, no output; each entry is the median of {REPEATS} fresh runs (`mpirun -n 2 --bind-to none` \
          for 2 ranks), timed by the run summary's time loop. \"Exchange\" is the `exchange` stage: halo exchange, \
          the all-reduce of the exact wall-heat sum (73 integers) and the two one-value all-reduces of each step, and the gathers of the diagnostics \
          records. Values moved are 8-byte reals per step of the busiest rank (halo sent + received + the words of \
-         the wall-heat all-reduce). Every layout's records, probes, energy and wall heat are compared bit for bit.\n",
+         the wall-heat all-reduce). A fluid shares its evaluation by replicated data (docs/ranks.md): its \
+         exchange is the gathers of each pass's per-particle results, and its values moved are those put into \
+         and received from them per step. Every layout's records, probes, energy and wall heat are compared bit for bit.\n",
         crate::bench::machine()
     )?;
     writeln!(
@@ -154,6 +164,7 @@ pub fn bench_ranks(dir: &Path) -> Result<()> {
         }
     }
     text.push_str(&projection(&rows)?);
+    text.push_str(&fluid_projection(&rows)?);
     std::fs::write(dir.join("ranks.md"), text)?;
     std::fs::write(
         dir.join("ranks.json"),
@@ -266,6 +277,77 @@ fn projection(rows: &[Value]) -> Result<String> {
         256e9 / (32.0 * peak),
         1e8 * peak / 1e9,
         (1e8 * peak / 256e9).ceil()
+    )?;
+    Ok(text)
+}
+
+/// The replicated-data fluid projected (`sph_physics::fluid::split`), fitted to the
+/// largest dam break here: a step of N particles on P ranks takes
+/// t = t1 (s + (1 − s)/P) + (P − 1)/P · N b/β + 3 · 2 ⌈log2 P⌉ α, with t1 the 1 x 1 step,
+/// s the share of it that every rank repeats (from the 2 x 1 step less its exchange)
+/// and b the bytes a particle's rows put into the gathers per step.
+fn fluid_projection(rows: &[Value]) -> Result<String> {
+    let get = |layout: (usize, usize)| {
+        rows.iter()
+            .rev()
+            .find(|r| r["scene"] == "dam break" && r["ranks"] == layout.0 && r["threads"] == layout.1)
+            .context("the dam-break rows")
+    };
+    let (one, two) = (get((1, 1))?, get((2, 1))?);
+    let value = |r: &Value, k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+    let (particles, steps) = (value(one, "particles"), value(one, "steps"));
+    let t1 = value(one, "wall_seconds_median") / steps;
+    let t2 = value(two, "wall_seconds_median") / value(two, "steps");
+    let x2 = value(two, "exchange_seconds") / value(two, "steps");
+    let repeated = (2.0 * (t2 - x2) / t1 - 1.0).clamp(0.0, 1.0);
+    // Values moved per step by the busiest rank: its rows out, the other rank's in.
+    let moved = value(two, "values_moved_per_step");
+    let bytes = 8.0 * moved / particles;
+    let peak = value(one, "peak_bytes_per_particle");
+    let mut text = String::new();
+    writeln!(
+        text,
+        "\n## Scaling model (fluid, replicated data)\n\nFitted to the dam break at {particles:.0} fluid particles: \
+         t1 = {:.2} ms a step on 1 x 1; on 2 x 1 {:.2} ms, of which {:.2} ms exchange, so every rank repeats \
+         s = {:.0} % of the 1 x 1 step (the cell binning, the equation of state, the wall weights, the leapfrog, \
+         the checks); each particle's rows put b = {bytes:.0} B into the gathers per step. Checked against the \
+         measurement: {moved:.0} values a step at shared-memory figures (5 GB/s) take {:.2} ms against {:.2} ms \
+         measured exchange (the rest is waiting for the slower rank). Assumed for a cluster: α = {} µs, β = {} GB/s \
+         per rank, three gathers a step, the 2D dam break's rates at every size.\n",
+        1e3 * t1,
+        1e3 * t2,
+        1e3 * x2,
+        100.0 * repeated,
+        1e3 * 8.0 * moved / 5e9,
+        1e3 * x2,
+        LATENCY * 1e6,
+        BANDWIDTH / 1e9
+    )?;
+    writeln!(
+        text,
+        "| N | P | step | strong efficiency | gathered per rank per step | memory per rank |\n|---|---|---|---|---|---|"
+    )?;
+    for n_total in [1e7_f64, 1e8] {
+        for ranks in [2.0, 64.0, 256.0, 1024.0_f64] {
+            let serial = t1 * n_total / particles;
+            let gather = (ranks - 1.0) / ranks * n_total * bytes / BANDWIDTH;
+            let step = serial * (repeated + (1.0 - repeated) / ranks) + gather + 6.0 * ranks.log2().ceil() * LATENCY;
+            writeln!(
+                text,
+                "| {n_total:.0e} | {ranks} | {:.0} ms | {:.1} % | {:.2} GB | {:.0} GB |",
+                1e3 * step,
+                100.0 * serial / (ranks * step),
+                n_total * bytes / 1e9,
+                n_total * peak / 1e9
+            )?;
+        }
+    }
+    writeln!(
+        text,
+        "\nThe repeated share caps the speed-up at 1/s = {:.1}x whatever the rank count, the gathers move every \
+         particle's rows to every rank each step, and every rank holds the whole state: replicated data serves the \
+         ranks of one node, and a fluid beyond one node needs the halo exchange of the static scenes.",
+        1.0 / repeated.max(1e-9)
     )?;
     Ok(text)
 }

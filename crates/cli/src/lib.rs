@@ -195,7 +195,7 @@ where
 }
 
 /// [`execute`] as one of several ranks (`mpirun -n N sph-cli ...`, the `mpi` feature):
-/// `run` spreads a static case over the ranks ([`Simulation::new_on_ranks`]); rank 0
+/// `run` spreads the case over the ranks ([`Simulation::new_on_ranks`]); rank 0
 /// alone prints, writes the run's one MCAP file and its summary, and runs every other
 /// command. An error on any rank is printed with its rank; the caller then ends them all.
 pub fn execute_on<I, T>(args: I, out: &mut dyn Write, err: &mut dyn Write, ranks: Option<Ranks>) -> i32
@@ -591,7 +591,7 @@ fn run_scene<const D: usize>(
     let threads = pool.current_num_threads();
     let resume = plan.resume.as_deref().map(|p| resume_source(p, plan)).transpose()?;
     let mut sim = match ranks {
-        Some(ranks) => pool.install(|| Simulation::new_on_ranks(setup, ranks.clone())).map_err(anyhow::Error::msg)?,
+        Some(ranks) => pool.install(|| Simulation::new_on_ranks(setup, ranks.clone())),
         None => pool.install(|| Simulation::new(setup)),
     };
     sim.check_step_estimate(&plan.case_file)?;
@@ -662,7 +662,7 @@ fn run_scene<const D: usize>(
     report_run(&sim, &rates, threads, out)?;
     let exchange = sim.exchange_by_rank();
     if let Some(sent) = exchange.iter().map(|e| e[0]).max() {
-        writeln!(out, "halo per step: up to {sent} temperatures sent by a rank (summary: exchange_per_step)")?;
+        writeln!(out, "exchange per step: up to {sent} 8-byte values sent by a rank (summary: exchange_per_step)")?;
     }
     if let Some(path) = &output {
         writeln!(out, "run written to {} (sph-cli inspect / replay / export read it)", path.display())?;

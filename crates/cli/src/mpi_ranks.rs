@@ -79,6 +79,12 @@ impl Communicator for MpiWorld {
         self.world.all_gather_varcount_into(local, &mut partition);
     }
 
+    fn gather_all_bytes(&self, local: &[u8], counts: &[usize], all: &mut [u8]) {
+        let (counts, displs) = layout(counts.iter().copied());
+        let mut partition = PartitionMut::new(all, counts, displs);
+        self.world.all_gather_varcount_into(local, &mut partition);
+    }
+
     fn max(&self, value: u64) -> u64 {
         let mut largest = 0u64;
         self.world.all_reduce_into(&value, &mut largest, SystemOperation::max());

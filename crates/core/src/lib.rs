@@ -12,7 +12,7 @@ pub mod ranks;
 
 pub use exact_sum::ExactSum;
 pub use profile::{Stage, StageTimes};
-pub use ranks::Communicator;
+pub use ranks::{Communicator, Plain, bytes_of, bytes_of_mut, slab_owners};
 
 use serde::{Deserialize, Serialize};
 

@@ -68,6 +68,13 @@ impl StageTimes {
         now
     }
 
+    /// Moves `seconds` already booked to `from` over to `to` (the gathers inside a pass
+    /// go to [`Stage::Exchange`]).
+    pub fn rebook(&mut self, seconds: f64, from: Stage, to: Stage) {
+        self.seconds[from as usize] -= seconds;
+        self.seconds[to as usize] += seconds;
+    }
+
     /// Seconds spent in `stage` so far.
     pub fn seconds(&self, stage: Stage) -> f64 {
         self.seconds[stage as usize]

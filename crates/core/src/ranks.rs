@@ -6,7 +6,7 @@
 //! Every operation is collective: every rank calls it, in the same order, with sizes
 //! that all ranks agree on (each rank derives them from the same replicated scene).
 
-use crate::Real;
+use crate::{Real, Vector};
 
 pub trait Communicator: Send + Sync {
     /// This process's rank, 0-based.
@@ -24,10 +24,67 @@ pub trait Communicator: Send + Sync {
     /// length rank r contributes.
     fn gather_all(&self, local: &[Real], counts: &[usize], all: &mut [Real]);
 
+    /// [`Communicator::gather_all`] of raw bytes: how per-particle records of plain
+    /// values ([`Plain`]) travel, bit for bit.
+    fn gather_all_bytes(&self, local: &[u8], counts: &[usize], all: &mut [u8]);
+
     /// The largest of every rank's `value`: how ranks agree on a stop.
     fn max(&self, value: u64) -> u64;
 
     /// Each entry of `values` summed over every rank, in place (integers: the same in
     /// any order, so an [`crate::ExactSum`]'s words combine exactly).
     fn sum(&self, values: &mut [i64]);
+}
+
+/// A record of plain numbers that travels between ranks as its bytes: a pass's result
+/// per particle (sums, forces), gathered bit for bit.
+///
+/// # Safety
+/// The type has no padding and every bit pattern of its size is a valid value (it is
+/// made of `f64`, `usize`, `u64` and arrays of them, such as nalgebra vectors).
+pub unsafe trait Plain: Copy + Send + Sync + 'static {}
+
+unsafe impl Plain for Real {}
+unsafe impl<const D: usize> Plain for crate::Vector<D> {}
+
+/// The bytes of `values`.
+pub fn bytes_of<T: Plain>(values: &[T]) -> &[u8] {
+    // SAFETY: `T: Plain` has no padding, so all its bytes are initialised.
+    unsafe { std::slice::from_raw_parts(values.as_ptr().cast::<u8>(), std::mem::size_of_val(values)) }
+}
+
+/// The bytes of `values`, to be overwritten.
+pub fn bytes_of_mut<T: Plain>(values: &mut [T]) -> &mut [u8] {
+    // SAFETY: as in `bytes_of`, and any bytes written make a valid `T` (`Plain`).
+    unsafe { std::slice::from_raw_parts_mut(values.as_mut_ptr().cast::<u8>(), std::mem::size_of_val(values)) }
+}
+
+/// The rank of each particle: layers `thickness` thick along the axis where the
+/// particles spread furthest, given to ranks in order so that each holds about
+/// `len / size` particles (a layer is never split: its particles share a rank).
+pub fn slab_owners<const D: usize>(positions: &[Vector<D>], thickness: Real, size: usize) -> Vec<usize> {
+    if positions.is_empty() || size == 1 {
+        return vec![0; positions.len()];
+    }
+    let low = Vector::<D>::from_fn(|a, _| positions.iter().map(|x| x[a]).fold(Real::INFINITY, Real::min));
+    let high = Vector::<D>::from_fn(|a, _| positions.iter().map(|x| x[a]).fold(Real::NEG_INFINITY, Real::max));
+    let axis = (high - low).iamax();
+    let slab = |x: &Vector<D>| ((x[axis] - low[axis]) / thickness).floor() as usize;
+    let slabs = positions.iter().map(slab).max().unwrap_or(0) + 1;
+    let mut count = vec![0usize; slabs];
+    for x in positions {
+        count[slab(x)] += 1;
+    }
+    // A slab goes to the rank its middle particle falls to in the running count.
+    let total = positions.len();
+    let mut before = 0;
+    let rank_of: Vec<usize> = count
+        .iter()
+        .map(|&n| {
+            let rank = (size * (2 * before + n)) / (2 * total);
+            before += n;
+            rank.min(size - 1)
+        })
+        .collect();
+    positions.iter().map(|x| rank_of[slab(x)]).collect()
 }

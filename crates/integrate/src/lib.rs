@@ -96,6 +96,8 @@ pub struct Simulation<const D: usize> {
     stop_time: Real,
     /// This rank's share of a static scene run over several ranks ([`ranks`]).
     share: Option<Box<ranks::StaticShare>>,
+    /// The ranks' transport, when there are several.
+    comm: Option<std::sync::Arc<dyn sph_core::Communicator>>,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -139,6 +141,7 @@ impl<const D: usize> Simulation<D> {
             temperature_bounds: None,
             stop_time: scene.time.end,
             share: None,
+            comm: None,
             particles,
             scene,
         };
@@ -152,46 +155,58 @@ impl<const D: usize> Simulation<D> {
         sim
     }
 
-    /// [`Simulation::new`] for one of several ranks (`mpirun`): this rank keeps the rows
-    /// of its slab of the scene and exchanges the rest ([`ranks`]); every rank ends with
-    /// the single-process run's bits. Static scenes only so far: a moving one is refused
-    /// with the reason.
-    pub fn new_on_ranks(setup: Setup<D>, comm: std::sync::Arc<dyn sph_core::Communicator>) -> Result<Self, String> {
-        if setup.scene.moving() {
-            return Err(format!(
-                "case `{}` moves (a fluid): runs over several ranks take static scenes (conduction) so far; \
-                 run it as one process (threads: --threads N)",
-                setup.scene.name
-            ));
-        }
+    /// [`Simulation::new`] for one of several ranks (`mpirun`); every rank ends with the
+    /// single-process run's bits. A static scene: this rank keeps the rows of its slab of
+    /// the scene and exchanges the rest ([`ranks`]). A fluid: every rank holds and
+    /// advances the whole state, and the neighbour lists and pair loops of each
+    /// evaluation are shared out by slabs and gathered ([`sph_physics::fluid::split`]).
+    pub fn new_on_ranks(setup: Setup<D>, comm: std::sync::Arc<dyn sph_core::Communicator>) -> Self {
         let mut sim = Simulation::new(setup);
-        if comm.size() > 1
-            && let Solver::Static(st) = &mut sim.solver
-        {
-            let share = ranks::StaticShare::new(comm, &sim.scene, &sim.particles.position, &st.operator);
-            // The full operator's rows are held by their owners now.
-            st.operator = ConductionOperator::empty();
-            sim.share = Some(Box::new(share));
+        if comm.size() > 1 {
+            match &mut sim.solver {
+                Solver::Static(st) => {
+                    let share =
+                        ranks::StaticShare::new(comm.clone(), &sim.scene, &sim.particles.position, &st.operator);
+                    // The full operator's rows are held by their owners now.
+                    st.operator = ConductionOperator::empty();
+                    sim.share = Some(Box::new(share));
+                }
+                Solver::Fluid(f) => f.work.share_over(comm.clone(), sim.scene.spacing),
+            }
+            sim.comm = Some(comm);
         }
-        Ok(sim)
+        sim
     }
 
     /// (rank, ranks) of this process: (0, 1) unless run by [`Simulation::new_on_ranks`].
     pub fn rank(&self) -> (usize, usize) {
-        self.share.as_ref().map_or((0, 1), |s| (s.comm.rank(), s.comm.size()))
+        self.comm.as_ref().map_or((0, 1), |c| (c.rank(), c.size()))
     }
 
-    /// Particles this rank sends to and receives from the others per step (0 on one).
+    /// Particles this rank sends to and receives from the others per step (0 on one;
+    /// a fluid's gathers are counted by [`Simulation::exchange_by_rank`]).
     pub fn halo_counts(&self) -> (usize, usize) {
         self.share.as_ref().map_or((0, 0), |s| s.halo_counts())
     }
 
-    /// On several ranks, what each moves per step in 8-byte values: [halo temperatures
-    /// sent, received, words of the exact wall-heat sum's all-reduce]; a step also takes two all-reduces of
-    /// one value (the stability check, the stop). Collective: every rank calls it. Empty
-    /// on one process.
+    /// On several ranks, what each moves per step in 8-byte values, rank by rank. A static
+    /// scene: [halo temperatures sent, received, words of the exact wall-heat sum's
+    /// all-reduce]; a step also takes two all-reduces of one value (the stability check,
+    /// the stop). A fluid: [values put into the gathers, values received from them, the
+    /// all-reduces of one value], the mean over the steps so far. Collective: every rank
+    /// calls it. Empty on one process.
     pub fn exchange_by_rank(&self) -> Vec<[usize; 3]> {
-        self.share.as_ref().map_or(Vec::new(), |s| s.exchange_by_rank())
+        if let Some(share) = &self.share {
+            return share.exchange_by_rank();
+        }
+        let (Some(comm), Solver::Fluid(f)) = (&self.comm, &self.solver) else { return Vec::new() };
+        let Some(split) = f.work.split() else { return Vec::new() };
+        let per = |bytes: u64| (bytes as f64 / 8.0 / split.evaluations.max(1) as f64).round();
+        // The pair count's sum per evaluation and the stop's max per step.
+        let mine = [per(split.bytes_sent), per(split.bytes_received), 2.0];
+        let mut all = vec![0.0; 3 * comm.size()];
+        comm.gather_all(&mine, &vec![3; comm.size()], &mut all);
+        all.chunks(3).map(|c| [c[0] as usize, c[1] as usize, c[2] as usize]).collect()
     }
 
     /// On several ranks: every material temperature from its owner, and every wall ghost
@@ -208,14 +223,14 @@ impl<const D: usize> Simulation<D> {
     /// The stop every rank takes: the strongest any rank's observers asked for (an
     /// interrupt arrives at each rank on its own). The stop itself on one rank.
     fn agree(&self, stopped: Option<Stop>) -> Option<Stop> {
-        let Some(share) = &self.share else { return stopped };
+        let Some(comm) = &self.comm else { return stopped };
         let code = |s: Option<Stop>| match s {
             None => 0,
             Some(Stop::Requested) => 1,
             Some(Stop::Steady) => 2,
             Some(Stop::Interrupted) => 3,
         };
-        match share.comm.max(code(stopped)) {
+        match comm.max(code(stopped)) {
             0 => None,
             1 => Some(Stop::Requested),
             2 => Some(Stop::Steady),

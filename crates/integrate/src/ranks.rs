@@ -15,7 +15,7 @@
 
 use std::sync::Arc;
 
-use sph_core::{Communicator, ExactSum, Real, Vector};
+use sph_core::{Communicator, ExactSum, Real, Vector, slab_owners};
 use sph_physics::conduction::operator::ConductionOperator;
 use sph_setup::Scene;
 
@@ -166,36 +166,6 @@ fn filter_owned(list: &[usize], owner: &[usize], rank: usize) -> Vec<usize> {
     list.iter().copied().filter(|&k| owner[k] == rank).collect()
 }
 
-/// The rank of each particle: layers `thickness` thick along the axis where the
-/// particles spread furthest, given to ranks in order so that each holds about
-/// `len / size` particles (a layer is never split: its particles share a rank).
-pub(crate) fn slab_owners<const D: usize>(positions: &[Vector<D>], thickness: Real, size: usize) -> Vec<usize> {
-    if positions.is_empty() || size == 1 {
-        return vec![0; positions.len()];
-    }
-    let low = Vector::<D>::from_fn(|a, _| positions.iter().map(|x| x[a]).fold(Real::INFINITY, Real::min));
-    let high = Vector::<D>::from_fn(|a, _| positions.iter().map(|x| x[a]).fold(Real::NEG_INFINITY, Real::max));
-    let axis = (high - low).iamax();
-    let slab = |x: &Vector<D>| ((x[axis] - low[axis]) / thickness).floor() as usize;
-    let slabs = positions.iter().map(slab).max().unwrap_or(0) + 1;
-    let mut count = vec![0usize; slabs];
-    for x in positions {
-        count[slab(x)] += 1;
-    }
-    // A slab goes to the rank its middle particle falls to in the running count.
-    let total = positions.len();
-    let mut before = 0;
-    let rank_of: Vec<usize> = count
-        .iter()
-        .map(|&n| {
-            let rank = (size * (2 * before + n)) / (2 * total);
-            before += n;
-            rank.min(size - 1)
-        })
-        .collect();
-    positions.iter().map(|x| rank_of[slab(x)]).collect()
-}
-
 /// A stand-in transport for tests: `size` ranks as threads of this process.
 #[cfg(test)]
 pub(crate) mod threads {
@@ -209,6 +179,7 @@ pub(crate) mod threads {
         barrier: Barrier,
         slots: Mutex<Vec<Vec<Vec<Real>>>>,
         gathered: Mutex<Vec<Vec<Real>>>,
+        bytes: Mutex<Vec<Vec<u8>>>,
         values: Mutex<Vec<u64>>,
         words: Mutex<Vec<Vec<i64>>>,
     }
@@ -224,6 +195,7 @@ pub(crate) mod threads {
             barrier: Barrier::new(size),
             slots: Mutex::new(vec![vec![Vec::new(); size]; size]),
             gathered: Mutex::new(vec![Vec::new(); size]),
+            bytes: Mutex::new(vec![Vec::new(); size]),
             values: Mutex::new(vec![0; size]),
             words: Mutex::new(vec![Vec::new(); size]),
         });
@@ -252,6 +224,13 @@ pub(crate) mod threads {
             self.board.gathered.lock().unwrap()[self.rank] = local.to_vec();
             self.board.barrier.wait();
             all.copy_from_slice(&self.board.gathered.lock().unwrap().concat());
+            self.board.barrier.wait();
+        }
+        fn gather_all_bytes(&self, local: &[u8], counts: &[usize], all: &mut [u8]) {
+            assert_eq!(local.len(), counts[self.rank]);
+            self.board.bytes.lock().unwrap()[self.rank] = local.to_vec();
+            self.board.barrier.wait();
+            all.copy_from_slice(&self.board.bytes.lock().unwrap().concat());
             self.board.barrier.wait();
         }
         fn max(&self, value: u64) -> u64 {
@@ -303,8 +282,7 @@ mod tests {
                     .into_iter()
                     .map(|rank| {
                         scope.spawn(move || {
-                            let mut sim = Simulation::new_on_ranks(setup::<2>(PLATE, &overrides), Arc::new(rank))
-                                .expect("a static scene");
+                            let mut sim = Simulation::new_on_ranks(setup::<2>(PLATE, &overrides), Arc::new(rank));
                             let halo = sim.halo_counts();
                             sim.run(&mut []).unwrap();
                             (bits(&sim), halo)
@@ -321,12 +299,67 @@ mod tests {
         }
     }
 
-    /// A moving scene is refused with the reason, not run wrongly.
+    /// A fluid's final state and every record, as bits.
+    fn fluid_bits(sim: &Simulation<2>) -> (Vec<u64>, Vec<Diagnostics>, u64, u64) {
+        let p = sim.particles();
+        let values = p.position.iter().chain(&p.velocity).flat_map(|v| v.iter().copied());
+        let all = values.chain(p.temperature.iter().copied()).map(|x| x.to_bits()).collect();
+        (all, sim.diagnostics.clone(), sim.wall_heat.to_bits(), sim.step_count)
+    }
+
+    /// `case` with `overrides` on `size` ranks (threads standing in for processes).
+    fn fluid_on_ranks(case: &str, overrides: &[&str], size: usize) -> Vec<(Vec<u64>, Vec<Diagnostics>, u64, u64)> {
+        std::thread::scope(|scope| {
+            let runs: Vec<_> = threads::ranks(size)
+                .into_iter()
+                .map(|rank| {
+                    scope.spawn(move || {
+                        let setup = setup::<2>(case, overrides);
+                        let mut sim = Simulation::new_on_ranks(setup, Arc::new(rank));
+                        sim.run(&mut []).unwrap();
+                        // Each rank computed rows and gathered the others' (the pair loops were shared).
+                        let exchange = sim.exchange_by_rank();
+                        assert!(exchange.len() == size && exchange.iter().all(|e| e[0] > 0 && e[1] > e[0] / size));
+                        fluid_bits(&sim)
+                    })
+                })
+                .collect();
+            runs.into_iter().map(|r| r.join().unwrap()).collect()
+        })
+    }
+
+    /// The dam break (continuity density, renormalised δ-SPH, particle shifting, free
+    /// surface, free-slip walls) and the Peacock cavity (eq. 10, the viscosity switch,
+    /// conduction through fixed-temperature walls, in both forms) at coarse resolution on 2 and 3 ranks:
+    /// every position, velocity and temperature, the wall heat and every record are
+    /// bitwise those of the single-process run, on every rank.
     #[test]
-    fn a_fluid_is_refused_on_ranks() {
-        let rank = threads::ranks(1).pop().unwrap();
-        let refusal = Simulation::new_on_ranks(setup::<2>(crate::testing::BOX, &[]), Arc::new(rank)).err().unwrap();
-        assert!(refusal.contains("static scenes") && refusal.contains("small box"), "{refusal}");
+    fn a_fluid_on_several_ranks_has_the_single_process_bits() {
+        let dam_break = include_str!("../../../cases/dam-break/dam-break.toml");
+        let peacock = include_str!("../../../cases/peacock-cavity/peacock-cavity.toml");
+        let peacock_sets = ["resolution.spacing=0.1", "time.end=200.0", "time.output_interval=50.0"];
+        let standard = [&peacock_sets[..], &["conduction.form=\"standard\""]].concat();
+        let scenes: [(&str, &[&str]); 3] = [
+            (dam_break, &["resolution.spacing=0.005715", "time.end=0.4", "time.output_interval=0.1"]),
+            (peacock, &peacock_sets),
+            // The standard conduction form reads a density of its own pass.
+            (peacock, &standard),
+        ];
+        for (case, overrides) in scenes {
+            let mut alone = Simulation::new(setup::<2>(case, overrides));
+            alone.run(&mut []).unwrap();
+            assert!(alone.status.is_completed() && alone.step_count > 100, "{:?} {}", alone.status, alone.step_count);
+            let expected = fluid_bits(&alone);
+            for size in [2, 3] {
+                for (rank, end) in fluid_on_ranks(case, overrides, size).iter().enumerate() {
+                    assert!(
+                        end == &expected,
+                        "{} on {size} ranks, rank {rank}: differs from one process",
+                        alone.scene().name
+                    );
+                }
+            }
+        }
     }
 
     /// Slabs follow the longest axis, never split a slab, and balance the counts.

@@ -270,6 +270,27 @@ struct Block {
     counts: Vec<usize>,
 }
 
+/// Which queries a build keeps and which particles their lists hold.
+#[derive(Clone, Copy, Debug)]
+pub struct Only<'a> {
+    /// Per query (from the first of the range), whether it gets a list; `None`: all.
+    pub queries: Option<&'a [bool]>,
+    /// Only particles with an index below this one enter the lists.
+    pub below: usize,
+}
+
+impl Default for Only<'_> {
+    fn default() -> Self {
+        Only { queries: None, below: usize::MAX }
+    }
+}
+
+impl Only<'_> {
+    fn keeps(&self, q: usize) -> bool {
+        self.queries.is_none_or(|k| k[q])
+    }
+}
+
 /// Builds [`NeighbourLists`] in parallel chunks of queries, keeping every buffer
 /// between calls: a time loop that rebuilds its lists allocates nothing after the
 /// first build.
@@ -294,7 +315,7 @@ impl ListBuilder {
         radius: Real,
         lists: &mut NeighbourLists,
     ) {
-        self.search(cells, points, queries, radius, false);
+        self.search(cells, points, queries, radius, false, Only::default());
         self.gather(lists);
     }
 
@@ -309,7 +330,23 @@ impl ListBuilder {
         radius: Real,
         lists: &mut NeighbourLists,
     ) {
-        self.search(cells, points, queries, radius, true);
+        self.search(cells, points, queries, radius, true, Only::default());
+        self.gather(lists);
+    }
+
+    /// [`ListBuilder::build_sorted`] for the queries `only` keeps (the others get empty
+    /// lists), holding the particles below `only.below` alone: a rank's share of the
+    /// lists of a scene split over ranks.
+    pub fn build_sorted_only<const D: usize>(
+        &mut self,
+        cells: &CellList<D>,
+        points: &[Vector<D>],
+        queries: std::ops::Range<usize>,
+        radius: Real,
+        only: Only<'_>,
+        lists: &mut NeighbourLists,
+    ) {
+        self.search(cells, points, queries, radius, true, only);
         self.gather(lists);
     }
 
@@ -320,6 +357,7 @@ impl ListBuilder {
         queries: std::ops::Range<usize>,
         radius: Real,
         sort: bool,
+        only: Only<'_>,
     ) {
         let chunks = queries.len().div_ceil(Self::CHUNK);
         self.blocks.resize_with(chunks, Block::default);
@@ -328,9 +366,15 @@ impl ListBuilder {
             let end = (start + Self::CHUNK).min(queries.end);
             block.indices.clear();
             block.counts.clear();
-            for point in &points[start..end] {
+            for (q, point) in (start..end).zip(&points[start..end]) {
                 let before = block.indices.len();
-                cells.for_each_near(point, radius, |j, _, _| block.indices.push(j as u32));
+                if only.keeps(q - queries.start) {
+                    cells.for_each_near(point, radius, |j, _, _| {
+                        if j < only.below {
+                            block.indices.push(j as u32)
+                        }
+                    });
+                }
                 if sort {
                     block.indices[before..].sort_unstable();
                 }

@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 use sph_core::{Real, Space, Vector};
 
-use crate::{CellList, ListBuilder, NeighbourLists};
+use crate::{CellList, ListBuilder, NeighbourLists, Only};
 
 /// Lists with a skin over one particle set: moving particles first, fixed ones after.
 #[derive(Clone, Debug, Default)]
@@ -60,20 +60,71 @@ impl<const D: usize> VerletLists<D> {
         skin: Real,
         space: Space<D>,
     ) -> bool {
-        let stale = !self.built || 2.0 * max_displacement(&positions[..moving], &self.reference, &space) > skin;
-        if !stale {
-            return false;
+        let stale = self.stale(&positions[..moving], skin, &space);
+        if stale {
+            self.rebuild(positions, moving, points, support + skin, space, None);
         }
-        let radius = support + skin;
+        stale
+    }
+
+    /// Whether some of the `moving` positions has moved half the `skin` since the last
+    /// build (or there was none).
+    pub fn stale(&self, moving: &[Vector<D>], skin: Real, space: &Space<D>) -> bool {
+        !self.built || 2.0 * max_displacement(moving, &self.reference, space) > skin
+    }
+
+    /// Forgets the lists: the next [`VerletLists::update`] rebuilds them.
+    pub fn invalidate(&mut self) {
+        self.built = false;
+    }
+
+    /// Rebuilds every list within `radius`, or with `share` only those of one rank:
+    /// the lists of its moving particles, its fixed ones (searched directly, for the
+    /// transpose of a rank's lists misses the other ranks' particles) and the query
+    /// points it reads. Each kept list is the one a full build gives.
+    pub fn rebuild(
+        &mut self,
+        positions: &[Vector<D>],
+        moving: usize,
+        points: &[Vector<D>],
+        radius: Real,
+        space: Space<D>,
+        share: Option<Share<'_>>,
+    ) {
         self.cells.rebuild_in(positions, radius, space);
-        self.builder.build_sorted(&self.cells, positions, 0..moving, radius, &mut self.moving);
-        transpose_into(&self.moving, moving, positions.len() - moving, &mut self.fixed);
-        self.builder.build_sorted(&self.cells, points, 0..points.len(), radius, &mut self.points);
+        let (cells, builder) = (&self.cells, &mut self.builder);
+        match share {
+            None => {
+                builder.build_sorted(cells, positions, 0..moving, radius, &mut self.moving);
+                transpose_into(&self.moving, moving, positions.len() - moving, &mut self.fixed);
+                builder.build_sorted(cells, points, 0..points.len(), radius, &mut self.points);
+            }
+            Some(share) => {
+                let all = usize::MAX;
+                fn only(queries: &[bool], below: usize) -> Only<'_> {
+                    Only { queries: Some(queries), below }
+                }
+                let (n, lists) = (positions.len(), &mut self.moving);
+                builder.build_sorted_only(cells, positions, 0..moving, radius, only(share.moving, all), lists);
+                let lists = &mut self.fixed;
+                builder.build_sorted_only(cells, positions, moving..n, radius, only(share.fixed, moving), lists);
+                let lists = &mut self.points;
+                builder.build_sorted_only(cells, points, 0..points.len(), radius, only(share.points, all), lists);
+            }
+        }
         self.reference.clear();
         self.reference.extend_from_slice(&positions[..moving]);
         self.built = true;
-        true
     }
+}
+
+/// The lists one rank builds: per moving particle, per fixed particle and per query
+/// point, whether it is this rank's.
+#[derive(Clone, Copy, Debug)]
+pub struct Share<'a> {
+    pub moving: &'a [bool],
+    pub fixed: &'a [bool],
+    pub points: &'a [bool],
 }
 
 /// The largest distance any particle has moved from `reference`, m (∞ when the

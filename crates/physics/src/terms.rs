@@ -93,6 +93,9 @@ pub struct DensitySums {
     pub diffusion: Real,
 }
 
+// SAFETY: six f64, no padding.
+unsafe impl sph_core::Plain for DensitySums {}
+
 impl Default for DensitySums {
     fn default() -> Self {
         DensitySums {

@@ -119,6 +119,9 @@ pub struct RowHeat {
     pub faces: [Real; 6],
 }
 
+// SAFETY: seven f64, no padding.
+unsafe impl sph_core::Plain for RowHeat {}
+
 impl RowHeat {
     /// Adds the flow from neighbour `j`, booking a ghost's part to the walls and its face.
     #[inline]

@@ -51,10 +51,13 @@ impl<const D: usize> FluidModel<D> {
         walls: &WallGhosts<D>,
         particles: &Particles<D>,
         fields: &mut FluidFields<D>,
-        work: &Workspace<D>,
+        work: &mut Workspace<D>,
         dt: Real,
     ) {
-        let sums = self.pair_sums(walls, particles, fields, work);
+        let mut sums = self.pair_sums(walls, particles, fields, work);
+        if let Some(split) = &mut work.split {
+            split.share_fluid(&mut sums);
+        }
         let mc = self.material_count;
         let smoothing = self.temperature_smoothing.is_some();
         for (i, (t, sum)) in fields.eos_temperature.iter_mut().zip(&sums).enumerate() {

@@ -39,6 +39,10 @@ pub struct ParticleForces<const D: usize> {
     pub density_gradient: Vector<D>,
 }
 
+// SAFETY: vectors of f64, f64 and a usize (any bits are a valid index value here: it
+// is only ever compared and reported), no padding.
+unsafe impl<const D: usize> sph_core::Plain for ParticleForces<D> {}
+
 impl<const D: usize> Default for ParticleForces<D> {
     fn default() -> Self {
         ParticleForces {
@@ -133,8 +137,16 @@ impl<const D: usize> FluidModel<D> {
             free_surface: self.pressure.free_surface,
             density_at_ghost_temperature: self.density_at_ghost_temperature,
         };
-        let states: Vec<GhostState<D>> =
-            (0..walls.len()).into_par_iter().map(|g| walls.state(&side, self.eos_of(particles, mc + g), g)).collect();
+        let mine = |g: usize| work.split.as_ref().is_none_or(|s| s.ghosts[g]);
+        let mut states: Vec<GhostState<D>> = (0..walls.len())
+            .into_par_iter()
+            .map(
+                |g| if mine(g) { walls.state(&side, self.eos_of(particles, mc + g), g) } else { GhostState::default() },
+            )
+            .collect();
+        if let Some(split) = &mut work.split {
+            split.share_ghosts(&mut states);
+        }
         for (g, state) in states.into_iter().enumerate() {
             let w = mc + g;
             fields.pressure[w] = state.pressure;
@@ -164,6 +176,9 @@ impl<const D: usize> FluidModel<D> {
             let positions = &particles.position;
             work.conduction_density =
                 mass_density_in(positions, &particles.mass, &work.lists.moving, &self.kernel, &self.space);
+            if let Some(split) = &mut work.split {
+                split.share_fluid(&mut work.conduction_density[..mc]);
+            }
             work.conduction_density.extend_from_slice(&fields.density[mc..]);
         }
         let h = self.kernel.smoothing_length;
@@ -201,6 +216,10 @@ impl<const D: usize> FluidModel<D> {
                 })
             }))
         }));
+        if let Some(split) = &mut work.split {
+            split.share_fluid(&mut work.forces);
+            split.share_fluid(&mut work.heat);
+        }
         self.collect(particles, fields, work);
     }
 

@@ -14,7 +14,9 @@
 //! 4. the interaction pass ([`interaction`]): pressure, artificial and laminar viscosity,
 //!    conduction heat and the particle-shifting gradient, then the body force.
 //!
-//! The time loop (sph-integrate) wraps this in kick-drift-kick leapfrog.
+//! The time loop (sph-integrate) wraps this in kick-drift-kick leapfrog. Over several
+//! ranks, each rank runs stages 1, 3 and the pair loops of 2 and 4 for its own rows and
+//! gathers the rest ([`split`]).
 //!
 //! Free surfaces: summation density is deficient where a particle's support is cut by
 //! the surface (a flat surface's top row has about 0.6 n0), which gives tension, or with
@@ -26,6 +28,7 @@
 
 pub mod density_pass;
 pub mod interaction;
+pub mod split;
 pub mod workspace;
 
 use rayon::prelude::*;
@@ -189,14 +192,24 @@ impl<const D: usize> FluidModel<D> {
         times: &mut StageTimes,
     ) {
         let started = std::time::Instant::now();
+        // Over ranks, each stage's gathers are booked to the exchange.
+        let mut exchanged = work.split.as_ref().map_or(0.0, |s| s.seconds);
+        let mut lap = |stage: Stage, started, work: &Workspace<D>| {
+            let now = times.lap(stage, started);
+            if let Some(split) = &work.split {
+                times.rebook(split.seconds - exchanged, stage, Stage::Exchange);
+                exchanged = split.seconds;
+            }
+            now
+        };
         fields.pairs = work.update(self, walls, &particles.position);
-        let started = times.lap(Stage::Neighbours, started);
+        let started = lap(Stage::Neighbours, started, work);
         self.density_pass(walls, particles, fields, work, dt);
-        let started = times.lap(Stage::Density, started);
+        let started = lap(Stage::Density, started, work);
         self.update_ghosts(walls, particles, fields, work);
-        let started = times.lap(Stage::Walls, started);
+        let started = lap(Stage::Walls, started, work);
         self.interaction_pass(walls, particles, fields, work);
-        times.lap(Stage::Forces, started);
+        lap(Stage::Forces, started, work);
     }
 
     /// (CFL, viscous, force) time-step limits at the current state, s: 0.25 h/(c + |v|)_max

@@ -4,10 +4,11 @@
 
 use sph_core::{Real, Vector};
 use sph_neighbours::VerletLists;
-use sph_neighbours::verlet::skin_in;
+use sph_neighbours::verlet::{Share, skin_in};
 
 use super::FluidModel;
 use super::interaction::ParticleForces;
+use super::split::RowSplit;
 use crate::conduction::RowHeat;
 use crate::geometry::{PairGeometry, Pairs};
 use crate::walls::WallGhosts;
@@ -28,6 +29,8 @@ pub struct Workspace<const D: usize> {
     /// The interaction pass's results per fluid particle.
     pub(crate) forces: Vec<ParticleForces<D>>,
     pub(crate) heat: Vec<RowHeat>,
+    /// This rank's rows when the evaluation is shared over ranks ([`super::split`]).
+    pub(crate) split: Option<RowSplit>,
 }
 
 impl<const D: usize> Workspace<D> {
@@ -40,8 +43,32 @@ impl<const D: usize> Workspace<D> {
         let support = model.kernel.support_radius();
         let skin = skin_in(support, model.neighbour_skin, &model.space);
         let mc = model.material_count;
-        self.lists.update(positions, mc, &self.fit_points, support, skin, model.space);
-        self.geometry.update(positions, &self.lists.moving, &model.kernel, &model.space) - mc
+        let Some(split) = &mut self.split else {
+            self.lists.update(positions, mc, &self.fit_points, support, skin, model.space);
+            return self.geometry.update(positions, &self.lists.moving, &model.kernel, &model.space) - mc;
+        };
+        split.evaluations += 1;
+        if self.lists.stale(&positions[..mc], skin, &model.space) {
+            split.recut(positions, mc, &self.fit_row);
+            let share = Share { moving: &split.fluid, fixed: &split.ghosts, points: &split.points };
+            self.lists.rebuild(positions, mc, &self.fit_points, support + skin, model.space, Some(share));
+        }
+        // This rank's pairs (its rows' self pairs out), summed over the ranks.
+        let mine = self.geometry.update(positions, &self.lists.moving, &model.kernel, &model.space) - split.rows();
+        split.sum(mine)
+    }
+
+    /// Shares the evaluations from now on over the ranks of `comm`: this rank builds the
+    /// lists and runs the pair loops of its rows and gathers the others' ([`super::split`]);
+    /// `spacing` (m) is the lattice's, the thickness of the slabs rows are cut in.
+    pub fn share_over(&mut self, comm: std::sync::Arc<dyn sph_core::Communicator>, spacing: Real) {
+        self.split = Some(RowSplit::new(comm, spacing));
+        self.lists.invalidate();
+    }
+
+    /// The split, when the evaluation is shared over ranks.
+    pub fn split(&self) -> Option<&RowSplit> {
+        self.split.as_ref()
     }
 
     /// The fluid's pairs with their geometry, over the positions of the last update.

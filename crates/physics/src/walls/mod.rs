@@ -58,6 +58,15 @@ pub struct GhostState<const D: usize> {
     pub temperature: Real,
 }
 
+// SAFETY: f64 and a vector of f64, no padding.
+unsafe impl<const D: usize> sph_core::Plain for GhostState<D> {}
+
+impl<const D: usize> Default for GhostState<D> {
+    fn default() -> Self {
+        GhostState { pressure: 0.0, density: 0.0, velocity: Vector::<D>::zeros(), temperature: 0.0 }
+    }
+}
+
 /// The fluid beside the ghosts: what [`WallGhosts::state`] reads.
 pub struct FluidSide<'a, const D: usize> {
     pub kernel: &'a Kernel<D>,
