@@ -330,8 +330,7 @@ impl ListBuilder {
         radius: Real,
         lists: &mut NeighbourLists,
     ) {
-        self.search(cells, points, queries, radius, true, Only::default());
-        self.gather(lists);
+        self.build_sorted_only(cells, points, queries, radius, Only::default(), lists);
     }
 
     /// [`ListBuilder::build_sorted`] for the queries `only` keeps (the others get empty
