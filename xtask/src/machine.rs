@@ -127,15 +127,13 @@ struct Pass {
     what: &'static str,
 }
 
-const PASSES: [Pass; 3] = [
+const PASSES: [Pass; 2] = [
     Pass {
-        stage: "neighbours",
-        bytes: 4.0 + 16.0,
-        flops: 5.0 + 9.0,
-        what: "pair geometry: √, q = r/h, Wendland C2 (∂W/∂r)/r (lists themselves are rebuilt rarely)",
-    },
-    Pass {
-        stage: "density", bytes: 12.0, flops: 5.0 + 8.0, what: "continuity: (v_i − v_j)·r_ij (∂W/∂r)/r, summed"
+        stage: "density",
+        bytes: (4.0 + 16.0) + 12.0,
+        flops: (5.0 + 9.0) + (5.0 + 8.0),
+        what: "the pair geometry the continuity equation and the forces share (√, q = r/h, Wendland C2 (∂W/∂r)/r, \
+               stored), then continuity: (v_i − v_j)·r_ij (∂W/∂r)/r, summed",
     },
     Pass {
         stage: "forces",

@@ -167,6 +167,19 @@ impl<const D: usize> Particles<D> {
         self.kind.push(kind);
     }
 
+    /// Releases what pushing left spare: setup grows the arrays by doubling, up to
+    /// twice the particles, and a run keeps them at their length.
+    pub fn shrink_to_fit(&mut self) {
+        self.position.shrink_to_fit();
+        self.velocity.shrink_to_fit();
+        self.mass.shrink_to_fit();
+        self.temperature.shrink_to_fit();
+        self.heat_capacity.shrink_to_fit();
+        self.thermal_conductivity.shrink_to_fit();
+        self.material.shrink_to_fit();
+        self.kind.shrink_to_fit();
+    }
+
     /// Total thermal energy Σ m_i c_i T_i over material particles, in J (2D: J/m),
     /// relative to 0 °C.
     pub fn thermal_energy(&self, material_count: usize) -> Real {

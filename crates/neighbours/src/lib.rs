@@ -218,21 +218,81 @@ impl<const D: usize> CellList<D> {
     }
 }
 
-/// Compressed neighbour lists: the neighbours of query `q` are
-/// `indices[offsets[q]..offsets[q + 1]]`, self included, in a fixed order.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Compressed neighbour lists: the neighbours of query `q` are its entries
+/// `offsets[q]..offsets[q + 1]` (counted over all queries), self included, in a fixed
+/// order. The entries are held in blocks of [`NeighbourLists::BLOCK`] consecutive
+/// queries, each filled in place by one parallel task of the search: a build writes
+/// every entry once and holds no second copy of the lists (a flat array gathered from
+/// per-task buffers held both, half of a fluid run's list memory).
+#[derive(Clone, Debug, Default)]
 pub struct NeighbourLists {
     pub offsets: Vec<usize>,
-    pub indices: Vec<u32>,
+    /// Block b holds the entries of queries b·BLOCK.. (b + 1)·BLOCK − 1.
+    blocks: Vec<Vec<u32>>,
 }
 
 impl NeighbourLists {
+    /// Queries per block (and per parallel task of a build).
+    pub const BLOCK: usize = 256;
+
     pub fn of(&self, q: usize) -> &[u32] {
-        &self.indices[self.offsets[q]..self.offsets[q + 1]]
+        let b = q / Self::BLOCK;
+        let base = self.offsets[b * Self::BLOCK];
+        &self.blocks[b][self.offsets[q] - base..self.offsets[q + 1] - base]
     }
 
+    /// Entries over all queries.
     pub fn pair_count(&self) -> usize {
-        self.indices.len()
+        self.offsets.last().copied().unwrap_or(0)
+    }
+
+    /// How many queries the lists are of.
+    pub fn queries(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Every entry, query by query.
+    pub fn entries(&self) -> impl Iterator<Item = u32> + '_ {
+        self.blocks.iter().flatten().copied()
+    }
+
+    /// Lists of the given rows, query by query.
+    pub fn from_rows<R: AsRef<[u32]>>(rows: &[R]) -> Self {
+        let mut lists = NeighbourLists { offsets: vec![0], blocks: Vec::new() };
+        for (q, row) in rows.iter().enumerate() {
+            if q % Self::BLOCK == 0 {
+                lists.blocks.push(Vec::new());
+            }
+            lists.blocks.last_mut().expect("a block per BLOCK queries").extend_from_slice(row.as_ref());
+            lists.offsets.push(lists.offsets[q] + row.as_ref().len());
+        }
+        lists
+    }
+
+    /// Sizes the blocks for the offsets already in place (entries left 0).
+    fn size_blocks_from_offsets(&mut self) {
+        let queries = self.queries();
+        let chunks = queries.div_ceil(Self::BLOCK);
+        self.blocks.resize_with(chunks, Vec::new);
+        for (b, block) in self.blocks.iter_mut().enumerate() {
+            let (start, end) = (b * Self::BLOCK, ((b + 1) * Self::BLOCK).min(queries));
+            block.clear();
+            block.resize(self.offsets[end] - self.offsets[start], 0);
+        }
+    }
+
+    /// The entry with global position `k` of query `q`, to write.
+    fn entry_mut(&mut self, q: usize, k: usize) -> &mut u32 {
+        let b = q / Self::BLOCK;
+        let base = self.offsets[b * Self::BLOCK];
+        &mut self.blocks[b][k - base]
+    }
+}
+
+/// Equal when every query has the same neighbours, in the same order.
+impl PartialEq for NeighbourLists {
+    fn eq(&self, other: &Self) -> bool {
+        self.offsets == other.offsets && (0..self.queries()).all(|q| self.of(q) == other.of(q))
     }
 }
 
@@ -258,16 +318,9 @@ impl<const D: usize> CellList<D> {
     /// which does not depend on the thread count.
     pub fn lists(&self, positions: &[Vector<D>], queries: std::ops::Range<usize>, radius: Real) -> NeighbourLists {
         let mut lists = NeighbourLists::default();
-        ListBuilder::default().build(self, positions, queries, radius, &mut lists);
+        lists.build(self, positions, queries, radius);
         lists
     }
-}
-
-/// One parallel chunk of queries: its neighbours and the count of each query.
-#[derive(Clone, Debug, Default)]
-struct Block {
-    indices: Vec<u32>,
-    counts: Vec<usize>,
 }
 
 /// Which queries a build keeps and which particles their lists hold.
@@ -291,19 +344,10 @@ impl Only<'_> {
     }
 }
 
-/// Builds [`NeighbourLists`] in parallel chunks of queries, keeping every buffer
-/// between calls: a time loop that rebuilds its lists allocates nothing after the
-/// first build.
-#[derive(Clone, Debug, Default)]
-pub struct ListBuilder {
-    blocks: Vec<Block>,
-}
-
-impl ListBuilder {
-    /// Queries per parallel chunk.
-    const CHUNK: usize = 256;
-
-    /// Fills `lists` with the neighbours within `radius` of each point `points[q]`,
+/// Building: in parallel blocks of queries, into the lists' own buffers, so a time loop
+/// that rebuilds its lists allocates nothing once they have grown to size.
+impl NeighbourLists {
+    /// Fills the lists with the neighbours within `radius` of each point `points[q]`,
     /// q in `queries` (particle positions, or any points), among the particles of
     /// `cells`, in the cell list's visiting order. The result does not depend on the
     /// thread count.
@@ -313,14 +357,12 @@ impl ListBuilder {
         points: &[Vector<D>],
         queries: std::ops::Range<usize>,
         radius: Real,
-        lists: &mut NeighbourLists,
     ) {
-        self.search(cells, points, queries, radius, false, Only::default());
-        self.gather(lists);
+        search(cells, points, queries, radius, false, Only::default(), self);
     }
 
-    /// [`ListBuilder::build`] with each list in ascending particle index: the order, and
-    /// so every sum over the list, then depends only on which pairs are near, not on
+    /// [`NeighbourLists::build`] with each list in ascending particle index: the order,
+    /// and so every sum over the list, then depends only on which pairs are near, not on
     /// the cells or on when the list was built.
     pub fn build_sorted<const D: usize>(
         &mut self,
@@ -328,14 +370,13 @@ impl ListBuilder {
         points: &[Vector<D>],
         queries: std::ops::Range<usize>,
         radius: Real,
-        lists: &mut NeighbourLists,
     ) {
-        self.build_sorted_only(cells, points, queries, radius, Only::default(), lists);
+        self.build_sorted_only(cells, points, queries, radius, Only::default());
     }
 
-    /// [`ListBuilder::build_sorted`] for the queries `only` keeps (the others get empty
-    /// lists), holding the particles below `only.below` alone: a rank's share of the
-    /// lists of a scene split over ranks.
+    /// [`NeighbourLists::build_sorted`] for the queries `only` keeps (the others get
+    /// empty lists), holding the particles below `only.below` alone: a rank's share of
+    /// the lists of a scene split over ranks.
     pub fn build_sorted_only<const D: usize>(
         &mut self,
         cells: &CellList<D>,
@@ -343,76 +384,63 @@ impl ListBuilder {
         queries: std::ops::Range<usize>,
         radius: Real,
         only: Only<'_>,
-        lists: &mut NeighbourLists,
     ) {
-        self.search(cells, points, queries, radius, true, only);
-        self.gather(lists);
+        search(cells, points, queries, radius, true, only, self);
     }
+}
 
-    fn search<const D: usize>(
-        &mut self,
-        cells: &CellList<D>,
-        points: &[Vector<D>],
-        queries: std::ops::Range<usize>,
-        radius: Real,
-        sort: bool,
-        only: Only<'_>,
-    ) {
-        let chunks = queries.len().div_ceil(Self::CHUNK);
-        self.blocks.resize_with(chunks, Block::default);
-        self.blocks.par_iter_mut().enumerate().for_each(|(k, block)| {
-            let start = queries.start + k * Self::CHUNK;
-            let end = (start + Self::CHUNK).min(queries.end);
-            block.indices.clear();
-            block.counts.clear();
-            for (q, point) in (start..end).zip(&points[start..end]) {
-                let before = block.indices.len();
+/// Pushes onto a block, growing it by a sixteenth when full rather than doubling it:
+/// the blocks are the lists, kept from build to build, so a doubled block would hold up
+/// to twice the list memory (measured: 1.56 times the entries at 160k particles).
+#[inline]
+fn push_growing_gently(block: &mut Vec<u32>, j: u32) {
+    if block.len() == block.capacity() {
+        block.reserve_exact((block.len() / 16).max(256));
+    }
+    block.push(j);
+}
+
+/// The search itself: each block of queries fills its own block of `lists` and the
+/// counts of its queries (in the offsets' places), in parallel; the offsets are then
+/// summed in query order.
+fn search<const D: usize>(
+    cells: &CellList<D>,
+    points: &[Vector<D>],
+    queries: std::ops::Range<usize>,
+    radius: Real,
+    sort: bool,
+    only: Only<'_>,
+    lists: &mut NeighbourLists,
+) {
+    const BLOCK: usize = NeighbourLists::BLOCK;
+    let n = queries.len();
+    lists.blocks.resize_with(n.div_ceil(BLOCK), Vec::new);
+    lists.offsets.clear();
+    lists.offsets.resize(n + 1, 0);
+    lists.blocks.par_iter_mut().zip(lists.offsets[1..].par_chunks_mut(BLOCK)).enumerate().for_each(
+        |(k, (block, counts))| {
+            let start = queries.start + k * BLOCK;
+            let end = (start + BLOCK).min(queries.end);
+            block.clear();
+            for ((q, point), count) in (start..end).zip(&points[start..end]).zip(counts) {
+                let before = block.len();
                 if only.keeps(q - queries.start) {
                     cells.for_each_near(point, radius, |j, _, _| {
                         if j < only.below {
-                            block.indices.push(j as u32)
+                            push_growing_gently(block, j as u32)
                         }
                     });
                 }
                 if sort {
-                    block.indices[before..].sort_unstable();
+                    block[before..].sort_unstable();
                 }
-                block.counts.push(block.indices.len() - before);
+                *count = block.len() - before;
             }
-        });
+        },
+    );
+    for q in 0..n {
+        lists.offsets[q + 1] += lists.offsets[q];
     }
-
-    /// Concatenates the blocks into `lists`, copying in parallel.
-    fn gather(&self, lists: &mut NeighbourLists) {
-        lists.offsets.clear();
-        lists.offsets.push(0);
-        let mut starts = Vec::with_capacity(self.blocks.len());
-        for block in &self.blocks {
-            let mut last = *lists.offsets.last().expect("offsets start with 0");
-            starts.push(last);
-            for &c in &block.counts {
-                last += c;
-                lists.offsets.push(last);
-            }
-        }
-        let total = *lists.offsets.last().expect("offsets start with 0");
-        scatter(&self.blocks, &starts, total, &mut lists.indices);
-    }
-}
-
-/// Copies each block's indices to `out[starts[k]..]`, blocks in parallel.
-fn scatter(blocks: &[Block], starts: &[usize], total: usize, out: &mut Vec<u32>) {
-    out.resize(total, 0);
-    let mut pieces = Vec::with_capacity(blocks.len());
-    let mut rest = out.as_mut_slice();
-    for (k, block) in blocks.iter().enumerate() {
-        let len = starts.get(k + 1).copied().unwrap_or(total) - starts[k];
-        debug_assert_eq!(len, block.indices.len());
-        let (piece, tail) = rest.split_at_mut(len);
-        pieces.push((piece, block));
-        rest = tail;
-    }
-    pieces.into_par_iter().for_each(|(piece, block)| piece.copy_from_slice(&block.indices));
 }
 
 #[cfg(test)]
@@ -523,13 +551,12 @@ mod tests {
         let points = random_cloud::<2>(50, 6, 1.0);
         let cells = CellList::build(&positions, 0.11);
         let mut lists = NeighbourLists::default();
-        let mut builder = ListBuilder::default();
-        builder.build_sorted(&cells, &positions, 0..positions.len(), 0.11, &mut lists);
+        lists.build_sorted(&cells, &positions, 0..positions.len(), 0.11);
         for i in 0..positions.len() {
             assert_eq!(lists.of(i), brute_force(&positions, i, 0.11).as_slice());
         }
         // Arbitrary query points, into the same (reused) buffers.
-        builder.build_sorted(&cells, &points, 0..points.len(), 0.11, &mut lists);
+        lists.build_sorted(&cells, &points, 0..points.len(), 0.11);
         for (q, point) in points.iter().enumerate() {
             let expected: Vec<u32> =
                 (0..positions.len()).filter(|&j| (point - positions[j]).norm() < 0.11).map(|j| j as u32).collect();

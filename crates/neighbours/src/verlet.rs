@@ -17,13 +17,12 @@
 use rayon::prelude::*;
 use sph_core::{Real, Space, Vector};
 
-use crate::{CellList, ListBuilder, NeighbourLists, Only};
+use crate::{CellList, NeighbourLists, Only};
 
 /// Lists with a skin over one particle set: moving particles first, fixed ones after.
 #[derive(Clone, Debug, Default)]
 pub struct VerletLists<const D: usize> {
     cells: CellList<D>,
-    builder: ListBuilder,
     /// Whether the lists below are valid for `reference`.
     built: bool,
     /// Moving positions at the last build, m.
@@ -92,12 +91,12 @@ impl<const D: usize> VerletLists<D> {
         share: Option<Share<'_>>,
     ) {
         self.cells.rebuild_in(positions, radius, space);
-        let (cells, builder) = (&self.cells, &mut self.builder);
+        let cells = &self.cells;
         match share {
             None => {
-                builder.build_sorted(cells, positions, 0..moving, radius, &mut self.moving);
+                self.moving.build_sorted(cells, positions, 0..moving, radius);
                 transpose_into(&self.moving, moving, positions.len() - moving, &mut self.fixed);
-                builder.build_sorted(cells, points, 0..points.len(), radius, &mut self.points);
+                self.points.build_sorted(cells, points, 0..points.len(), radius);
             }
             Some(share) => {
                 let all = usize::MAX;
@@ -105,11 +104,11 @@ impl<const D: usize> VerletLists<D> {
                     Only { queries: Some(queries), below }
                 }
                 let (n, lists) = (positions.len(), &mut self.moving);
-                builder.build_sorted_only(cells, positions, 0..moving, radius, only(share.moving, all), lists);
+                lists.build_sorted_only(cells, positions, 0..moving, radius, only(share.moving, all));
                 let lists = &mut self.fixed;
-                builder.build_sorted_only(cells, positions, moving..n, radius, only(share.fixed, moving), lists);
+                lists.build_sorted_only(cells, positions, moving..n, radius, only(share.fixed, moving));
                 let lists = &mut self.points;
-                builder.build_sorted_only(cells, points, 0..points.len(), radius, only(share.points, all), lists);
+                lists.build_sorted_only(cells, points, 0..points.len(), radius, only(share.points, all));
             }
         }
         self.reference.clear();
@@ -148,7 +147,7 @@ fn transpose_into(lists: &NeighbourLists, first_fixed: usize, fixed: usize, out:
     let counts = &mut out.offsets;
     counts.clear();
     counts.resize(fixed + 1, 0);
-    for &j in &lists.indices {
+    for j in lists.entries() {
         if j as usize >= first_fixed {
             counts[j as usize - first_fixed + 1] += 1;
         }
@@ -156,16 +155,15 @@ fn transpose_into(lists: &NeighbourLists, first_fixed: usize, fixed: usize, out:
     for g in 0..fixed {
         counts[g + 1] += counts[g];
     }
-    out.indices.clear();
-    out.indices.resize(counts[fixed], 0);
+    out.size_blocks_from_offsets();
     // Fill each list from its end, over the moving particles in reverse: ascending order.
-    let mut fill = counts[1..].to_vec();
+    let mut fill = out.offsets[1..].to_vec();
     for i in (0..first_fixed).rev() {
         for &j in lists.of(i).iter().rev() {
             if j as usize >= first_fixed {
                 let g = j as usize - first_fixed;
                 fill[g] -= 1;
-                out.indices[fill[g]] = i as u32;
+                *out.entry_mut(g, fill[g]) = i as u32;
             }
         }
     }

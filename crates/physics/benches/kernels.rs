@@ -4,9 +4,9 @@
 
 use divan::Bencher;
 use sph_core::{KernelChoice, Real, Space, Vector};
-use sph_neighbours::{CellList, ListBuilder, NeighbourLists};
+use sph_neighbours::{CellList, NeighbourLists};
 use sph_physics::Kernel;
-use sph_physics::geometry::PairGeometry;
+use sph_physics::geometry::{PairGeometry, Pairs};
 
 fn main() {
     divan::main();
@@ -54,19 +54,18 @@ fn lattice(side: usize) -> Vec<Vector<2>> {
         .collect()
 }
 
-/// Cell binning, index-sorted lists and the pair gradients of 10k and 40k particles,
+/// Cell binning, index-sorted lists and a count of the pairs within the support of 10k and 40k particles,
 /// Wendland C2 at h = √2 dx (about 25 neighbours, the dam-break benchmark's setting).
 #[divan::bench(args = [100, 200])]
 fn neighbour_search(bencher: Bencher, side: usize) {
     let positions = lattice(side);
     let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, std::f64::consts::SQRT_2 / side as Real);
     let radius = kernel.support_radius();
-    let (mut cells, mut builder, mut lists) = (CellList::default(), ListBuilder::default(), NeighbourLists::default());
-    let mut geometry = PairGeometry::default();
+    let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
     let space = Space::open();
     bencher.counter(divan::counter::ItemsCount::new(positions.len())).bench_local(|| {
         cells.rebuild_in(&positions, radius, space);
-        builder.build_sorted(&cells, &positions, 0..positions.len(), radius, &mut lists);
-        geometry.update(&positions, &lists, &kernel, &space)
+        lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
+        Pairs::new(&positions, &lists, &kernel, &space, &PairGeometry::default()).count()
     });
 }

@@ -54,6 +54,7 @@ impl DensityDiffusion {
 
 impl<const D: usize> DensityTerm<D> for DensityDiffusion {
     const KERNEL_VALUE: bool = false;
+    const KERNEL_GRADIENT: bool = true;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, i: usize, neighbour: &Neighbour<D>, _: Real, sums: &mut DensitySums) {
         let j = neighbour.j;

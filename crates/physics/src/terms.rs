@@ -25,7 +25,8 @@ use crate::walls::GhostVelocity;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Off;
 
-/// A neighbour `j` of particle `i`: r_ij = x_i − x_j (minimum image) and (∂W/∂r)/r.
+/// A neighbour `j` of particle `i`: r_ij = x_i − x_j (minimum image) and (∂W/∂r)/r,
+/// computed by the pass's loop ([`crate::geometry`]).
 #[derive(Clone, Copy, Debug)]
 pub struct Neighbour<const D: usize> {
     pub j: usize,
@@ -110,21 +111,26 @@ impl Default for DensitySums {
 }
 
 /// A term of the density pass. `w` is W_ij, computed once per pair when some term of
-/// the pass reads it ([`DensityTerm::KERNEL_VALUE`]).
+/// the pass reads it ([`DensityTerm::KERNEL_VALUE`]), and the neighbour's (∂W/∂r)/r
+/// likewise ([`DensityTerm::KERNEL_GRADIENT`]; 0 when none does).
 pub trait DensityTerm<const D: usize>: Sync {
     /// Whether [`DensityTerm::pair`] reads the kernel value.
     const KERNEL_VALUE: bool;
+    /// Whether [`DensityTerm::pair`] reads the kernel gradient.
+    const KERNEL_GRADIENT: bool;
     fn pair(&self, inputs: &DensityInputs<'_, D>, i: usize, neighbour: &Neighbour<D>, w: Real, sums: &mut DensitySums);
 }
 
 impl<const D: usize> DensityTerm<D> for Off {
     const KERNEL_VALUE: bool = false;
+    const KERNEL_GRADIENT: bool = false;
     #[inline(always)]
     fn pair(&self, _: &DensityInputs<'_, D>, _: usize, _: &Neighbour<D>, _: Real, _: &mut DensitySums) {}
 }
 
 impl<const D: usize, A: DensityTerm<D>, B: DensityTerm<D>> DensityTerm<D> for (A, B) {
     const KERNEL_VALUE: bool = A::KERNEL_VALUE || B::KERNEL_VALUE;
+    const KERNEL_GRADIENT: bool = A::KERNEL_GRADIENT || B::KERNEL_GRADIENT;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, i: usize, neighbour: &Neighbour<D>, w: Real, sums: &mut DensitySums) {
         self.0.pair(inputs, i, neighbour, w, sums);
@@ -170,6 +176,17 @@ pub struct InteractionInputs<'a, const D: usize> {
     pub ghost_weight: &'a [Real],
     /// The fixed-temperature face whose heat each ghost carries, if exactly one.
     pub heat_face: &'a [Option<u8>],
+}
+
+impl<const D: usize> InteractionInputs<'_, D> {
+    /// A pair's (∂W/∂r)/r as the interaction terms read it: a ghost's scaled by the
+    /// ghost's weight, which carries w into the pressure (both halves), viscous, wall-work
+    /// and conduction terms at once (as [`crate::walls::weights::scale_gradients`] does to
+    /// stored gradients, to the same bits).
+    #[inline(always)]
+    pub fn ghost_scaled(&self, j: usize, gradient_over_r: Real) -> Real {
+        if j < self.first_ghost { gradient_over_r } else { gradient_over_r * self.ghost_weight[j - self.first_ghost] }
+    }
 }
 
 /// One fluid particle's sums over its neighbours in the interaction pass.
@@ -256,6 +273,7 @@ impl<const D: usize, A: InteractionTerm<D>, B: InteractionTerm<D>> InteractionTe
 
 impl<const D: usize, T: DensityTerm<D>> DensityTerm<D> for &T {
     const KERNEL_VALUE: bool = T::KERNEL_VALUE;
+    const KERNEL_GRADIENT: bool = T::KERNEL_GRADIENT;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, i: usize, neighbour: &Neighbour<D>, w: Real, sums: &mut DensitySums) {
         (**self).pair(inputs, i, neighbour, w, sums);

@@ -234,6 +234,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Setup<D>, 
     let material_count = particles.len();
     let walls = lattice.ghosts(case, &materials, &cells, &mut particles);
     let model = model::resolve(case, &kernel, space, &materials, &walls, &mut particles);
+    particles.shrink_to_fit();
     let conduction = Conduction {
         form: case.conduction.form,
         mean: case.conduction.conductivity_mean,

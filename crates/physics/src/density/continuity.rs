@@ -23,6 +23,7 @@ impl Continuity {
 
 impl<const D: usize> DensityTerm<D> for Continuity {
     const KERNEL_VALUE: bool = false;
+    const KERNEL_GRADIENT: bool = true;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, i: usize, neighbour: &Neighbour<D>, _: Real, sums: &mut DensitySums) {
         sums.number += Self::rate(inputs, i, neighbour);

@@ -13,6 +13,7 @@ pub struct Summation;
 
 impl<const D: usize> DensityTerm<D> for Summation {
     const KERNEL_VALUE: bool = true;
+    const KERNEL_GRADIENT: bool = false;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, _: usize, neighbour: &Neighbour<D>, w: Real, sums: &mut DensitySums) {
         let j = neighbour.j;

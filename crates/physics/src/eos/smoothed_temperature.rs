@@ -28,6 +28,7 @@ impl TemperatureSmoothing {
 
 impl<const D: usize> DensityTerm<D> for TemperatureSmoothing {
     const KERNEL_VALUE: bool = true;
+    const KERNEL_GRADIENT: bool = false;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, _: usize, neighbour: &Neighbour<D>, w: Real, sums: &mut DensitySums) {
         let j = neighbour.j;

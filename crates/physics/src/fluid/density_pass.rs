@@ -7,45 +7,66 @@
 //! ([`crate::density_diffusion`], continuity only).
 
 use rayon::prelude::*;
-use sph_core::{Particles, Real};
+use sph_core::{Particles, Real, Vector};
 
 use super::{FluidFields, FluidModel, Workspace};
 use crate::density::DensityModel;
 use crate::eos::TemperatureSmoothing;
-use crate::geometry::Pairs;
-use crate::kernel::Kernel;
 use crate::terms::{DensityInputs, DensitySums, DensityTerm, Neighbour};
 use crate::viscosity::ViscositySwitch;
 use crate::walls::{WallGhosts, weights};
 use crate::with_term;
 
 /// Every fluid particle's sums over its neighbours (self included), in parallel; each
-/// particle's own loop, so the result does not depend on the thread count.
+/// particle's own loop, so the result does not depend on the thread count. Also returns
+/// how many pairs the loops visited (self pairs included). Where the terms read the
+/// kernel gradient and not its value, the pairs' gradients are computed first and kept
+/// for the interaction pass; otherwise each loop computes what it reads from one square
+/// root, and none are kept ([`crate::geometry`]).
 fn sum_pairs<const D: usize, T: DensityTerm<D>>(
     terms: &T,
     inputs: &DensityInputs<'_, D>,
-    pairs: &Pairs<'_, D>,
-    kernel: &Kernel<D>,
-    fluid: usize,
-) -> Vec<DensitySums> {
-    (0..fluid)
+    model: &FluidModel<D>,
+    positions: &[Vector<D>],
+    work: &mut Workspace<D>,
+) -> (Vec<DensitySums>, usize) {
+    let store = T::KERNEL_GRADIENT && !T::KERNEL_VALUE;
+    if store {
+        work.geometry.update(positions, &work.lists.moving, &model.kernel, &model.space);
+    } else {
+        work.geometry.clear();
+    }
+    let pairs = work.pairs(model, positions);
+    let kernel = &model.kernel;
+    let (sums, counts): (Vec<DensitySums>, Vec<u32>) = (0..model.material_count)
         .into_par_iter()
         .with_min_len(64)
         .map(|i| {
-            let mut sums = DensitySums::default();
-            for (j, r_ij, gradient_over_r) in pairs.of(i) {
-                let r2 = r_ij.norm_squared();
-                let w = if T::KERNEL_VALUE { kernel.value(r2.sqrt()) } else { 0.0 };
-                terms.pair(inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, w, &mut sums);
+            let (mut sums, mut count) = (DensitySums::default(), 0);
+            if store {
+                for (j, r_ij, r2, gradient_over_r) in pairs.with_stored_gradients(i) {
+                    count += 1;
+                    terms.pair(inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, 0.0, &mut sums);
+                }
+            } else {
+                for (j, r_ij, r2) in pairs.of(i) {
+                    count += 1;
+                    let r = r2.sqrt();
+                    let w = if T::KERNEL_VALUE { kernel.value(r) } else { 0.0 };
+                    let gradient_over_r = if T::KERNEL_GRADIENT { kernel.derivative_over_r(r) } else { 0.0 };
+                    terms.pair(inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, w, &mut sums);
+                }
             }
-            sums
+            (sums, count)
         })
-        .collect()
+        .unzip();
+    (sums, counts.iter().map(|&c: &u32| c as usize).sum())
 }
 
 impl<const D: usize> FluidModel<D> {
     /// n, the EOS temperature, ρ and p of every fluid particle, the viscosity switch's
-    /// ∇·v and sound speeds, and the walls' work from changed ghost weights.
+    /// ∇·v and sound speeds, the walls' work from changed ghost weights, and the count of
+    /// pairs within the support.
     pub(super) fn density_pass(
         &self,
         walls: &WallGhosts<D>,
@@ -54,7 +75,8 @@ impl<const D: usize> FluidModel<D> {
         work: &mut Workspace<D>,
         dt: Real,
     ) {
-        let mut sums = self.pair_sums(walls, particles, fields, work);
+        let (mut sums, visited) = self.pair_sums(walls, particles, fields, work);
+        fields.pairs = work.pair_count(visited, self.material_count);
         if let Some(split) = &mut work.split {
             split.share_fluid(&mut sums);
         }
@@ -90,8 +112,8 @@ impl<const D: usize> FluidModel<D> {
         walls: &WallGhosts<D>,
         particles: &Particles<D>,
         fields: &FluidFields<D>,
-        work: &Workspace<D>,
-    ) -> Vec<DensitySums> {
+        work: &mut Workspace<D>,
+    ) -> (Vec<DensitySums>, usize) {
         let inputs = DensityInputs {
             kernel: &self.kernel,
             first_ghost: self.material_count,
@@ -104,14 +126,13 @@ impl<const D: usize> FluidModel<D> {
             density: &fields.density,
             density_gradient: &fields.density_gradient,
         };
-        let pairs = work.pairs(self, &particles.position);
-        let (kernel, mc) = (&self.kernel, self.material_count);
+        let positions = &particles.position;
         let switch = self.artificial_viscosity.and_then(|a| a.switch());
         with_term!(self.temperature_smoothing, |smoothing| with_term!(switch, |switch| match &self.density {
             DensityModel::Summation(summation) =>
-                sum_pairs(&(summation, (smoothing, switch)), &inputs, &pairs, kernel, mc),
+                sum_pairs(&(summation, (smoothing, switch)), &inputs, self, positions, work),
             DensityModel::Continuity(continuity) => with_term!(self.density_diffusion, |diffusion| {
-                sum_pairs(&(continuity, (smoothing, (switch, diffusion))), &inputs, &pairs, kernel, mc)
+                sum_pairs(&(continuity, (smoothing, (switch, diffusion))), &inputs, self, positions, work)
             }),
         }))
     }

@@ -57,9 +57,11 @@ impl<const D: usize> Default for ParticleForces<D> {
     }
 }
 
-/// One fluid particle's pass over its neighbours (self excluded).
+/// One fluid particle's pass over its neighbours (self excluded). `STORED`: the pairs
+/// carry their gradients, the ghosts' already scaled by their weights
+/// ([`FluidModel::update_ghosts`]); otherwise each is computed here.
 #[inline(always)]
-fn interact_one<const D: usize, T: InteractionTerm<D>>(
+fn interact_one<const D: usize, T: InteractionTerm<D>, const STORED: bool>(
     terms: &T,
     inputs: &InteractionInputs<'_, D>,
     pairs: &Pairs<'_, D>,
@@ -68,15 +70,24 @@ fn interact_one<const D: usize, T: InteractionTerm<D>>(
     let own = terms.particle(inputs, i);
     let mut sums = InteractionSums::<D>::default();
     let (mut nearest2, mut nearest_index) = (Real::INFINITY, i);
-    for (j, r_ij, gradient_over_r) in pairs.of(i) {
-        if j == i {
-            continue;
-        }
-        let r2 = r_ij.norm_squared();
+    let mut visit = |j: usize, r_ij: Vector<D>, r2: Real, gradient_over_r: Real| {
         if r2 < nearest2 {
             (nearest2, nearest_index) = (r2, j);
         }
         terms.pair(&own, inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, &mut sums);
+    };
+    if STORED {
+        for (j, r_ij, r2, gradient_over_r) in pairs.with_stored_gradients(i) {
+            if j != i {
+                visit(j, r_ij, r2, gradient_over_r);
+            }
+        }
+    } else {
+        for (j, r_ij, r2) in pairs.of(i) {
+            if j != i {
+                visit(j, r_ij, r2, inputs.ghost_scaled(j, inputs.kernel.derivative_over_r(r2.sqrt())));
+            }
+        }
     }
     let forces = ParticleForces {
         acceleration: sums.force / inputs.mass[i],
@@ -99,20 +110,34 @@ fn interact<const D: usize, T: InteractionTerm<D>>(
     forces: &mut [ParticleForces<D>],
     heat: &mut [RowHeat],
 ) {
+    if pairs.stored() {
+        interact_all::<D, T, true>(terms, inputs, pairs, forces, heat);
+    } else {
+        interact_all::<D, T, false>(terms, inputs, pairs, forces, heat);
+    }
+}
+
+fn interact_all<const D: usize, T: InteractionTerm<D>, const STORED: bool>(
+    terms: &T,
+    inputs: &InteractionInputs<'_, D>,
+    pairs: &Pairs<'_, D>,
+    forces: &mut [ParticleForces<D>],
+    heat: &mut [RowHeat],
+) {
     if T::HEAT {
         forces.par_iter_mut().zip(heat.par_iter_mut()).enumerate().with_min_len(64).for_each(|(i, (f, q))| {
-            (*f, *q) = interact_one(terms, inputs, pairs, i);
+            (*f, *q) = interact_one::<D, T, STORED>(terms, inputs, pairs, i);
         });
     } else {
         forces.par_iter_mut().enumerate().with_min_len(64).for_each(|(i, f)| {
-            *f = interact_one(terms, inputs, pairs, i).0;
+            *f = interact_one::<D, T, STORED>(terms, inputs, pairs, i).0;
         });
     }
 }
 
 impl<const D: usize> FluidModel<D> {
     /// Every ghost's state from the fluid beside it (in parallel), its new weight, and
-    /// the weights of this evaluation carried into the ghost pairs' gradients.
+    /// the weights of this evaluation carried into the ghost pairs' stored gradients.
     pub(super) fn update_ghosts(
         &self,
         walls: &WallGhosts<D>,
@@ -202,7 +227,7 @@ impl<const D: usize> FluidModel<D> {
             ghost_weight: &fields.weight_in_use,
             heat_face: &walls.heat_face,
         };
-        let pairs = work.geometry.view(&particles.position, &work.lists.moving, &self.kernel, &self.space);
+        let pairs = Pairs::new(&particles.position, &work.lists.moving, &self.kernel, &self.space, &work.geometry);
         work.forces.resize(mc, ParticleForces::default());
         work.heat.resize(if self.conduction.is_some() { mc } else { 0 }, RowHeat::default());
         let (forces, heat) = (&mut work.forces, &mut work.heat);
@@ -267,7 +292,7 @@ impl<const D: usize> FluidModel<D> {
 mod tests {
     use super::*;
     use crate::density::number_density;
-    use crate::geometry::PairGeometry;
+    use crate::geometry::{PairGeometry, Pairs};
     use crate::kernel::Kernel;
     use crate::pressure::{PressureForce, pressure_pair_force};
     use crate::terms::Off;
@@ -316,8 +341,8 @@ mod tests {
             ghost_weight: &[],
             heat_face: &[],
         };
-        let geometry = PairGeometry::new(&positions, &lists, &kernel, &space);
-        let pairs = geometry.view(&positions, &lists, &kernel, &space);
+        let geometry = PairGeometry::default();
+        let pairs = Pairs::new(&positions, &lists, &kernel, &space, &geometry);
         let terms = (
             PressureForce { free_surface: false },
             (

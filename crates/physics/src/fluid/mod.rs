@@ -202,7 +202,7 @@ impl<const D: usize> FluidModel<D> {
             }
             now
         };
-        fields.pairs = work.update(self, walls, &particles.position);
+        work.update(self, walls, &particles.position);
         let started = lap(Stage::Neighbours, started, work);
         self.density_pass(walls, particles, fields, work, dt);
         let started = lap(Stage::Density, started, work);

@@ -1,6 +1,6 @@
 //! What an evaluation of a moving fluid reuses from one step to the next: the Verlet
-//! lists, each pair's (∂W/∂r)/r, and the buffers the passes refill, kept so that a step
-//! allocates nothing after the first.
+//! lists, each pair's (∂W/∂r)/r where two passes read it ([`crate::geometry`]), and the
+//! buffers the passes refill, kept so that a step allocates little after the first.
 
 use sph_core::{Real, Vector};
 use sph_neighbours::VerletLists;
@@ -20,7 +20,8 @@ pub struct Workspace<const D: usize> {
     /// Mirror points of the ghosts that fit the fluid there, and each ghost's row among them.
     pub(crate) fit_points: Vec<Vector<D>>,
     pub(crate) fit_row: Vec<u32>,
-    /// (∂W/∂r)/r of every pair of the fluid's lists (0 beyond the support).
+    /// (∂W/∂r)/r of every pair of the fluid's lists (0 beyond the support), where the
+    /// density pass reads it; empty otherwise ([`crate::geometry`]).
     pub(crate) geometry: PairGeometry,
     /// p/n² of every particle, Pa m^(2D).
     pub(crate) pressure_term: Vec<Real>,
@@ -34,9 +35,8 @@ pub struct Workspace<const D: usize> {
 }
 
 impl<const D: usize> Workspace<D> {
-    /// Brings the lists up to date for `positions` and recomputes every pair's geometry;
-    /// returns the pairs within the support, self pairs excluded.
-    pub(crate) fn update(&mut self, model: &FluidModel<D>, walls: &WallGhosts<D>, positions: &[Vector<D>]) -> usize {
+    /// Brings the lists up to date for `positions`.
+    pub(crate) fn update(&mut self, model: &FluidModel<D>, walls: &WallGhosts<D>, positions: &[Vector<D>]) {
         if self.fit_row.len() != walls.len() {
             (self.fit_points, self.fit_row) = walls.fit_points();
         }
@@ -45,7 +45,7 @@ impl<const D: usize> Workspace<D> {
         let mc = model.material_count;
         let Some(split) = &mut self.split else {
             self.lists.update(positions, mc, &self.fit_points, support, skin, model.space);
-            return self.geometry.update(positions, &self.lists.moving, &model.kernel, &model.space) - mc;
+            return;
         };
         split.evaluations += 1;
         if self.lists.stale(&positions[..mc], skin, &model.space) {
@@ -53,9 +53,19 @@ impl<const D: usize> Workspace<D> {
             let share = Share { moving: &split.fluid, fixed: &split.ghosts, points: &split.points };
             self.lists.rebuild(positions, mc, &self.fit_points, support + skin, model.space, Some(share));
         }
-        // This rank's pairs (its rows' self pairs out), summed over the ranks.
-        let mine = self.geometry.update(positions, &self.lists.moving, &model.kernel, &model.space) - split.rows();
-        split.sum(mine)
+    }
+
+    /// The pairs within the support, self pairs excluded, from the `visited` ones
+    /// (self pairs included) of the `fluid` rows' loops: over ranks, this rank's rows'
+    /// summed over the ranks.
+    pub(crate) fn pair_count(&mut self, visited: usize, fluid: usize) -> usize {
+        match &mut self.split {
+            None => visited - fluid,
+            Some(split) => {
+                let mine = visited - split.rows();
+                split.sum(mine)
+            }
+        }
     }
 
     /// Shares the evaluations from now on over the ranks of `comm`: this rank builds the
@@ -71,8 +81,8 @@ impl<const D: usize> Workspace<D> {
         self.split.as_ref()
     }
 
-    /// The fluid's pairs with their geometry, over the positions of the last update.
+    /// The fluid's pairs, over the positions of the last update.
     pub(crate) fn pairs<'a>(&'a self, model: &'a FluidModel<D>, positions: &'a [Vector<D>]) -> Pairs<'a, D> {
-        self.geometry.view(positions, &self.lists.moving, &model.kernel, &model.space)
+        Pairs::new(positions, &self.lists.moving, &model.kernel, &model.space, &self.geometry)
     }
 }

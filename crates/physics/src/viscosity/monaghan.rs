@@ -100,6 +100,7 @@ impl ViscositySwitch {
 
 impl<const D: usize> DensityTerm<D> for ViscositySwitch {
     const KERNEL_VALUE: bool = false;
+    const KERNEL_GRADIENT: bool = true;
     #[inline(always)]
     fn pair(&self, inputs: &DensityInputs<'_, D>, i: usize, neighbour: &Neighbour<D>, _: Real, sums: &mut DensitySums) {
         sums.switch_rate += Continuity::rate(inputs, i, neighbour);

@@ -18,6 +18,7 @@ use sph_core::Real;
 use sph_neighbours::NeighbourLists;
 
 use crate::eos::EquationOfState;
+use crate::geometry::for_each_row_block;
 
 /// w = ρ_w/(ρ0 c_g): how many lattice particles a ghost of density ρ_w stands for, on a
 /// lattice of `lattice_density` = c_g times the even one's number density.
@@ -29,10 +30,16 @@ pub fn weight(density: Real, reference_density: Real, lattice_density: Real) -> 
 /// Scales each ghost pair's (∂W/∂r)/r by the ghost's weight, which carries w into the
 /// pressure (both halves), viscous and wall-work terms at once.
 pub fn scale_gradients(gradient_over_r: &mut [Real], lists: &NeighbourLists, first_ghost: usize, weights: &[Real]) {
-    gradient_over_r.par_chunks_mut(1024).zip(lists.indices.par_chunks(1024)).for_each(|(gradients, near)| {
-        for (g, &j) in gradients.iter_mut().zip(near) {
-            if j as usize >= first_ghost {
-                *g *= weights[j as usize - first_ghost];
+    if gradient_over_r.is_empty() {
+        return;
+    }
+    for_each_row_block(gradient_over_r, lists, |rows, piece, base| {
+        for i in rows {
+            let start = lists.offsets[i] - base;
+            for (g, &j) in piece[start..].iter_mut().zip(lists.of(i)) {
+                if j as usize >= first_ghost {
+                    *g *= weights[j as usize - first_ghost];
+                }
             }
         }
     });
