@@ -41,7 +41,9 @@ struct Config {
 /// The dam break at a/n spacing (a = 2.25 in), Wendland C2 at h = √2 dx as the issue
 /// specifies (about 25 neighbours): n = 35, 71, 100, 141, 283 give 2,450 to 160,178
 /// fluid particles. The scene every earlier bench measured: ν = 5e-4 m²/s, no particle
-/// shifting and no density diffusion (the shipped case now runs water with both).
+/// shifting and no density diffusion (the shipped case now runs water with both; its
+/// renormalised δ-SPH form is set back to the original, which the case check requires
+/// beside δ = 0).
 fn dam_break(n: u32, size: &'static str, steps: u64) -> Config {
     Config {
         scene: "dam break",
@@ -53,6 +55,7 @@ fn dam_break(n: u32, size: &'static str, steps: u64) -> Config {
             "material.0.viscosity=0.5".into(),
             "fluid.particle_shifting=0".into(),
             "fluid.density_diffusion=0".into(),
+            "fluid.density_diffusion_form=\"original\"".into(),
         ],
         steps: Some(steps),
     }
@@ -150,8 +153,9 @@ impl Row {
     fn pair_rate(&self) -> f64 {
         self.pairs as f64 / self.wall
     }
+    /// Peak resident bytes over all particles, wall ghosts included (as issue 18 counts).
     fn bytes_per_particle(&self) -> Option<f64> {
-        self.peak.map(|b| b as f64 / self.particles as f64)
+        self.peak.map(|b| b as f64 / (self.particles + self.walls) as f64)
     }
     fn json(&self) -> Value {
         json!({
@@ -315,8 +319,8 @@ fn micro_benchmarks() -> String {
     };
     format!(
         "\n## Micro-benchmarks (divan)\n\n`cargo bench -p sph-physics --bench kernels`: kernel evaluations over 4096 \
-         distances, and the neighbour search of a jittered lattice (cell binning, index-sorted lists, pair \
-         gradients; Wendland C2 at h = √2 dx) on the global rayon pool.\n\n```\n{}```\n",
+         distances, and the neighbour search of a jittered lattice (cell binning, index-sorted lists, a count \
+         of the pairs within the support; Wendland C2 at h = √2 dx) on the global rayon pool.\n\n```\n{}```\n",
         table
     )
 }
@@ -329,7 +333,7 @@ fn report(rows: &[Row]) -> Result<String> {
          (setup excluded) over repeated runs, each a fresh process; the stage profile is that of the median run. \
          Particle-steps/s counts material particles × steps; pair interactions are ordered neighbour pairs within \
          the kernel support (self pairs excluded), summed over the steps. Peak memory is the process's peak resident \
-         set (VmHWM), divided by the material particles.\n",
+         set (VmHWM), divided by all particles (material and wall ghosts).\n",
         machine()
     )?;
     text.push_str(
@@ -398,16 +402,18 @@ fn report(rows: &[Row]) -> Result<String> {
             None => writeln!(text, "| {what} | not run | |"),
         }
     };
+    for (threads, floor) in [(2, 6e6), (1, 4e6)] {
+        target(
+            &format!("dam break, ~20k particles, h = √2 dx, {threads} thread(s): ≥ {floor:.0e} particle-steps/s"),
+            find("dam break", "20k", threads)
+                .map(|r| (r.particle_steps(), format!("{:.3e} particle-steps/s", r.particle_steps()))),
+            &|v| v >= floor,
+        )?;
+    }
     target(
-        "dam break, ~20k particles, h = √2 dx, 2 threads: ≥ 4.4e6 particle-steps/s",
-        find("dam break", "20k", 2)
-            .map(|r| (r.particle_steps(), format!("{:.3e} particle-steps/s", r.particle_steps()))),
-        &|v| v >= 4.4e6,
-    )?;
-    target(
-        "thermal-fluid step (Peacock cavity), 40k, 2 threads: ≥ 6e7 pair interactions/s",
+        "thermal-fluid step (Peacock cavity), 40k, 2 threads: ≥ 1e8 pair interactions/s",
         find("Peacock cavity", "40k", 2).map(|r| (r.pair_rate(), format!("{:.3e} pairs/s", r.pair_rate()))),
-        &|v| v >= 6e7,
+        &|v| v >= 1e8,
     )?;
     target(
         "plate at 5 mm to 190 s: < 0.1 s of compute (2 threads)",
@@ -416,7 +422,7 @@ fn report(rows: &[Row]) -> Result<String> {
     )?;
     for scene in ["plate", "Peacock cavity", "dam break"] {
         target(
-            &format!("{scene}, 160k, 2D: ≤ 300 B per particle (peak resident / particles)"),
+            &format!("{scene}, 160k, 2D: ≤ 300 B per particle (peak resident / all particles)"),
             find(scene, "160k", 2).and_then(|r| r.bytes_per_particle()).map(|b| (b, format!("{b:.0} B/particle"))),
             &|v| v <= 300.0,
         )?;

@@ -31,8 +31,15 @@ pub struct Variant {
 const PICTURE_TIMES: [Real; 2] = [2.0, 6.0];
 
 /// What every variant starts from: the shipped case at water viscosity (μ = 1e-3 Pa s
-/// at ρ0 = 1000 kg/m³) with its free-surface terms off.
-const BASE: [&str; 3] = ["material.0.viscosity=0.001", "fluid.density_diffusion=0", "fluid.particle_shifting=0"];
+/// at ρ0 = 1000 kg/m³) with its free-surface terms off, and δ-SPH, where a variant
+/// switches it on, in its original form unless the variant names the renormalised one
+/// (the case ships the renormalised form, which the case check refuses beside δ = 0).
+const BASE: [&str; 4] = [
+    "material.0.viscosity=0.001",
+    "fluid.density_diffusion=0",
+    "fluid.density_diffusion_form=\"original\"",
+    "fluid.particle_shifting=0",
+];
 
 /// The variants the study compares by default.
 pub const VARIANTS: &[Variant] = &[
