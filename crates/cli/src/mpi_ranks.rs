@@ -6,6 +6,7 @@ use mpi::datatype::PartitionMut;
 use mpi::topology::Communicator as _;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
+use sph_core::ranks::gather_rounds;
 use sph_core::{Communicator, Real};
 
 /// The world of an `mpirun` launch. Its universe finalizes MPI when dropped.
@@ -39,11 +40,44 @@ impl MpiWorld {
     }
 }
 
-/// (counts, displacements) for a partitioned buffer.
+/// (counts, displacements) for a partitioned buffer of under 2^31 elements in all.
 fn layout(lengths: impl Iterator<Item = usize>) -> (Vec<i32>, Vec<i32>) {
-    let counts: Vec<i32> = lengths.map(|n| i32::try_from(n).expect("under 2^31 values per rank")).collect();
+    let counts: Vec<i32> = lengths.map(|n| n as i32).collect();
     let displs = counts.iter().scan(0, |at, &n| Some(std::mem::replace(at, *at + n))).collect();
     (counts, displs)
+}
+
+/// Every rank's `local` values into `all` in rank order (`counts[r]` from rank r), in
+/// as many calls as MPI's 32-bit counts need ([`sph_core::ranks::gather_rounds`]): one
+/// for any case that fits a node today, more beyond 2^31 values in all (a 2D fluid's
+/// 112-byte records of some 19 million particles) instead of a failed conversion.
+fn all_gather<T: Equivalence + Copy + Default>(
+    world: &SimpleCommunicator,
+    local: &[T],
+    counts: &[usize],
+    all: &mut [T],
+) {
+    let rounds = gather_rounds(counts, i32::MAX as usize);
+    if let [round] = rounds.as_slice() {
+        let (counts, displs) = layout(round.counts.iter().copied());
+        world.all_gather_varcount_into(local, &mut PartitionMut::new(all, counts, displs));
+        return;
+    }
+    let starts: Vec<usize> = counts.iter().scan(0, |at, &n| Some(std::mem::replace(at, *at + n))).collect();
+    let mut buffer = Vec::new();
+    let me = world.rank() as usize;
+    for round in rounds {
+        buffer.clear();
+        buffer.resize(round.counts.iter().sum(), T::default());
+        let mine = &local[round.skip.min(local.len())..][..round.counts[me]];
+        let (round_counts, displs) = layout(round.counts.iter().copied());
+        world.all_gather_varcount_into(mine, &mut PartitionMut::new(&mut buffer[..], round_counts, displs));
+        let mut at = 0;
+        for (r, &n) in round.counts.iter().enumerate() {
+            all[starts[r] + round.skip..][..n].copy_from_slice(&buffer[at..at + n]);
+            at += n;
+        }
+    }
 }
 
 impl Communicator for MpiWorld {
@@ -74,15 +108,11 @@ impl Communicator for MpiWorld {
     }
 
     fn gather_all(&self, local: &[Real], counts: &[usize], all: &mut [Real]) {
-        let (counts, displs) = layout(counts.iter().copied());
-        let mut partition = PartitionMut::new(all, counts, displs);
-        self.world.all_gather_varcount_into(local, &mut partition);
+        all_gather(&self.world, local, counts, all);
     }
 
     fn gather_all_bytes(&self, local: &[u8], counts: &[usize], all: &mut [u8]) {
-        let (counts, displs) = layout(counts.iter().copied());
-        let mut partition = PartitionMut::new(all, counts, displs);
-        self.world.all_gather_varcount_into(local, &mut partition);
+        all_gather(&self.world, local, counts, all);
     }
 
     fn max(&self, value: u64) -> u64 {

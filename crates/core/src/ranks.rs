@@ -88,3 +88,57 @@ pub fn slab_owners<const D: usize>(positions: &[Vector<D>], thickness: Real, siz
         .collect();
     positions.iter().map(|x| rank_of[slab(x)]).collect()
 }
+
+/// One collective call of a gather split into rounds: how many values each rank puts
+/// in, and how many of each rank's values earlier rounds carried.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GatherRound {
+    pub counts: Vec<usize>,
+    pub skip: usize,
+}
+
+/// The rounds that gather `counts[r]` values from each rank r with no call carrying
+/// more than `per_call` values in all: MPI counts and displacements are 32-bit, so one
+/// call moves under 2^31 elements. A gather that fits takes one round. `per_call` is at
+/// least the rank count (every round takes a value from each rank that has one left).
+pub fn gather_rounds(counts: &[usize], per_call: usize) -> Vec<GatherRound> {
+    let total: usize = counts.iter().sum();
+    if total <= per_call {
+        return vec![GatherRound { counts: counts.to_vec(), skip: 0 }];
+    }
+    let per_rank = (per_call / counts.len().max(1)).max(1);
+    let longest = counts.iter().copied().max().unwrap_or(0);
+    (0..longest.div_ceil(per_rank))
+        .map(|k| {
+            let skip = k * per_rank;
+            GatherRound { counts: counts.iter().map(|&n| n.saturating_sub(skip).min(per_rank)).collect(), skip }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every value of every rank travels exactly once, in order, and no round carries
+    /// more than its limit; a gather that fits is one round.
+    #[test]
+    fn gather_rounds_carry_every_value_once_within_the_limit() {
+        assert_eq!(gather_rounds(&[3, 4], 7), vec![GatherRound { counts: vec![3, 4], skip: 0 }]);
+        for (counts, limit) in [(vec![10, 0, 7], 5), (vec![2, 1, 2], 3), (vec![100, 99], 7), (vec![5], 1)] {
+            let rounds = gather_rounds(&counts, limit);
+            assert!(rounds.len() > 1);
+            for (r, &n) in counts.iter().enumerate() {
+                let mut next = 0;
+                for round in &rounds {
+                    assert!(round.counts.iter().sum::<usize>() <= limit, "{counts:?} over {limit}");
+                    if round.counts[r] > 0 {
+                        assert_eq!(round.skip, next, "rank {r} of {counts:?}");
+                        next += round.counts[r];
+                    }
+                }
+                assert_eq!(next, n, "rank {r} of {counts:?}");
+            }
+        }
+    }
+}
