@@ -9,11 +9,15 @@
 //! skin for a moving scene) as neighbours, which overcounts only near free surfaces
 //! and at walls. The bytes per particle and per pair were fitted to the peak
 //! resident memory of whole runs of this code (`/usr/bin/time`, release build, 2
-//! threads; static: the 2D plate and the 3D cube, moving: the Peacock cavity, the dam
-//! break and a 3D hydrostatic tank), and a margin added: the estimate lies 3-22 %
-//! above the measured peak of each of nine runs from 15.6 MB to 1.38 GB (2D and 3D,
-//! static and moving; the closing note of issue 16 lists them). `cargo xtask bench`
-//! prints the estimate beside the measured peak of every scene it runs.
+//! threads), and a margin added. Static: refitted when the conduction operator came to
+//! be assembled in place (16 bytes a pair at the peak: the 12-byte operator and the
+//! 4-byte lists it is built from); the estimate lies 0-18 % above the peak of `check`
+//! or a run of the plate (10k, 40k, 160k particles) and the cube (20³, 40³, 50³; 60 MB
+//! to 800 MB). Moving: fitted to the Peacock cavity, the dam break and a 3D hydrostatic
+//! tank when they lay 3-22 % below it (the closing note of issue 16); the fluid's pair
+//! memory has since shrunk (pair gradients stored only with continuity density, lists
+//! held once), so it now lies 1.4-2.1 times above the 40k-160k runs: safe, and due a
+//! refit (`sph-cli check` prints the estimate; the bench's report the measured peaks).
 
 use sph_core::Real;
 
@@ -22,7 +26,7 @@ use crate::case::Case;
 /// The process's own memory before a scene: code, thread stacks, allocator, bytes.
 const BASE_BYTES: Real = 8e6;
 /// A static (conduction-only) scene: per particle, per neighbour pair, bytes.
-const STATIC_BYTES: (Real, Real) = (125.0, 28.3);
+const STATIC_BYTES: (Real, Real) = (125.0, 16.0);
 /// A moving (fluid) scene: per particle, per Verlet-list pair, bytes.
 const FLUID_BYTES: (Real, Real) = (517.0, 17.0);
 /// What the fit may miss (other kernels, thread counts, the output queue).

@@ -58,35 +58,48 @@ pub struct ConductionOperator {
 }
 
 impl ConductionOperator {
+    /// C_ij of every pair of `lists` (self pairs dropped), in list order. Written in
+    /// place into arrays of exactly the pairs' length, blocks of rows in parallel: the
+    /// operator is the largest array of a static scene (12 bytes a pair, some 380 pairs a
+    /// particle in 3D with the quintic spline), and rows assembled apart and then copied,
+    /// into arrays grown by doubling, held up to three times it at the peak.
     pub fn assemble<const D: usize>(
         inputs: &ConductionInputs<'_, D>,
         lists: &NeighbourLists,
         kernel: &Kernel<D>,
     ) -> Self {
-        let rows: Vec<(Vec<u32>, Vec<Real>)> = (0..lists.offsets.len() - 1)
-            .into_par_iter()
-            .map(|i| {
-                let mut cols = Vec::with_capacity(lists.of(i).len());
-                let mut coef = Vec::with_capacity(lists.of(i).len());
-                for &j in lists.of(i) {
-                    let j = j as usize;
-                    if j == i {
-                        continue;
-                    }
-                    let c = pair_coefficient(inputs, kernel, i, j);
-                    cols.push(j as u32);
-                    coef.push(c);
-                }
-                (cols, coef)
-            })
-            .collect();
-        let mut op = ConductionOperator::empty();
-        for (cols, coef) in rows {
-            op.neighbours.extend_from_slice(&cols);
-            op.coefficient.extend_from_slice(&coef);
-            op.offsets.push(op.neighbours.len());
+        const ROWS: usize = NeighbourLists::BLOCK;
+        let rows = lists.queries();
+        let mut offsets = Vec::with_capacity(rows + 1);
+        offsets.push(0);
+        for i in 0..rows {
+            let own = lists.of(i).iter().filter(|&&j| j as usize == i).count();
+            offsets.push(offsets[i] + lists.of(i).len() - own);
         }
-        op
+        let mut neighbours = vec![0u32; offsets[rows]];
+        let mut coefficient = vec![0.0; offsets[rows]];
+        let mut pieces = Vec::with_capacity(rows.div_ceil(ROWS));
+        let (mut columns_left, mut coefficients_left) = (neighbours.as_mut_slice(), coefficient.as_mut_slice());
+        for start in (0..rows).step_by(ROWS) {
+            let end = (start + ROWS).min(rows);
+            let len = offsets[end] - offsets[start];
+            let (columns, rest) = std::mem::take(&mut columns_left).split_at_mut(len);
+            columns_left = rest;
+            let (coefficients, rest) = std::mem::take(&mut coefficients_left).split_at_mut(len);
+            coefficients_left = rest;
+            pieces.push((start..end, columns, coefficients));
+        }
+        pieces.into_par_iter().for_each(|(range, columns, coefficients)| {
+            let mut k = 0;
+            for i in range {
+                for &j in lists.of(i).iter().filter(|&&j| j as usize != i) {
+                    columns[k] = j;
+                    coefficients[k] = pair_coefficient(inputs, kernel, i, j as usize);
+                    k += 1;
+                }
+            }
+        });
+        ConductionOperator { offsets, neighbours, coefficient }
     }
 
     /// An operator of no rows.
@@ -302,6 +315,7 @@ impl<const D: usize> StaticConduction<D> {
             space,
         };
         let mut operator = ConductionOperator::assemble(&inputs, &lists, kernel);
+        drop(lists);
         operator.sort_rows();
         StaticConduction {
             wall_part: operator.ghost_columns(material_count),
