@@ -256,19 +256,6 @@ impl NeighbourLists {
         self.blocks.iter().flatten().copied()
     }
 
-    /// Lists of the given rows, query by query.
-    pub fn from_rows<R: AsRef<[u32]>>(rows: &[R]) -> Self {
-        let mut lists = NeighbourLists { offsets: vec![0], blocks: Vec::new() };
-        for (q, row) in rows.iter().enumerate() {
-            if q % Self::BLOCK == 0 {
-                lists.blocks.push(Vec::new());
-            }
-            lists.blocks.last_mut().expect("a block per BLOCK queries").extend_from_slice(row.as_ref());
-            lists.offsets.push(lists.offsets[q] + row.as_ref().len());
-        }
-        lists
-    }
-
     /// Sizes the blocks for the offsets already in place (entries left 0).
     fn size_blocks_from_offsets(&mut self) {
         let queries = self.queries();
@@ -390,8 +377,9 @@ impl NeighbourLists {
 }
 
 /// Pushes onto a block, growing it by a sixteenth when full rather than doubling it:
-/// the blocks are the lists, kept from build to build, so a doubled block would hold up
-/// to twice the list memory (measured: 1.56 times the entries at 160k particles).
+/// the blocks are the lists, kept from build to build, and the spare half of a doubled
+/// block is memory held for nothing (measured: `check` of the 3D cube at 50³, 832 MB
+/// with doubling, 800 MB with this; the fluids' peaks within noise either way).
 #[inline]
 fn push_growing_gently(block: &mut Vec<u32>, j: u32) {
     if block.len() == block.capacity() {

@@ -9,7 +9,7 @@
 //! break 22 % slower). Where the density pass takes a square root anyway for W
 //! (summation density), it computes the gradient from the same root, the interaction
 //! pass computes its own, and the 8 bytes per pair are not held (the Peacock cavity at
-//! 40k: 30 % less peak memory and 7-8 % faster on one thread).
+//! 40k: 38 % less peak memory and 5 % faster on one thread).
 //!
 //! Lists may hold pairs beyond the kernel support (a Verlet skin): [`Pairs::of`] skips
 //! them by distance, with the test the neighbour search itself applies
@@ -41,7 +41,7 @@ impl PairGeometry {
     ) {
         let support2 = kernel.support_radius() * kernel.support_radius();
         self.gradient_over_r.resize(lists.pair_count(), 0.0);
-        for_each_row_block(&mut self.gradient_over_r, lists, |rows, piece, base| {
+        for_each_row_block(&mut self.gradient_over_r, &lists.offsets, |rows, piece, base| {
             for i in rows {
                 let x_i = positions[i];
                 let start = lists.offsets[i] - base;
@@ -59,26 +59,27 @@ impl PairGeometry {
     }
 }
 
-/// Runs `work(rows, piece, base)` in parallel over blocks of rows of `lists`, `piece`
-/// being the part of `per_pair` (one value per list entry) those rows own, starting at
-/// entry `base`.
+/// Runs `work(rows, piece, base)` in parallel over blocks of rows, `piece` being the
+/// part of `per_pair` those rows own (row i's entries are `offsets[i]..offsets[i + 1]`),
+/// starting at entry `base`: how a per-pair array aligned with neighbour lists (or with
+/// an operator's rows) is filled in parallel.
 pub fn for_each_row_block<T: Send>(
     per_pair: &mut [T],
-    lists: &NeighbourLists,
+    offsets: &[usize],
     work: impl Fn(std::ops::Range<usize>, &mut [T], usize) + Sync,
 ) {
     const ROWS: usize = NeighbourLists::BLOCK;
-    let rows = lists.queries();
+    let rows = offsets.len().saturating_sub(1);
     let mut pieces = Vec::with_capacity(rows.div_ceil(ROWS));
     let mut rest = per_pair;
     for start in (0..rows).step_by(ROWS) {
         let end = (start + ROWS).min(rows);
-        let (piece, tail) = rest.split_at_mut(lists.offsets[end] - lists.offsets[start]);
+        let (piece, tail) = rest.split_at_mut(offsets[end] - offsets[start]);
         pieces.push((start..end, piece));
         rest = tail;
     }
     pieces.into_par_iter().for_each(|(range, piece)| {
-        let base = lists.offsets[range.start];
+        let base = offsets[range.start];
         work(range, piece, base)
     });
 }

@@ -8,6 +8,7 @@ use sph_neighbours::{CellList, NeighbourLists, neighbour_lists_in};
 
 use super::{Conduction, Side};
 use crate::density::{mass_density_in, number_density_in};
+use crate::geometry::for_each_row_block;
 use crate::kernel::Kernel;
 
 /// Inputs to assemble the conduction operator for particles `0..query_count`.
@@ -68,7 +69,6 @@ impl ConductionOperator {
         lists: &NeighbourLists,
         kernel: &Kernel<D>,
     ) -> Self {
-        const ROWS: usize = NeighbourLists::BLOCK;
         let rows = lists.queries();
         let mut offsets = Vec::with_capacity(rows + 1);
         offsets.push(0);
@@ -77,25 +77,20 @@ impl ConductionOperator {
             offsets.push(offsets[i] + lists.of(i).len() - own);
         }
         let mut neighbours = vec![0u32; offsets[rows]];
-        let mut coefficient = vec![0.0; offsets[rows]];
-        let mut pieces = Vec::with_capacity(rows.div_ceil(ROWS));
-        let (mut columns_left, mut coefficients_left) = (neighbours.as_mut_slice(), coefficient.as_mut_slice());
-        for start in (0..rows).step_by(ROWS) {
-            let end = (start + ROWS).min(rows);
-            let len = offsets[end] - offsets[start];
-            let (columns, rest) = std::mem::take(&mut columns_left).split_at_mut(len);
-            columns_left = rest;
-            let (coefficients, rest) = std::mem::take(&mut coefficients_left).split_at_mut(len);
-            coefficients_left = rest;
-            pieces.push((start..end, columns, coefficients));
-        }
-        pieces.into_par_iter().for_each(|(range, columns, coefficients)| {
-            let mut k = 0;
+        for_each_row_block(&mut neighbours, &offsets, |range, columns, base| {
             for i in range {
-                for &j in lists.of(i).iter().filter(|&&j| j as usize != i) {
-                    columns[k] = j;
-                    coefficients[k] = pair_coefficient(inputs, kernel, i, j as usize);
-                    k += 1;
+                let row = &mut columns[offsets[i] - base..offsets[i + 1] - base];
+                for (column, &j) in row.iter_mut().zip(lists.of(i).iter().filter(|&&j| j as usize != i)) {
+                    *column = j;
+                }
+            }
+        });
+        let mut coefficient = vec![0.0; offsets[rows]];
+        for_each_row_block(&mut coefficient, &offsets, |range, coefficients, base| {
+            for i in range {
+                let row = &mut coefficients[offsets[i] - base..offsets[i + 1] - base];
+                for (c, &j) in row.iter_mut().zip(&neighbours[offsets[i]..offsets[i + 1]]) {
+                    *c = pair_coefficient(inputs, kernel, i, j as usize);
                 }
             }
         });

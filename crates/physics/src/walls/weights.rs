@@ -33,7 +33,7 @@ pub fn scale_gradients(gradient_over_r: &mut [Real], lists: &NeighbourLists, fir
     if gradient_over_r.is_empty() {
         return;
     }
-    for_each_row_block(gradient_over_r, lists, |rows, piece, base| {
+    for_each_row_block(gradient_over_r, &lists.offsets, |rows, piece, base| {
         for i in rows {
             let start = lists.offsets[i] - base;
             for (g, &j) in piece[start..].iter_mut().zip(lists.of(i)) {
