@@ -176,6 +176,15 @@ pub(crate) fn dam_break_run(threads: usize, steps: u64) -> Result<Value> {
     run_child(&dam_break(100, "20k", steps), threads)
 }
 
+/// The same dam break from t = 0 to `end` s (the window `cargo xtask bench peers` runs
+/// every code over).
+pub(crate) fn dam_break_window(threads: usize, end: f64) -> Result<Value> {
+    let mut config = dam_break(100, "20k", 0);
+    config.sets.push(format!("time.end={end}"));
+    config.steps = None;
+    run_child(&config, threads)
+}
+
 fn run_child(config: &Config, threads: usize) -> Result<Value> {
     let case = sph_verification::CaseFolder::new(&crate::workspace_root(), config.case).case_file();
     let mut command = Command::new(std::env::current_exe()?);

@@ -110,7 +110,7 @@ pub fn bench_ranks(dir: &Path) -> Result<()> {
     )?;
     writeln!(
         text,
-        "| scene | particles | ranks x threads | steps | wall s | particle-steps/s | vs 1 x 1 | exchange per step | values moved per step | peak B/particle (rank 0) | same bits |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        "| scene | particles | ranks x threads | steps | wall s | particle-steps/s | vs 1 x 1 | exchange per step | values moved per step | peak B per material particle (rank 0; the peak includes the wall ghosts) | same bits |\n|---|---|---|---|---|---|---|---|---|---|---|"
     )?;
     for (scene, case, size, spacing, end) in SCENES {
         let mut base = None;

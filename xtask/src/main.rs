@@ -8,6 +8,7 @@
 //! `bench` stands alone.
 
 mod bench;
+mod bench_peers;
 mod bench_ranks;
 mod cavity;
 mod cavity3d;
@@ -62,7 +63,9 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
           output (DIR/output.md, DIR/output.json); `bench machine` measures memory bandwidth and peak flop rate and
           places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the\n\
-          plate at 10k-160k particles as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md)";
+          static and fluid scenes as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md);\n\
+          `bench peers` runs PySPH and SPlisHSPlasH (from PyPI, in DIR/peers-venv) on the dam break beside this\n\
+          project, 1 and 2 threads (DIR/peers.md, DIR/peers.json; about 15 min, longer on its first install)";
 
 fn main() {
     match real_main() {
@@ -188,10 +191,11 @@ fn real_main() -> Result<i32> {
                 Some("output") => bench::output_overhead(&dir)?,
                 Some("machine") => machine::machine(&dir)?,
                 Some("ranks") => bench_ranks::bench_ranks(&dir)?,
+                Some("peers") => bench_peers::bench_peers(&dir)?,
                 None => bench::bench(&dir, options.only.as_deref())?,
                 Some(other) => {
                     anyhow::bail!(
-                        "unknown bench `{other}`: `cargo xtask bench`, `cargo xtask bench output`, `cargo xtask bench machine` or `cargo xtask bench ranks`"
+                        "unknown bench `{other}`: `cargo xtask bench`, `cargo xtask bench output`, `cargo xtask bench machine`, `cargo xtask bench ranks` or `cargo xtask bench peers`"
                     )
                 }
             }
