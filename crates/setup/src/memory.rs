@@ -13,22 +13,30 @@
 //! be assembled in place (16 bytes a pair at the peak: the 12-byte operator and the
 //! 4-byte lists it is built from); the estimate lies 0-18 % above the peak of `check`
 //! or a run of the plate (10k, 40k, 160k particles) and the cube (20³, 40³, 50³; 60 MB
-//! to 800 MB). Moving: fitted to the Peacock cavity, the dam break and a 3D hydrostatic
-//! tank when they lay 3-22 % below it (the closing note of issue 16); the fluid's pair
-//! memory has since shrunk (pair gradients stored only with continuity density, lists
-//! held once), so it now lies 1.4-2.1 times above the 40k-160k runs: safe, and due a
-//! refit (`sph-cli check` prints the estimate; the bench's report the measured peaks).
+//! to 800 MB). Moving: refitted (issue 18) by weighted least squares to the peak of
+//! whole `sph-cli run` calls with output, 2 threads, of eleven scenes from 8k to 190k
+//! particles: the Peacock cavity (40k, 160k) and the de Vahl Davis cavity (80², 160²)
+//! with summation density, the bench's dam break (40k, 160k), the shipped dam break
+//! with shifting and δ-SPH (5k, 80k) and the 3D hydrostatic tank (30³) with
+//! continuity density, and the 3D cube (20³, 30³). A pair costs its list entry and,
+//! with continuity density, its stored gradient (8 bytes, `sph_physics::geometry`);
+//! a particle costs more in 3D (its vectors). With the margin the estimate lies 0-22 %
+//! above every measured peak (it had lain 1.5-2.1 times above the summation-density
+//! runs and 7 % below the shipped dam break).
 
 use sph_core::Real;
 
-use crate::case::Case;
+use crate::case::{Case, DensityModel};
 
 /// The process's own memory before a scene: code, thread stacks, allocator, bytes.
 const BASE_BYTES: Real = 8e6;
 /// A static (conduction-only) scene: per particle, per neighbour pair, bytes.
 const STATIC_BYTES: (Real, Real) = (125.0, 16.0);
-/// A moving (fluid) scene: per particle, per Verlet-list pair, bytes.
-const FLUID_BYTES: (Real, Real) = (517.0, 17.0);
+/// A moving (fluid) scene, bytes: per particle in 2D and in 3D, per Verlet-list pair,
+/// and per pair again where continuity density stores the pair's kernel gradient.
+const FLUID_PARTICLE_BYTES: [Real; 2] = [650.0, 866.0];
+const FLUID_PAIR_BYTES: Real = 6.1;
+const STORED_GRADIENT_BYTES: Real = 8.0;
 /// What the fit may miss (other kernels, thread counts, the output queue).
 const MARGIN: Real = 1.15;
 
@@ -61,7 +69,13 @@ pub fn estimate(case: &Case) -> MemoryEstimate {
     let skin = if moving { 1.0 + case.resolution.neighbour_skin } else { 1.0 };
     let neighbours = lattice_neighbours(case.support_radius() * skin / dx, cells.len());
     let pairs = material * neighbours;
-    let (per_particle, per_pair) = if moving { FLUID_BYTES } else { STATIC_BYTES };
+    let (per_particle, per_pair) = match &case.fluid {
+        None => STATIC_BYTES,
+        Some(fluid) => {
+            let gradients = if fluid.density == DensityModel::Continuity { STORED_GRADIENT_BYTES } else { 0.0 };
+            (FLUID_PARTICLE_BYTES[usize::from(cells.len() == 3)], FLUID_PAIR_BYTES + gradients)
+        }
+    };
     let bytes = BASE_BYTES + MARGIN * (per_particle * (material + ghosts) + per_pair * pairs);
     MemoryEstimate { material, ghosts, pairs, bytes }
 }
