@@ -1,6 +1,7 @@
 //! `cargo xtask bench`: whole-scene throughput of the plate (conduction only), the
 //! Peacock cavity (the full thermal-fluid step) and the dam break, at about 2.5k, 10k,
-//! 40k and 160k particles on 1 and 2 threads, with the stage profile and the peak
+//! 40k and 160k particles, and in 3D of the cube (conduction) at 8k-512k and the
+//! heated cube (the thermal-fluid step) at 8k-64k, on 1 and 2 threads, with the stage profile and the peak
 //! memory of each run; `target/bench/report.md` and `target/bench/bench.json`.
 //!
 //! Whole runs, not micro-benchmarks, because particle-steps per second of a complete
@@ -76,6 +77,23 @@ fn configs() -> Vec<Config> {
         sets: vec![format!("resolution.spacing={}", 1.0 / cells as f64)],
         steps: Some(steps),
     };
+    // 3D: conduction in the cube (quintic spline at h = 1.5 dx), and the full
+    // thermal-fluid step of the differentially heated cube (Wendland C2 at h = 1.5 dx,
+    // Ra = 1e4, Boussinesq), the scenes of issue 21.
+    let cube = |dx: f64, size, steps| Config {
+        scene: "cube (3D)",
+        case: "cube-conduction",
+        size,
+        sets: vec![format!("resolution.spacing={dx}")],
+        steps: Some(steps),
+    };
+    let heated_cube = |cells: u32, size, steps| Config {
+        scene: "heated cube (3D)",
+        case: "vahl-davis-cube",
+        size,
+        sets: vec![format!("resolution.spacing={}", 1.0 / cells as f64)],
+        steps: Some(steps),
+    };
     vec![
         Config { scene: "plate to 190 s", case: "plate-conduction", size: "5 mm", sets: vec![], steps: None },
         plate(10.0, "2.5k", 400),
@@ -91,6 +109,12 @@ fn configs() -> Vec<Config> {
         dam_break(100, "20k", 100),
         dam_break(141, "40k", 60),
         dam_break(283, "160k", 20),
+        cube(0.005, "8k", 200),
+        cube(0.0025, "64k", 40),
+        cube(0.00125, "512k", 6),
+        heated_cube(20, "8k", 60),
+        heated_cube(30, "27k", 20),
+        heated_cube(40, "64k", 8),
     ]
 }
 
@@ -101,14 +125,23 @@ pub fn bench_run(args: &[String]) -> Result<()> {
     let steps: u64 = args.get(1).context("bench-run CASE STEPS")?.parse()?;
     let sets: Vec<String> = args[2..].chunks(2).filter(|c| c[0] == "--set").map(|c| c[1].clone()).collect();
     let case = Case::load(Path::new(case_file), &sets)?;
+    let line = match case.case.dimension {
+        3 => timed_run::<3>(&case, case_file, steps)?,
+        _ => timed_run::<2>(&case, case_file, steps)?,
+    };
+    println!("{line}");
+    Ok(())
+}
+
+fn timed_run<const D: usize>(case: &Case, case_file: &str, steps: u64) -> Result<Value> {
     let started = Instant::now();
-    let mut sim = Simulation::new(build_scene::<2>(&case, case_file)?);
+    let mut sim = Simulation::new(build_scene::<D>(case, case_file)?);
     let setup = started.elapsed().as_secs_f64();
     // Run `steps` steps of the case's own time step (its end time only stops it), or to its end.
     let until = if steps > 0 { sim.time_step_limits().chosen * (steps as f64 + 0.5) } else { f64::INFINITY };
     let mut count =
         OnStep(
-            |s: &Simulation<2>, _: Option<&Diagnostics>| {
+            |s: &Simulation<D>, _: Option<&Diagnostics>| {
                 if steps > 0 && s.step_count >= steps { Control::Stop(Stop::Requested) } else { Control::Continue }
             },
         );
@@ -119,14 +152,12 @@ pub fn bench_run(args: &[String]) -> Result<()> {
     anyhow::ensure!(sim.status.is_completed(), "{case_file}: {}", sim.status.describe());
     let (material, walls) = sim.counts();
     let stages: Vec<Value> = sim.stage_times.ranked().iter().map(|(stage, s)| json!([stage.name(), s])).collect();
-    let line = json!({
+    Ok(json!({
         "particles": material, "wall_particles": walls, "steps": taken, "setup_seconds": setup,
         "wall_seconds": wall, "pair_interactions": sim.pair_interactions,
         "peak_memory_bytes": sph_io::peak_resident_bytes(), "stages": stages,
         "threads": rayon::current_num_threads(),
-    });
-    println!("{line}");
-    Ok(())
+    }))
 }
 
 /// What the report keeps of one configuration on one thread count.
@@ -249,7 +280,7 @@ pub fn bench(dir: &Path, only: Option<&str>) -> Result<()> {
     for config in configs().into_iter().filter(|c| only.is_none_or(|o| c.scene.contains(o))) {
         // Small runs are noisier: more repeats.
         let repeats = match config.size {
-            "160k" => 3,
+            "160k" | "512k" | "64k" => 3,
             "40k" => 3,
             _ => 5,
         };
@@ -434,6 +465,14 @@ fn report(rows: &[Row]) -> Result<String> {
             &format!("{scene}, 160k, 2D: ≤ 300 B per particle (peak resident / all particles)"),
             find(scene, "160k", 2).and_then(|r| r.bytes_per_particle()).map(|b| (b, format!("{b:.0} B/particle"))),
             &|v| v <= 300.0,
+        )?;
+    }
+    // The issue asks ≤ 1,000 B at 1 M particles in 3D; the bench's largest 3D sizes stand in.
+    for (scene, size) in [("cube (3D)", "512k"), ("heated cube (3D)", "64k")] {
+        target(
+            &format!("{scene}, {size}: ≤ 1,000 B per particle (asked at 1 M; peak resident / all particles)"),
+            find(scene, size, 2).and_then(|r| r.bytes_per_particle()).map(|b| (b, format!("{b:.0} B/particle"))),
+            &|v| v <= 1000.0,
         )?;
     }
     for scene in ["plate", "Peacock cavity", "dam break"] {

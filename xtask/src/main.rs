@@ -58,9 +58,10 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           Pareto front (DIR/chart.md and pictures; also a section of verify)\n\
   eosmap  where the EOS of eq. 10 fails: the Table 1 cavity at 20² over γ = 1-8 × c0² = 0.001-1 (56 runs, about 5 min on
           2 cores; verify runs the γ = 1 column); DIR/eosmap.md and DIR/failure-eos-map.png (default target/verify)\n\
-  bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles on 1 and\n\
-          2 threads, with stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
-          --only SCENE picks scenes (plate, Peacock, dam); `bench output` times runs with and without their MCAP\n\
+  bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles, the cube\n\
+          (3D conduction) at 8k-512k and the heated cube (3D thermal fluid) at 8k-64k, on 1 and 2 threads, with\n\
+          stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
+          --only SCENE picks scenes (plate, Peacock, dam, cube, 3D); `bench output` times runs with and without their MCAP\n\
           output (DIR/output.md, DIR/output.json); `bench machine` measures memory bandwidth and peak flop rate and
           places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the\n\
           static and fluid scenes as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md);\n\
