@@ -94,6 +94,7 @@ fluid, boundary = app.particles
 print(json.dumps({
     "code": "PySPH 1.0b2", "fluid": fluid.get_number_of_particles(), "walls": boundary.get_number_of_particles(),
     "steps": app.solver.count, "wall_seconds": wall, "evaluations_per_step": 2,
+    "front_m": float(fluid.x.max()), "max_speed": float(np.sqrt(fluid.u**2 + fluid.v**2).max()),
     "neighbours_per_fluid": neighbours_per_fluid(app.particles),
     "method": "WCSPH (Gomez-Gesteira et al. 2010), dummy walls 3 layers, predictor-corrector",
     "kernel": "Wendland C2, support 2.83 dx",

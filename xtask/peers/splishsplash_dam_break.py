@@ -61,6 +61,8 @@ info = {}
 
 def after_step():
     ends.append(time.perf_counter())
+    if sph.TimeManager.getCurrent().getTime() > END - DT / 2:
+        final_state()
     if len(ends) > 1:
         return
     sim = sph.Simulation.getCurrent()
@@ -75,6 +77,14 @@ def after_step():
         "neighbours_per_fluid": neighbours / n, "support_over_dx": sim.getSupportRadius() / DX,
     })
     ends[0] = time.perf_counter()  # the count above is not the peer's time
+
+
+def final_state():
+    """How far the fluid reaches along x, m, and its largest speed, m/s (after the timed span)."""
+    fluid = sph.Simulation.getCurrent().getFluidModel(0)
+    n = fluid.numActiveParticles()
+    info["front_m"] = max(float(fluid.getPosition(i)[0]) for i in range(n))
+    info["max_speed"] = max(float(sum(c * c for c in fluid.getVelocity(i)[:2])) ** 0.5 for i in range(n))
 
 
 base.setTimeStepCB(after_step)

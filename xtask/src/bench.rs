@@ -62,38 +62,20 @@ fn dam_break(n: u32, size: &'static str, steps: u64) -> Config {
     }
 }
 
+/// A shipped case at the lattice spacing `dx` (m), timed over `steps` steps.
+fn spaced(scene: &'static str, case: &'static str, size: &'static str, dx: f64, steps: u64) -> Config {
+    Config { scene, case, size, sets: vec![format!("resolution.spacing={dx}")], steps: Some(steps) }
+}
+
 fn configs() -> Vec<Config> {
-    let plate = |dx_mm: f64, size, steps| Config {
-        scene: "plate",
-        case: "plate-conduction",
-        size,
-        sets: vec![format!("resolution.spacing={}", dx_mm / 1000.0)],
-        steps: Some(steps),
-    };
-    let cavity = |cells: u32, size, steps| Config {
-        scene: "Peacock cavity",
-        case: "peacock-cavity",
-        size,
-        sets: vec![format!("resolution.spacing={}", 1.0 / cells as f64)],
-        steps: Some(steps),
-    };
+    let plate = |dx_mm: f64, size, steps| spaced("plate", "plate-conduction", size, dx_mm / 1000.0, steps);
+    let cavity = |cells: u32, size, steps| spaced("Peacock cavity", "peacock-cavity", size, 1.0 / cells as f64, steps);
     // 3D: conduction in the cube (quintic spline at h = 1.5 dx), and the full
     // thermal-fluid step of the differentially heated cube (Wendland C2 at h = 1.5 dx,
     // Ra = 1e4, Boussinesq), the scenes of issue 21.
-    let cube = |dx: f64, size, steps| Config {
-        scene: "cube (3D)",
-        case: "cube-conduction",
-        size,
-        sets: vec![format!("resolution.spacing={dx}")],
-        steps: Some(steps),
-    };
-    let heated_cube = |cells: u32, size, steps| Config {
-        scene: "heated cube (3D)",
-        case: "vahl-davis-cube",
-        size,
-        sets: vec![format!("resolution.spacing={}", 1.0 / cells as f64)],
-        steps: Some(steps),
-    };
+    let cube = |dx: f64, size, steps| spaced("cube (3D)", "cube-conduction", size, dx, steps);
+    let heated_cube =
+        |cells: u32, size, steps| spaced("heated cube (3D)", "vahl-davis-cube", size, 1.0 / cells as f64, steps);
     vec![
         Config { scene: "plate to 190 s", case: "plate-conduction", size: "5 mm", sets: vec![], steps: None },
         plate(10.0, "2.5k", 400),
@@ -152,7 +134,10 @@ fn timed_run<const D: usize>(case: &Case, case_file: &str, steps: u64) -> Result
     anyhow::ensure!(sim.status.is_completed(), "{case_file}: {}", sim.status.describe());
     let (material, walls) = sim.counts();
     let stages: Vec<Value> = sim.stage_times.ranked().iter().map(|(stage, s)| json!([stage.name(), s])).collect();
+    // The state at the end, for the peers' comparison: how far the material reaches along x, m.
+    let front = sim.particles().position[..material].iter().map(|x| x[0]).fold(f64::NEG_INFINITY, f64::max);
     Ok(json!({
+        "front_m": front, "max_speed": sim.max_speed(),
         "particles": material, "wall_particles": walls, "steps": taken, "setup_seconds": setup,
         "wall_seconds": wall, "pair_interactions": sim.pair_interactions,
         "peak_memory_bytes": sph_io::peak_resident_bytes(), "stages": stages,

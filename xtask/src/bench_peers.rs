@@ -19,6 +19,8 @@ use crate::bench::{dam_break_window, machine, median};
 /// Simulated window, s: the issue's side-by-side with DualSPHysics.
 const END: f64 = 0.02;
 const REPEATS: usize = 3;
+/// The dam break's column width a, m (`cases/dam-break`).
+const COLUMN_WIDTH: f64 = 0.05715;
 /// The pinned peers (`pip install`).
 const PACKAGES: [&str; 2] = ["pysph==1.0b2", "pysplishsplash==2.19.0"];
 
@@ -89,6 +91,7 @@ fn run(code: Code, python: &Path, dir: &Path, threads: usize, step: f64) -> Resu
                 "neighbours_per_fluid": run["pair_interactions"].as_f64().unwrap_or(0.0) / (steps * fluid),
                 "method": "number-density WCSPH, continuity density, mirrored wall ghosts, leapfrog",
                 "kernel": "Wendland C2, support 2.83 dx", "peak_memory_bytes": run["peak_memory_bytes"],
+                "front_m": run["front_m"], "max_speed": run["max_speed"],
             })
         }
         Code::PySph | Code::SplishSplash => {
@@ -199,13 +202,15 @@ fn report(runs: &[Value], failures: &[String], thread_counts: &[usize], step: f6
          fixed in the peers). Each code keeps its own walls, integrator and kernel support (columns below). Medians \
          of {REPEATS} interleaved runs, each a fresh process, timing the time loop only. Pair interactions/s = \
          particle-steps/s × neighbours per fluid particle (within the support, self excluded, walls included), one \
-         count a step whatever the evaluations a step.\n",
+         count a step whatever the evaluations a step. The last two columns compare the state each code \
+         reaches: how far the fluid reaches along the floor (x/a = 0.995 at rest: the outermost particle centre) and its largest speed.\n",
         machine()
     )?;
     text.push_str(
         "| code | threads | fluid (+ walls) | steps | evaluations a step | neighbours a fluid particle | wall s | \
-         particle-steps/s | pair interactions/s | this project's ratio (particle-steps, pairs) |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+         particle-steps/s | pair interactions/s | this project's ratio (particle-steps, pairs) | front x/a at the end \
+         | largest speed, m/s |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for &threads in thread_counts {
         let ours = median_run(runs, Code::Project.name(), threads);
@@ -223,7 +228,7 @@ fn report(runs: &[Value], failures: &[String], thread_counts: &[usize], step: f6
             };
             writeln!(
                 text,
-                "| {} | {threads} | {} (+ {}) | {} | {} | {neighbours:.1} | {wall:.2} | {:.2e} | {:.2e} | {ratio} |",
+                "| {} | {threads} | {} (+ {}) | {} | {} | {neighbours:.1} | {wall:.2} | {:.2e} | {:.2e} | {ratio} | {:.4} | {:.3} |",
                 code.name(),
                 run["fluid"],
                 run["walls"],
@@ -231,6 +236,8 @@ fn report(runs: &[Value], failures: &[String], thread_counts: &[usize], step: f6
                 run["evaluations_per_step"],
                 rate(run, wall),
                 rate(run, wall) * neighbours,
+                run["front_m"].as_f64().unwrap_or(f64::NAN) / COLUMN_WIDTH,
+                run["max_speed"].as_f64().unwrap_or(f64::NAN),
             )?;
         }
     }
@@ -259,7 +266,7 @@ mod tests {
     fn line(code: Code, threads: usize, wall: f64, neighbours: f64) -> Value {
         json!({"code": code.name(), "threads": threads, "fluid": 1000, "walls": 10, "steps": 100,
                "wall_seconds": wall, "evaluations_per_step": 1, "neighbours_per_fluid": neighbours,
-               "method": "m", "kernel": "k"})
+               "method": "m", "kernel": "k", "front_m": 0.05715, "max_speed": 0.25})
     }
 
     #[test]
@@ -272,7 +279,7 @@ mod tests {
         ];
         let text = report(&runs, &["PySPH: not installed".into()], &[1], 1e-5).unwrap();
         // Medians 2 s and 4 s: 5e4 and 2.5e4 particle-steps/s; pairs 1e6 and 2.5e5 a second.
-        assert!(text.contains("| 2.00 | 5.00e4 | 1.00e6 | — |"), "{text}");
+        assert!(text.contains("| 2.00 | 5.00e4 | 1.00e6 | — | 1.0000 | 0.250 |"), "{text}");
         assert!(text.contains("| 4.00 | 2.50e4 | 2.50e5 | 2.00×, 4.00× |"), "{text}");
         assert!(text.contains("**Not run:** PySPH: not installed"), "{text}");
         assert!(!text.contains("PySPH 1.0b2 (Cython"), "a code with no run has no row: {text}");
