@@ -1,8 +1,9 @@
 //! `cargo xtask bench`: whole-scene throughput of the plate (conduction only), the
 //! Peacock cavity (the full thermal-fluid step) and the dam break, at about 2.5k, 10k,
 //! 40k and 160k particles, and in 3D of the cube (conduction) at 8k-512k and the
-//! heated cube (the thermal-fluid step) at 8k-64k, on 1 and 2 threads, with the stage profile and the peak
-//! memory of each run; `target/bench/report.md` and `target/bench/bench.json`.
+//! heated cube (the thermal-fluid step) at 8k-64k, on 1 and 2 threads, with the stage
+//! profile and the peak memory of each run; `target/bench/report.md` and
+//! `target/bench/bench.json`.
 //!
 //! Whole runs, not micro-benchmarks, because particle-steps per second of a complete
 //! case is what peers report (the project's ecosystem notes). Each run is a fresh child
@@ -25,6 +26,19 @@ pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+/// The median of the runs' wall times (`wall_seconds`, s), and the run nearest it (the
+/// one whose stage profile and state a report shows); `None` without runs.
+pub(crate) fn median_run<'a>(runs: impl IntoIterator<Item = &'a Value>) -> Option<(&'a Value, f64)> {
+    let runs: Vec<&Value> = runs.into_iter().collect();
+    if runs.is_empty() {
+        return None;
+    }
+    let wall = |r: &Value| r["wall_seconds"].as_f64().unwrap_or(f64::NAN);
+    let middle = median(runs.iter().map(|r| wall(r)).collect());
+    let pick = runs.into_iter().min_by(|a, b| (wall(a) - middle).abs().total_cmp(&(wall(b) - middle).abs()))?;
+    Some((pick, middle))
 }
 
 /// One benchmark configuration: a shipped case, its overrides and how many steps to time.
@@ -265,8 +279,7 @@ pub fn bench(dir: &Path, only: Option<&str>) -> Result<()> {
     for config in configs().into_iter().filter(|c| only.is_none_or(|o| c.scene.contains(o))) {
         // Small runs are noisier: more repeats.
         let repeats = match config.size {
-            "160k" | "512k" | "64k" => 3,
-            "40k" => 3,
+            "40k" | "64k" | "160k" | "512k" => 3,
             _ => 5,
         };
         for &threads in &thread_counts {
@@ -274,16 +287,8 @@ pub fn bench(dir: &Path, only: Option<&str>) -> Result<()> {
             for _ in 0..repeats {
                 runs.push(run_child(&config, threads)?);
             }
-            let walls: Vec<f64> = runs.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
             // The stage profile and memory of the median run.
-            let median_wall = median(walls.clone());
-            let pick = runs
-                .iter()
-                .min_by(|a, b| {
-                    let d = |r: &Value| (r["wall_seconds"].as_f64().unwrap_or(0.0) - median_wall).abs();
-                    d(a).total_cmp(&d(b))
-                })
-                .expect("at least one run");
+            let (pick, median_wall) = median_run(&runs).context("at least one run")?;
             let stages = pick["stages"]
                 .as_array()
                 .map(|a| {

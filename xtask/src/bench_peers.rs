@@ -14,7 +14,7 @@ use std::process::Command;
 use anyhow::{Context, Result};
 use serde_json::{Value, json};
 
-use crate::bench::{dam_break_window, machine, median};
+use crate::bench::{dam_break_window, machine};
 
 /// Simulated window, s: the side-by-side with DualSPHysics.
 const END: f64 = 0.02;
@@ -167,14 +167,15 @@ pub fn bench_peers(dir: &Path) -> Result<()> {
             }
         }
     }
-    let text = report(&runs, &failures, &thread_counts, step)?;
-    std::fs::write(dir.join("peers.md"), &text)?;
+    // The runs first: a report that fails leaves them on disk.
     std::fs::write(
         dir.join("peers.json"),
         serde_json::to_string_pretty(
             &json!({"machine": machine(), "time_step": step, "runs": runs, "failures": failures}),
         )? + "\n",
     )?;
+    let text = report(&runs, &failures, &thread_counts, step)?;
+    std::fs::write(dir.join("peers.md"), &text)?;
     print!("{text}");
     println!("written {} and {}", dir.join("peers.md").display(), dir.join("peers.json").display());
     Ok(())
@@ -182,14 +183,7 @@ pub fn bench_peers(dir: &Path) -> Result<()> {
 
 /// The median run of `code` on `threads` (by wall time), and the median wall time.
 fn median_run<'a>(runs: &'a [Value], name: &str, threads: usize) -> Option<(&'a Value, f64)> {
-    let mine: Vec<&Value> = runs.iter().filter(|r| r["code"] == name && r["threads"] == threads).collect();
-    if mine.is_empty() {
-        return None;
-    }
-    let walls: Vec<f64> = mine.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
-    let middle = median(walls.clone());
-    let pick = mine.iter().zip(&walls).min_by(|a, b| (a.1 - middle).abs().total_cmp(&(b.1 - middle).abs()))?;
-    Some((pick.0, middle))
+    crate::bench::median_run(runs.iter().filter(|r| r["code"] == name && r["threads"] == threads))
 }
 
 fn report(runs: &[Value], failures: &[String], thread_counts: &[usize], step: f64) -> Result<String> {

@@ -118,13 +118,7 @@ pub fn bench_ranks(dir: &Path) -> Result<()> {
         for layout in LAYOUTS {
             let runs: Vec<Value> =
                 (0..REPEATS).map(|_| run(&binary, dir, layout, case, spacing, end)).collect::<Result<_>>()?;
-            let walls: Vec<f64> = runs.iter().map(|r| r["wall_seconds"].as_f64().unwrap_or(f64::NAN)).collect();
-            let wall = crate::bench::median(walls);
-            let pick = runs.iter().min_by(|a, b| {
-                let d = |r: &Value| (r["wall_seconds"].as_f64().unwrap_or(0.0) - wall).abs();
-                d(a).total_cmp(&d(b))
-            });
-            let pick = pick.context("at least one run")?;
+            let (pick, wall) = crate::bench::median_run(&runs).context("at least one run")?;
             let steps = pick["steps"].as_u64().unwrap_or(0) as f64;
             let particles = pick["particles"].as_u64().unwrap_or(0) as f64;
             let exchange = pick["stage_seconds"]

@@ -66,7 +66,7 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the\n\
           static and fluid scenes as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md);\n\
           `bench peers` runs PySPH and SPlisHSPlasH (from PyPI, in DIR/peers-venv) on the dam break beside this\n\
-          project, 1 and 2 threads (DIR/peers.md, DIR/peers.json; about 15 min, longer on its first install)";
+          project, 1 and 2 threads (DIR/peers.md, DIR/peers.json; about 10 min, 4 more on its first install)";
 
 fn main() {
     match real_main() {

@@ -20,7 +20,7 @@
 //! with shifting and δ-SPH (5k, 80k) and the 3D hydrostatic tank (30³) with
 //! continuity density, and the 3D cube (20³, 30³). A pair costs its list entry and,
 //! with continuity density, its stored gradient (8 bytes, `sph_physics::geometry`);
-//! a particle costs more in 3D (its vectors). With the margin the estimate lies 0-22 %
+//! a particle costs more in 3D (its vectors). With the margin the estimate lies 1-21 %
 //! above every measured peak (it had lain 1.5-2.1 times above the summation-density
 //! runs and 7 % below the shipped dam break).
 
