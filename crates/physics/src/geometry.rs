@@ -15,6 +15,16 @@
 //! them by distance, with the test the neighbour search itself applies
 //! (|r_ij|² < support²), so every sum sees exactly the pairs a list of the support alone
 //! would hold.
+//!
+//! Where a pass takes the square roots itself (no stored gradient) it walks its pairs
+//! in batches of [`BATCH`] ([`for_each_batch_within`]), as the wall ghosts do: the
+//! support test without a branch per candidate, then the kernel over the whole batch in
+//! one loop, so the square roots overlap. The pairs and their order, hence every bit,
+//! are those of the one-at-a-time walk. With stored gradients there is no root to
+//! overlap, and batching the walk measured no gain (the 20k dam break), so
+//! [`Pairs::with_stored_gradients`] stays. Measured in the README (speed levers).
+
+use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 use sph_core::{Real, Space, Vector};
@@ -84,6 +94,83 @@ pub fn for_each_row_block<T: Send>(
     });
 }
 
+/// How many candidates [`for_each_batch_within`] tests at once.
+pub const BATCH: usize = 32;
+
+/// One batch of the candidates within the support of a point, in list order: index j,
+/// offset r = point − x_j (minimum image), m, and |r|², m².
+pub struct Near<'b, const D: usize> {
+    pub index: &'b [u32],
+    pub offset: &'b [Vector<D>],
+    pub squared: &'b [Real],
+}
+
+impl<const D: usize> Near<'_, D> {
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+}
+
+/// Hands `each`, batch after batch and in list order, the `candidates` that lie within
+/// the support of `point` (|r|² < `support2`, the search's own test; NaN is not).
+///
+/// Why batches: lists carry a skin, so a fair share of the candidates lies beyond the
+/// support, and testing one at a time mispredicts a branch on many of them. A batch is
+/// filtered without a branch (every candidate is written, the kept count advances only
+/// for those inside), and the caller then weighs the whole batch at once
+/// ([`Kernel::values_of_squared`]), so the square roots overlap. Every sum still sees the
+/// same pairs in the same order: the bits do not move.
+#[inline]
+pub fn for_each_batch_within<const D: usize>(
+    point: &Vector<D>,
+    candidates: &[u32],
+    positions: &[Vector<D>],
+    space: &Space<D>,
+    support2: Real,
+    mut each: impl FnMut(Near<'_, D>),
+) {
+    // Left uninitialised: zeroing the batch cost more than a short list's whole walk
+    // (a 2D ghost reads about a dozen candidates).
+    let mut index = [const { MaybeUninit::<u32>::uninit() }; BATCH];
+    let mut offset = [const { MaybeUninit::<Vector<D>>::uninit() }; BATCH];
+    let mut squared = [const { MaybeUninit::<Real>::uninit() }; BATCH];
+    for batch in candidates.chunks(BATCH) {
+        let mut within = 0;
+        for &j in batch {
+            let r = space.delta(point, &positions[j as usize]);
+            let r2 = r.norm_squared();
+            index[within].write(j);
+            offset[within].write(r);
+            squared[within].write(r2);
+            within += usize::from(r2 < support2);
+        }
+        // SAFETY: entries 0..within were written in this batch, and `within` never
+        // exceeds the batch's length.
+        let near = unsafe {
+            Near {
+                index: written(&index[..within]),
+                offset: written(&offset[..within]),
+                squared: written(&squared[..within]),
+            }
+        };
+        each(near);
+    }
+}
+
+/// The values of a prefix of `MaybeUninit` entries the caller has written.
+///
+/// # Safety
+/// Every entry of `entries` must be initialised.
+#[inline(always)]
+unsafe fn written<T>(entries: &[MaybeUninit<T>]) -> &[T] {
+    // SAFETY: `MaybeUninit<T>` has the layout of `T`, and the caller vouches for the values.
+    unsafe { &*(entries as *const [MaybeUninit<T>] as *const [T]) }
+}
+
 /// Neighbour lists over the positions they were built for, with the stored (∂W/∂r)/r
 /// where there is one: what a gather loop iterates.
 #[derive(Clone, Copy)]
@@ -128,6 +215,12 @@ impl<'a, const D: usize> Pairs<'a, D> {
             .filter(move |&(_, _, r2)| r2 < support2)
     }
 
+    /// [`Pairs::of`] in batches ([`for_each_batch_within`]): the same pairs, the same order.
+    #[inline]
+    pub fn for_each_batch(&self, i: usize, each: impl FnMut(Near<'_, D>)) {
+        for_each_batch_within(&self.positions[i], self.lists.of(i), self.positions, self.space, self.support2, each);
+    }
+
     /// As [`Pairs::of`], with the stored (∂W/∂r)/r of each pair, 1/m^(D+2) (there must
     /// be one: [`Pairs::stored`]).
     #[inline]
@@ -154,5 +247,55 @@ impl<'a, const D: usize> Pairs<'a, D> {
     /// How many pairs lie within the support, self pairs included.
     pub fn count(&self) -> usize {
         (0..self.lists.queries()).map(|i| self.of(i).count()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use sph_core::KernelChoice;
+    use sph_neighbours::{CellList, NeighbourLists};
+
+    use super::*;
+
+    /// The batched walk hands over exactly the pairs of [`Pairs::of`], in its order,
+    /// over lists longer than a batch and with a skin (candidates beyond the support),
+    /// and skips a candidate at a NaN position as the one-at-a-time test does.
+    #[test]
+    fn batches_hold_the_pairs_of_the_one_at_a_time_walk() {
+        let mut rng = fastrand::Rng::with_seed(3);
+        let mut positions: Vec<Vector<2>> = (0..3000).map(|_| Vector::<2>::new(rng.f64(), rng.f64())).collect();
+        positions[17] = Vector::<2>::new(Real::NAN, 0.5);
+        let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, 0.04);
+        let space = Space::<2>::open();
+        let finite: Vec<Vector<2>> =
+            positions.iter().map(|p| if p.x.is_nan() { Vector::<2>::repeat(0.5) } else { *p }).collect();
+        // Lists with a 30 % skin (built where the NaN particle sat at the centre).
+        let radius = 1.3 * kernel.support_radius();
+        let cells = CellList::build(&finite, radius);
+        let mut lists = NeighbourLists::default();
+        lists.build_sorted(&cells, &finite, 0..finite.len(), radius);
+        let geometry = PairGeometry::default();
+        let pairs = Pairs::new(&positions, &lists, &kernel, &space, &geometry);
+        let (mut longest, mut skipped) = (0, 0);
+        for i in (0..positions.len()).filter(|&i| i != 17) {
+            let single: Vec<(usize, Vector<2>, Real)> = pairs.of(i).collect();
+            let mut batched = Vec::new();
+            pairs.for_each_batch(i, |near| {
+                assert!(near.len() <= BATCH);
+                for k in 0..near.len() {
+                    batched.push((near.index[k] as usize, near.offset[k], near.squared[k]));
+                }
+            });
+            assert_eq!(batched.len(), single.len(), "particle {i}");
+            for (b, s) in batched.iter().zip(&single) {
+                assert_eq!((b.0, b.1.map(Real::to_bits), b.2.to_bits()), (s.0, s.1.map(Real::to_bits), s.2.to_bits()));
+            }
+            longest = longest.max(lists.of(i).len());
+            skipped += lists.of(i).len() - single.len();
+        }
+        assert!(
+            longest > 2 * BATCH && skipped > 0,
+            "the lists exercise several batches ({longest}) and the skin ({skipped})"
+        );
     }
 }

@@ -55,6 +55,43 @@ impl<const D: usize> Kernel<D> {
         self.scale * shape(self.choice, r * self.inverse_h)
     }
 
+    /// W(√r²) of a batch of squared distances into `out` (the shorter length of the two),
+    /// bit for bit what [`Self::value`] gives one at a time. The family is matched once
+    /// per batch, so the loop is straight-line code the compiler can vectorise: the square
+    /// roots then run two at a time instead of one after another.
+    #[inline]
+    pub fn values_of_squared(&self, squared: &[Real], out: &mut [Real]) {
+        let (scale, inverse_h) = (self.scale, self.inverse_h);
+        by_family(self.choice, squared, out, |choice, r| scale * shape(choice, r * inverse_h));
+    }
+
+    /// (∂W/∂r)/r at √r² of a batch of squared distances into `out`, bit for bit what
+    /// [`Self::derivative_over_r`] gives one at a time (see [`Self::values_of_squared`]).
+    #[inline]
+    pub fn derivatives_over_r_of_squared(&self, squared: &[Real], out: &mut [Real]) {
+        let (scale, inverse_h) = (self.gradient_scale, self.inverse_h);
+        by_family(self.choice, squared, out, |choice, r| scale * shape_derivative_over_q(choice, r * inverse_h));
+    }
+
+    /// W and (∂W/∂r)/r of a batch from one square root each (the summation density pass
+    /// reads both), bit for bit [`Self::value`] and [`Self::derivative_over_r`].
+    #[inline]
+    pub fn both_of_squared(&self, squared: &[Real], values: &mut [Real], gradients: &mut [Real]) {
+        #[inline(always)]
+        fn fill<const D: usize>(k: &Kernel<D>, choice: KernelChoice, squared: &[Real], w: &mut [Real], g: &mut [Real]) {
+            for ((w, g), &r2) in w.iter_mut().zip(g.iter_mut()).zip(squared) {
+                let q = r2.sqrt() * k.inverse_h;
+                *w = k.scale * shape(choice, q);
+                *g = k.gradient_scale * shape_derivative_over_q(choice, q);
+            }
+        }
+        match self.choice {
+            KernelChoice::CubicSpline => fill(self, KernelChoice::CubicSpline, squared, values, gradients),
+            KernelChoice::QuinticSpline => fill(self, KernelChoice::QuinticSpline, squared, values, gradients),
+            KernelChoice::WendlandC2 => fill(self, KernelChoice::WendlandC2, squared, values, gradients),
+        }
+    }
+
     /// ∂W/∂r, 1/m^(D+1); zero at r = 0 and beyond the support.
     #[inline]
     pub fn derivative(&self, r: Real) -> Real {
@@ -98,6 +135,23 @@ fn shape(choice: KernelChoice, q: Real) -> Real {
                 0.0
             }
         }
+    }
+}
+
+/// `out[k] = f(family, √squared[k])` with the family a constant in each loop, so that
+/// every branch on it folds away and the loop body is straight-line code.
+#[inline(always)]
+fn by_family(choice: KernelChoice, squared: &[Real], out: &mut [Real], f: impl Fn(KernelChoice, Real) -> Real) {
+    #[inline(always)]
+    fn fill(choice: KernelChoice, squared: &[Real], out: &mut [Real], f: &impl Fn(KernelChoice, Real) -> Real) {
+        for (o, &r2) in out.iter_mut().zip(squared) {
+            *o = f(choice, r2.sqrt());
+        }
+    }
+    match choice {
+        KernelChoice::CubicSpline => fill(KernelChoice::CubicSpline, squared, out, &f),
+        KernelChoice::QuinticSpline => fill(KernelChoice::QuinticSpline, squared, out, &f),
+        KernelChoice::WendlandC2 => fill(KernelChoice::WendlandC2, squared, out, &f),
     }
 }
 
@@ -243,6 +297,36 @@ mod tests {
                 assert!((gi + gj).norm() <= 1e-14 * gi.norm().max(1e-300));
                 // Points down the slope: r_ij · ∇_i W_ij ≤ 0.
                 assert!(rij.dot(&gi) <= 0.0);
+            }
+        }
+    }
+
+    /// The batched evaluations give, entry for entry, the bits of the one-at-a-time
+    /// ones (the walls and the passes rely on it: batching must not move a result),
+    /// across the support, at its edge and beyond it.
+    #[test]
+    fn batches_give_the_bits_of_single_evaluations() {
+        let mut rng = fastrand::Rng::with_seed(11);
+        for choice in KernelChoice::ALL {
+            let k = Kernel::<2>::new(choice, 0.013);
+            let support = k.support_radius();
+            let mut squared: Vec<Real> = (0..77).map(|_| (rng.f64() * 1.1 * support).powi(2)).collect();
+            squared.extend([0.0, support * support, (0.5 * support).powi(2)]);
+            let m = squared.len();
+            let (mut values, mut gradients) = (vec![0.0; m], vec![0.0; m]);
+            let (mut both_values, mut both_gradients) = (vec![0.0; m], vec![0.0; m]);
+            k.values_of_squared(&squared, &mut values);
+            k.derivatives_over_r_of_squared(&squared, &mut gradients);
+            k.both_of_squared(&squared, &mut both_values, &mut both_gradients);
+            for (n, &r2) in squared.iter().enumerate() {
+                let (value, gradient) = (k.value(r2.sqrt()).to_bits(), k.derivative_over_r(r2.sqrt()).to_bits());
+                assert_eq!(
+                    (values[n].to_bits(), both_values[n].to_bits()),
+                    (value, value),
+                    "{choice:?} W at r² = {r2}"
+                );
+                let batched = (gradients[n].to_bits(), both_gradients[n].to_bits());
+                assert_eq!(batched, (gradient, gradient), "{choice:?} (∂W/∂r)/r at r² = {r2}");
             }
         }
     }

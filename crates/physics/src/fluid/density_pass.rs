@@ -12,6 +12,7 @@ use sph_core::{Particles, Real, Vector};
 use super::{FluidFields, FluidModel, Workspace};
 use crate::density::DensityModel;
 use crate::eos::TemperatureSmoothing;
+use crate::geometry::BATCH;
 use crate::terms::{DensityInputs, DensitySums, DensityTerm, Neighbour};
 use crate::viscosity::ViscositySwitch;
 use crate::walls::{WallGhosts, weights};
@@ -49,13 +50,23 @@ fn sum_pairs<const D: usize, T: DensityTerm<D>>(
                     terms.pair(inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, 0.0, &mut sums);
                 }
             } else {
-                for (j, r_ij, r2) in pairs.of(i) {
-                    count += 1;
-                    let r = r2.sqrt();
-                    let w = if T::KERNEL_VALUE { kernel.value(r) } else { 0.0 };
-                    let gradient_over_r = if T::KERNEL_GRADIENT { kernel.derivative_over_r(r) } else { 0.0 };
-                    terms.pair(inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, w, &mut sums);
-                }
+                // Zero where a term does not read it, as the terms expect.
+                let (mut value, mut gradient) = ([0.0; BATCH], [0.0; BATCH]);
+                pairs.for_each_batch(i, |near| {
+                    let n = near.len();
+                    count += n as u32;
+                    match (T::KERNEL_VALUE, T::KERNEL_GRADIENT) {
+                        (true, true) => kernel.both_of_squared(near.squared, &mut value[..n], &mut gradient[..n]),
+                        (true, false) => kernel.values_of_squared(near.squared, &mut value[..n]),
+                        (false, true) => kernel.derivatives_over_r_of_squared(near.squared, &mut gradient[..n]),
+                        (false, false) => {}
+                    }
+                    for k in 0..n {
+                        let (j, r_ij, r2) = (near.index[k] as usize, near.offset[k], near.squared[k]);
+                        let neighbour = Neighbour { j, r_ij, r2, gradient_over_r: gradient[k] };
+                        terms.pair(inputs, i, &neighbour, value[k], &mut sums);
+                    }
+                });
             }
             (sums, count)
         })

@@ -14,7 +14,7 @@ use super::{FluidFields, FluidModel, Workspace};
 use crate::conduction::RowHeat;
 use crate::density::mass_density_in;
 use crate::density_diffusion::DensityGradient;
-use crate::geometry::Pairs;
+use crate::geometry::{BATCH, Pairs};
 use crate::pressure::pressure_terms;
 use crate::shifting::ShiftingSums;
 use crate::terms::{InteractionInputs, InteractionSums, InteractionTerm, Neighbour};
@@ -83,11 +83,17 @@ fn interact_one<const D: usize, T: InteractionTerm<D>, const STORED: bool>(
             }
         }
     } else {
-        for (j, r_ij, r2) in pairs.of(i) {
-            if j != i {
-                visit(j, r_ij, r2, inputs.ghost_scaled(j, inputs.kernel.derivative_over_r(r2.sqrt())));
+        let mut gradient = [0.0; BATCH];
+        pairs.for_each_batch(i, |near| {
+            let gradient = &mut gradient[..near.len()];
+            inputs.kernel.derivatives_over_r_of_squared(near.squared, gradient);
+            for (k, &gradient_over_r) in gradient.iter().enumerate() {
+                let j = near.index[k] as usize;
+                if j != i {
+                    visit(j, near.offset[k], near.squared[k], inputs.ghost_scaled(j, gradient_over_r));
+                }
             }
-        }
+        });
     }
     let forces = ParticleForces {
         acceleration: sums.force / inputs.mass[i],

@@ -24,6 +24,7 @@ pub use velocity::GhostVelocity;
 
 use crate::body_force::BodyForce;
 use crate::eos::EquationOfState;
+use crate::geometry::{BATCH, for_each_batch_within};
 use crate::interpolate::LinearFit;
 use crate::kernel::Kernel;
 
@@ -164,25 +165,19 @@ impl<const D: usize> WallGhosts<D> {
     /// The Shepard sums over ghost `g`'s fluid neighbours within the support.
     fn neighbour_sums(&self, fluid: &FluidSide<'_, D>, g: usize) -> WallSums<D> {
         let w = fluid.first_ghost + g;
-        let support2 = fluid.kernel.support_radius() * fluid.kernel.support_radius();
         let mut sums = WallSums::<D>::default();
-        for &f in fluid.neighbours.of(g) {
-            let f = f as usize;
-            let r_wf = fluid.space.delta(&fluid.position[w], &fluid.position[f]);
-            if r_wf.norm_squared() >= support2 {
-                continue; // in the skin
-            }
+        for_each_within(fluid, &fluid.position[w], fluid.neighbours.of(g), |f, r_wf, weight| {
             let t = fluid.temperature[f];
             sums.add(
-                fluid.kernel.value(r_wf.norm_squared().sqrt()),
-                &r_wf,
+                weight,
+                r_wf,
                 fluid.pressure[f],
                 fluid.density[f],
                 &fluid.velocity[f],
                 t,
                 fluid.body_force.factor(t),
             );
-        }
+        });
         sums
     }
 
@@ -194,24 +189,35 @@ impl<const D: usize> WallGhosts<D> {
         if row == u32::MAX {
             return fit;
         }
-        let support2 = fluid.kernel.support_radius() * fluid.kernel.support_radius();
-        let mirror = &self.mirror[g];
         // The lists are in ascending index, fluid before ghosts: the fit reads the fluid only.
         let near = fluid.mirror_neighbours.of(row as usize);
         let fluid_part = &near[..near.partition_point(|&f| (f as usize) < fluid.first_ghost)];
-        for &f in fluid_part {
-            let f = f as usize;
-            let r = fluid.space.delta(mirror, &fluid.position[f]);
-            let d2 = r.norm_squared();
-            if d2 < support2 {
-                let v = &fluid.velocity[f];
-                fit.add_all(
-                    fluid.kernel.value(d2.sqrt()),
-                    &(-r),
-                    [fluid.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]],
-                );
-            }
-        }
+        for_each_within(fluid, &self.mirror[g], fluid_part, |f, r, weight| {
+            let v = &fluid.velocity[f];
+            fit.add_all(weight, &(-r), [fluid.temperature[f], v[0], v[1.min(D - 1)], v[D - 1]]);
+        });
         fit
     }
+}
+
+/// Visits, in list order, the `candidates` within the kernel support of `point`: each
+/// one's index, offset `point − x_f` and kernel weight, weighed a batch at a time (a
+/// ghost reads about a hundred fluid particles twice a step in 3D: this walk was a third
+/// of the heated cube's step).
+#[inline]
+fn for_each_within<const D: usize>(
+    fluid: &FluidSide<'_, D>,
+    point: &Vector<D>,
+    candidates: &[u32],
+    mut visit: impl FnMut(usize, &Vector<D>, Real),
+) {
+    let support2 = fluid.kernel.support_radius() * fluid.kernel.support_radius();
+    let mut weight = [0.0; BATCH];
+    for_each_batch_within(point, candidates, fluid.position, fluid.space, support2, |near| {
+        let weight = &mut weight[..near.len()];
+        fluid.kernel.values_of_squared(near.squared, weight);
+        for (k, &w) in weight.iter().enumerate() {
+            visit(near.index[k] as usize, &near.offset[k], w);
+        }
+    });
 }
