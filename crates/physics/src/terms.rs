@@ -35,6 +35,25 @@ pub struct Neighbour<const D: usize> {
     pub r2: Real,
     /// (∂W/∂r)/r at |r_ij|, 1/m^(D+2); in the interaction pass a ghost's is scaled by its weight.
     pub gradient_over_r: Real,
+    /// (∂W/∂r)/r before any ghost weight, where the pass's loop has it (read it through
+    /// [`Neighbour::unweighted_gradient_over_r`]).
+    pub unweighted: Option<Real>,
+}
+
+impl<const D: usize> Neighbour<D> {
+    /// A neighbour whose (∂W/∂r)/r carries no ghost weight (the density pass, tests).
+    #[inline(always)]
+    pub fn unweighted(j: usize, r_ij: Vector<D>, r2: Real, gradient_over_r: Real) -> Self {
+        Neighbour { j, r_ij, r2, gradient_over_r, unweighted: Some(gradient_over_r) }
+    }
+
+    /// (∂W/∂r)/r at |r_ij| before any ghost weight, 1/m^(D+2): the loop's value where it
+    /// has one, else computed, with the same bits (|r_ij| is √r2 either way); it spares
+    /// a term that needs the plain gradient a second root and kernel evaluation per pair.
+    #[inline(always)]
+    pub fn unweighted_gradient_over_r(&self, kernel: &Kernel<D>) -> Real {
+        self.unweighted.unwrap_or_else(|| kernel.derivative_over_r(self.r2.sqrt()))
+    }
 }
 
 // ---------------------------------------------------------------------------------
@@ -364,7 +383,7 @@ pub(crate) mod testing {
                     let r_ij = positions[i] - positions[j];
                     let r2 = r_ij.norm_squared();
                     if r2 < support2 {
-                        let neighbour = Neighbour { j, r_ij, r2, gradient_over_r: kernel.derivative_over_r(r2.sqrt()) };
+                        let neighbour = Neighbour::unweighted(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
                         term.pair(&own, &inputs, i, &neighbour, &mut sums);
                     }
                 }

@@ -54,13 +54,13 @@ pub fn pair_conductivity(mean: ConductivityMean, kappa_i: Real, kappa_j: Real) -
 /// the quintic spline at h = 1.5 dx, −2.3 °C at the paper's plate probe).
 #[inline]
 pub fn brookshaw_factor<const D: usize>(kernel: &Kernel<D>, r: Real, regularisation: Real) -> Real {
-    let over_r = kernel.derivative_over_r(r);
-    if regularisation == 0.0 {
-        over_r
-    } else {
-        let h = kernel.smoothing_length;
-        over_r * r * r / (r * r + regularisation * h * h)
-    }
+    regularised(kernel.derivative_over_r(r), r, kernel.smoothing_length, regularisation)
+}
+
+/// F_ij from (∂W/∂r)/r = `over_r` at distance `r` (read only when η > 0).
+#[inline(always)]
+fn regularised(over_r: Real, r: Real, h: Real, regularisation: Real) -> Real {
+    if regularisation == 0.0 { over_r } else { over_r * r * r / (r * r + regularisation * h * h) }
 }
 
 /// The conduction model of a scene: the form, the pair conductivity and η².
@@ -89,11 +89,32 @@ impl Conduction {
     /// C_ij for a pair at distance `r`, W/°C (2D: W/(m °C)), per the form (module docs).
     #[inline]
     pub fn coefficient<const D: usize>(&self, kernel: &Kernel<D>, r: Real, i: &Side, j: &Side) -> Real {
+        self.coefficient_from(|| brookshaw_factor(kernel, r, self.regularisation), i, j)
+    }
+
+    /// C_ij for a neighbour of the interaction pass, from the (∂W/∂r)/r its loop already
+    /// holds where it has one (the same bits as [`Self::coefficient`] at |r_ij|).
+    #[inline(always)]
+    fn neighbour_coefficient<const D: usize>(&self, kernel: &Kernel<D>, n: &Neighbour<D>, i: &Side, j: &Side) -> Real {
+        self.coefficient_from(
+            || {
+                let over_r = n.unweighted_gradient_over_r(kernel);
+                let r = if self.regularisation == 0.0 { 0.0 } else { n.r_ij.norm() };
+                regularised(over_r, r, kernel.smoothing_length, self.regularisation)
+            },
+            i,
+            j,
+        )
+    }
+
+    /// C_ij from the pair's Brookshaw factor, evaluated only for a conducting pair.
+    #[inline(always)]
+    fn coefficient_from(&self, factor: impl FnOnce() -> Real, i: &Side, j: &Side) -> Real {
         let k = pair_conductivity(self.mean, i.conductivity, j.conductivity);
         if k == 0.0 {
             return 0.0;
         }
-        let f = brookshaw_factor(kernel, r, self.regularisation);
+        let f = factor();
         match self.form {
             ConductionForm::Nform => nform::coefficient(k, f, i.number_density, j.number_density),
             ConductionForm::Standard => standard::coefficient(k, f, i.mass, j.mass, i.density, j.density),
@@ -155,7 +176,7 @@ impl<const D: usize> InteractionTerm<D> for Conduction {
         sums: &mut InteractionSums<D>,
     ) {
         let j = neighbour.j;
-        let mut c = self.coefficient(inputs.kernel, neighbour.r_ij.norm(), own, &side(inputs, j));
+        let mut c = self.neighbour_coefficient(inputs.kernel, neighbour, own, &side(inputs, j));
         let ghost = j >= inputs.first_ghost;
         let face = if ghost {
             let g = j - inputs.first_ghost;

@@ -70,16 +70,18 @@ fn interact_one<const D: usize, T: InteractionTerm<D>, const STORED: bool>(
     let own = terms.particle(inputs, i);
     let mut sums = InteractionSums::<D>::default();
     let (mut nearest2, mut nearest_index) = (Real::INFINITY, i);
-    let mut visit = |j: usize, r_ij: Vector<D>, r2: Real, gradient_over_r: Real| {
-        if r2 < nearest2 {
-            (nearest2, nearest_index) = (r2, j);
+    let mut visit = |neighbour: Neighbour<D>| {
+        if neighbour.r2 < nearest2 {
+            (nearest2, nearest_index) = (neighbour.r2, neighbour.j);
         }
-        terms.pair(&own, inputs, i, &Neighbour { j, r_ij, r2, gradient_over_r }, &mut sums);
+        terms.pair(&own, inputs, i, &neighbour, &mut sums);
     };
     if STORED {
         for (j, r_ij, r2, gradient_over_r) in pairs.with_stored_gradients(i) {
             if j != i {
-                visit(j, r_ij, r2, gradient_over_r);
+                // A ghost's stored gradient already carries its weight.
+                let unweighted = (j < inputs.first_ghost).then_some(gradient_over_r);
+                visit(Neighbour { j, r_ij, r2, gradient_over_r, unweighted });
             }
         }
     } else {
@@ -87,10 +89,12 @@ fn interact_one<const D: usize, T: InteractionTerm<D>, const STORED: bool>(
         pairs.for_each_batch(i, |near| {
             let gradient = &mut gradient[..near.len()];
             inputs.kernel.derivatives_over_r_of_squared(near.squared, gradient);
-            for (k, &gradient_over_r) in gradient.iter().enumerate() {
+            for (k, &plain) in gradient.iter().enumerate() {
                 let j = near.index[k] as usize;
                 if j != i {
-                    visit(j, near.offset[k], near.squared[k], inputs.ghost_scaled(j, gradient_over_r));
+                    let (r_ij, r2) = (near.offset[k], near.squared[k]);
+                    let gradient_over_r = inputs.ghost_scaled(j, plain);
+                    visit(Neighbour { j, r_ij, r2, gradient_over_r, unweighted: Some(plain) });
                 }
             }
         });
