@@ -76,16 +76,20 @@ pub fn sample<const D: usize>(
 /// components of a wall ghost's mirror point).
 #[derive(Clone, Copy, Debug)]
 pub struct LinearFit<const D: usize, const F: usize = 1> {
-    /// Σ w b bᵀ and, per field, Σ w b f with b = (1, r/scale), r = x_j − point.
+    /// Σ w b bᵀ and Σ w b f, row a holding every field's sum, with b = (1, r/scale),
+    /// r = x_j − point. Rows are four wide in any dimension (lanes past D unused) and
+    /// the fields run along a row, so each row's update is one contiguous multiply-add
+    /// the compiler can pair into vector instructions, lane by lane with the bits of
+    /// scalar code (the ghosts' fits were a third of the heated cube's step).
     moment: [[Real; 4]; 4],
-    rhs: [[Real; 4]; F],
+    rhs: [[Real; F]; 4],
     scale: Real,
 }
 
 impl<const D: usize, const F: usize> LinearFit<D, F> {
     /// `scale` (e.g. h) keeps the moment matrix well conditioned.
     pub fn new(scale: Real) -> Self {
-        LinearFit { moment: [[0.0; 4]; 4], rhs: [[0.0; 4]; F], scale }
+        LinearFit { moment: [[0.0; 4]; 4], rhs: [[0.0; F]; 4], scale }
     }
 
     /// Adds a sample of the fields' `values` at offset `r` = x_j − point with weight `w`.
@@ -96,11 +100,12 @@ impl<const D: usize, const F: usize> LinearFit<D, F> {
             b[a + 1] = r[a] / self.scale;
         }
         for a in 0..=D {
-            for (rhs, &value) in self.rhs.iter_mut().zip(&values) {
-                rhs[a] += w * b[a] * value;
+            let weighted = w * b[a];
+            for (sum, &value) in self.rhs[a].iter_mut().zip(&values) {
+                *sum += weighted * value;
             }
-            for c in 0..=D {
-                self.moment[a][c] += w * b[a] * b[c];
+            for (sum, &b_c) in self.moment[a].iter_mut().zip(&b) {
+                *sum += weighted * b_c;
             }
         }
     }
@@ -120,8 +125,9 @@ impl<const D: usize, const F: usize> LinearFit<D, F> {
         if self.moment[0][0] <= 0.0 {
             return None;
         }
-        let shepard: [Real; F] = std::array::from_fn(|k| self.rhs[k][0] / self.moment[0][0]);
-        let (mut m, mut v) = (self.moment, self.rhs);
+        let shepard: [Real; F] = std::array::from_fn(|k| self.rhs[0][k] / self.moment[0][0]);
+        let mut m = self.moment;
+        let mut v: [[Real; 4]; F] = std::array::from_fn(|k| std::array::from_fn(|a| self.rhs[a][k]));
         // Gaussian elimination with partial pivoting on the small symmetric system.
         for col in 0..n {
             let pivot = (col..n).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs())).unwrap_or(col);
