@@ -172,7 +172,7 @@ mod tests {
                 let r_ij = space.delta(&positions[i], &positions[j]);
                 let r2 = r_ij.norm_squared();
                 if r2 < support * support {
-                    let neighbour = Neighbour::unweighted(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
+                    let neighbour = Neighbour::new(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
                     DensityTerm::<2>::pair(&term, &inputs, i, &neighbour, 0.0, &mut sums);
                 }
             }
@@ -231,7 +231,7 @@ mod tests {
                 let r_ij = positions[i] - x;
                 let r2 = r_ij.norm_squared();
                 if r2 < kernel.support_radius().powi(2) {
-                    let neighbour = Neighbour::unweighted(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
+                    let neighbour = Neighbour::new(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
                     DensityTerm::<2>::pair(&term, &inputs, i, &neighbour, 0.0, &mut s);
                 }
             }

@@ -43,7 +43,7 @@ pub struct Neighbour<const D: usize> {
 impl<const D: usize> Neighbour<D> {
     /// A neighbour whose (∂W/∂r)/r carries no ghost weight (the density pass, tests).
     #[inline(always)]
-    pub fn unweighted(j: usize, r_ij: Vector<D>, r2: Real, gradient_over_r: Real) -> Self {
+    pub fn new(j: usize, r_ij: Vector<D>, r2: Real, gradient_over_r: Real) -> Self {
         Neighbour { j, r_ij, r2, gradient_over_r, unweighted: Some(gradient_over_r) }
     }
 
@@ -383,7 +383,7 @@ pub(crate) mod testing {
                     let r_ij = positions[i] - positions[j];
                     let r2 = r_ij.norm_squared();
                     if r2 < support2 {
-                        let neighbour = Neighbour::unweighted(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
+                        let neighbour = Neighbour::new(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
                         term.pair(&own, &inputs, i, &neighbour, &mut sums);
                     }
                 }

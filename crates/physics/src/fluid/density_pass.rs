@@ -47,7 +47,7 @@ fn sum_pairs<const D: usize, T: DensityTerm<D>>(
             if store {
                 for (j, r_ij, r2, gradient_over_r) in pairs.with_stored_gradients(i) {
                     count += 1;
-                    terms.pair(inputs, i, &Neighbour::unweighted(j, r_ij, r2, gradient_over_r), 0.0, &mut sums);
+                    terms.pair(inputs, i, &Neighbour::new(j, r_ij, r2, gradient_over_r), 0.0, &mut sums);
                 }
             } else {
                 // Zero where a term does not read it, as the terms expect.
@@ -63,7 +63,7 @@ fn sum_pairs<const D: usize, T: DensityTerm<D>>(
                     }
                     for k in 0..n {
                         let (j, r_ij, r2) = (near.index[k] as usize, near.offset[k], near.squared[k]);
-                        let neighbour = Neighbour::unweighted(j, r_ij, r2, gradient[k]);
+                        let neighbour = Neighbour::new(j, r_ij, r2, gradient[k]);
                         terms.pair(inputs, i, &neighbour, value[k], &mut sums);
                     }
                 });
