@@ -61,35 +61,35 @@ impl<const D: usize> Kernel<D> {
     /// roots then run two at a time instead of one after another.
     #[inline]
     pub fn values_of_squared(&self, squared: &[Real], out: &mut [Real]) {
-        let (scale, inverse_h) = (self.scale, self.inverse_h);
-        by_family(self.choice, squared, out, |choice, r| scale * shape(choice, r * inverse_h));
+        per_family(self.choice, |choice| {
+            for (w, &r2) in out.iter_mut().zip(squared) {
+                *w = self.scale * shape(choice, r2.sqrt() * self.inverse_h);
+            }
+        });
     }
 
     /// (∂W/∂r)/r at √r² of a batch of squared distances into `out`, bit for bit what
     /// [`Self::derivative_over_r`] gives one at a time (see [`Self::values_of_squared`]).
     #[inline]
     pub fn derivatives_over_r_of_squared(&self, squared: &[Real], out: &mut [Real]) {
-        let (scale, inverse_h) = (self.gradient_scale, self.inverse_h);
-        by_family(self.choice, squared, out, |choice, r| scale * shape_derivative_over_q(choice, r * inverse_h));
+        per_family(self.choice, |choice| {
+            for (g, &r2) in out.iter_mut().zip(squared) {
+                *g = self.gradient_scale * shape_derivative_over_q(choice, r2.sqrt() * self.inverse_h);
+            }
+        });
     }
 
     /// W and (∂W/∂r)/r of a batch from one square root each (the summation density pass
     /// reads both), bit for bit [`Self::value`] and [`Self::derivative_over_r`].
     #[inline]
     pub fn both_of_squared(&self, squared: &[Real], values: &mut [Real], gradients: &mut [Real]) {
-        #[inline(always)]
-        fn fill<const D: usize>(k: &Kernel<D>, choice: KernelChoice, squared: &[Real], w: &mut [Real], g: &mut [Real]) {
-            for ((w, g), &r2) in w.iter_mut().zip(g.iter_mut()).zip(squared) {
-                let q = r2.sqrt() * k.inverse_h;
-                *w = k.scale * shape(choice, q);
-                *g = k.gradient_scale * shape_derivative_over_q(choice, q);
+        per_family(self.choice, |choice| {
+            for ((w, g), &r2) in values.iter_mut().zip(gradients.iter_mut()).zip(squared) {
+                let q = r2.sqrt() * self.inverse_h;
+                *w = self.scale * shape(choice, q);
+                *g = self.gradient_scale * shape_derivative_over_q(choice, q);
             }
-        }
-        match self.choice {
-            KernelChoice::CubicSpline => fill(self, KernelChoice::CubicSpline, squared, values, gradients),
-            KernelChoice::QuinticSpline => fill(self, KernelChoice::QuinticSpline, squared, values, gradients),
-            KernelChoice::WendlandC2 => fill(self, KernelChoice::WendlandC2, squared, values, gradients),
-        }
+        });
     }
 
     /// ∂W/∂r, 1/m^(D+1); zero at r = 0 and beyond the support.
@@ -138,20 +138,14 @@ fn shape(choice: KernelChoice, q: Real) -> Real {
     }
 }
 
-/// `out[k] = f(family, √squared[k])` with the family a constant in each loop, so that
-/// every branch on it folds away and the loop body is straight-line code.
+/// Runs a batch loop `body` with the kernel family as a constant in each arm, so that
+/// every branch on it inside the loop folds away and the loop is straight-line code.
 #[inline(always)]
-fn by_family(choice: KernelChoice, squared: &[Real], out: &mut [Real], f: impl Fn(KernelChoice, Real) -> Real) {
-    #[inline(always)]
-    fn fill(choice: KernelChoice, squared: &[Real], out: &mut [Real], f: &impl Fn(KernelChoice, Real) -> Real) {
-        for (o, &r2) in out.iter_mut().zip(squared) {
-            *o = f(choice, r2.sqrt());
-        }
-    }
+fn per_family(choice: KernelChoice, body: impl FnOnce(KernelChoice)) {
     match choice {
-        KernelChoice::CubicSpline => fill(KernelChoice::CubicSpline, squared, out, &f),
-        KernelChoice::QuinticSpline => fill(KernelChoice::QuinticSpline, squared, out, &f),
-        KernelChoice::WendlandC2 => fill(KernelChoice::WendlandC2, squared, out, &f),
+        KernelChoice::CubicSpline => body(KernelChoice::CubicSpline),
+        KernelChoice::QuinticSpline => body(KernelChoice::QuinticSpline),
+        KernelChoice::WendlandC2 => body(KernelChoice::WendlandC2),
     }
 }
 

@@ -35,16 +35,18 @@ pub struct Neighbour<const D: usize> {
     pub r2: Real,
     /// (∂W/∂r)/r at |r_ij|, 1/m^(D+2); in the interaction pass a ghost's is scaled by its weight.
     pub gradient_over_r: Real,
-    /// (∂W/∂r)/r before any ghost weight, where the pass's loop has it (read it through
-    /// [`Neighbour::unweighted_gradient_over_r`]).
+    /// (∂W/∂r)/r before any ghost weight, where the interaction pass's loop has it (read
+    /// it through [`Neighbour::unweighted_gradient_over_r`]).
     pub unweighted: Option<Real>,
 }
 
 impl<const D: usize> Neighbour<D> {
-    /// A neighbour whose (∂W/∂r)/r carries no ghost weight (the density pass, tests).
+    /// A neighbour that hands over no unweighted gradient (the density pass, whose
+    /// `gradient_over_r` is zero where its terms do not read it; tests): a term that
+    /// wants one computes it.
     #[inline(always)]
     pub fn new(j: usize, r_ij: Vector<D>, r2: Real, gradient_over_r: Real) -> Self {
-        Neighbour { j, r_ij, r2, gradient_over_r, unweighted: Some(gradient_over_r) }
+        Neighbour { j, r_ij, r2, gradient_over_r, unweighted: None }
     }
 
     /// (∂W/∂r)/r at |r_ij| before any ghost weight, 1/m^(D+2): the loop's value where it

@@ -54,13 +54,18 @@ pub fn pair_conductivity(mean: ConductivityMean, kappa_i: Real, kappa_j: Real) -
 /// the quintic spline at h = 1.5 dx, −2.3 °C at the paper's plate probe).
 #[inline]
 pub fn brookshaw_factor<const D: usize>(kernel: &Kernel<D>, r: Real, regularisation: Real) -> Real {
-    regularised(kernel.derivative_over_r(r), r, kernel.smoothing_length, regularisation)
+    regularised(kernel.derivative_over_r(r), || r, kernel.smoothing_length, regularisation)
 }
 
-/// F_ij from (∂W/∂r)/r = `over_r` at distance `r` (read only when η > 0).
+/// F_ij from (∂W/∂r)/r = `over_r`; the distance is asked for only when η > 0.
 #[inline(always)]
-fn regularised(over_r: Real, r: Real, h: Real, regularisation: Real) -> Real {
-    if regularisation == 0.0 { over_r } else { over_r * r * r / (r * r + regularisation * h * h) }
+fn regularised(over_r: Real, distance: impl FnOnce() -> Real, h: Real, regularisation: Real) -> Real {
+    if regularisation == 0.0 {
+        over_r
+    } else {
+        let r = distance();
+        over_r * r * r / (r * r + regularisation * h * h)
+    }
 }
 
 /// The conduction model of a scene: the form, the pair conductivity and η².
@@ -99,8 +104,7 @@ impl Conduction {
         self.coefficient_from(
             || {
                 let over_r = n.unweighted_gradient_over_r(kernel);
-                let r = if self.regularisation == 0.0 { 0.0 } else { n.r_ij.norm() };
-                regularised(over_r, r, kernel.smoothing_length, self.regularisation)
+                regularised(over_r, || n.r_ij.norm(), kernel.smoothing_length, self.regularisation)
             },
             i,
             j,
