@@ -87,6 +87,13 @@ fn fluid_runs_are_bitwise_identical_on_one_and_two_threads() {
     let (a, b) = (run_bits::<2>("heated-box", &overrides, 1), run_bits::<2>("heated-box", &overrides, 2));
     assert!(a.3 > 10);
     assert_eq!(a, b);
+    // The renormalised pressure gradient (a moment matrix inverted per particle once its
+    // pairs are summed) with particle shifting: as deterministic, and a run of its own.
+    let renormalised =
+        [&overrides[..], &["fluid.pressure_gradient=\"renormalised\"", "fluid.particle_shifting=2"]].concat();
+    let (c, d) = (run_bits::<2>("heated-box", &renormalised, 1), run_bits::<2>("heated-box", &renormalised, 2));
+    assert_eq!(c, d);
+    assert_ne!(c.0, a.0, "the renormalised gradient moved no particle differently");
     // The dam break: a free surface and particle shifting (a max speed and a gradient
     // per particle).
     let overrides = ["time.end=0.05", "resolution.spacing=0.003571875"];

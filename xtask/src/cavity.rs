@@ -19,8 +19,9 @@ use sph_integrate::run::OnStep;
 use sph_integrate::{Control, Diagnostics, Simulation};
 use sph_verification::CaseFolder;
 use sph_verification::cases::de_vahl_davis::{
-    self, BOUSSINESQ_COMPRESSION, CavityRun, EOS_COMPRESSION, Model, Outcome, PRANDTL, Reference, SMOOTHING_RATIO,
-    STEADY_KINETIC_TOLERANCE, STEADY_TOLERANCE, STEADY_WINDOW,
+    self, BOUSSINESQ_COMPRESSION, CavityRun, EOS_COMPRESSION, Gradient, Model, Outcome, PRANDTL, RENORMALISED_SHIFTING,
+    RENORMALISED_SMOOTHING_RATIO, Reference, SMOOTHING_RATIO, STEADY_KINETIC_TOLERANCE, STEADY_TOLERANCE,
+    STEADY_WINDOW,
 };
 
 use crate::plot;
@@ -48,9 +49,9 @@ pub fn env_overrides(name: &str) -> Vec<String> {
 
 /// Runs one cavity of the study, with a progress line every tenth of its end time (the
 /// Ra = 1e5 runs take an hour or more).
-pub fn run(folder: &CaseFolder, rayleigh: Real, model: Model, cells: usize) -> Result<Outcome> {
-    let run = CavityRun { expansion: expansion(), ..CavityRun::new(rayleigh, model, cells) };
-    let label = format!("Ra = {rayleigh:e}, {}, {cells}²", model.label());
+pub fn run(folder: &CaseFolder, rayleigh: Real, model: Model, cells: usize, gradient: Gradient) -> Result<Outcome> {
+    let run = CavityRun { expansion: expansion(), gradient, ..CavityRun::new(rayleigh, model, cells) };
+    let label = format!("Ra = {rayleigh:e}, {}, {cells}²", run.label());
     let mut progress = progress::<2>(label, run.end_time());
     de_vahl_davis::run(folder, run, &extra_overrides(), &mut [&mut progress])
 }
@@ -118,7 +119,7 @@ pub fn table(folder: &CaseFolder, outcomes: &[Outcome]) -> Result<String> {
             s,
             "| {:.0e} | {} | {}² | {:.4} / {} ({}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} at {:.3}; {:.3} at {:.3} | {:.3} ({}) at {:.3} ({:+.3}) | {:.3} ({}) | {} | {} | {:.0} | {} | {} |",
             o.run.rayleigh,
-            o.run.model.label(),
+            o.run.label(),
             o.run.cells,
             o.nusselt_hot,
             fixed(o.nusselt_cold, 4),
@@ -162,7 +163,7 @@ pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
         (None, Some(_)) => "steady T and velocity".to_string(),
         (None, None) => format!("T and velocity at t = {:.2}, not steady", o.time),
     };
-    let title = format!("Ra = {:.0e}, {}, {}², {state}", o.run.rayleigh, o.run.model.label(), o.run.cells);
+    let title = format!("Ra = {:.0e}, {}, {}², {state}", o.run.rayleigh, o.run.label(), o.run.cells);
     let longest = o.arrows.iter().map(|a| a.2.hypot(a.3)).fold(0.0, Real::max).max(1e-300);
     let scale = 0.9 / 16.0 / longest;
     let arrows: Vec<(Real, Real, Real, Real)> =
@@ -198,15 +199,16 @@ pub fn error_charts(folder: &CaseFolder, outcomes: &[Outcome], dir: &Path) -> Re
     ras.dedup();
     for &ra in &ras {
         let r = de_vahl_davis::reference(folder, ra)?;
-        for model in Model::BOTH {
+        let variants =
+            Model::BOTH.into_iter().flat_map(|m| [Gradient::Symmetric, Gradient::Renormalised].map(|g| (m, g)));
+        for (model, gradient) in variants {
             let runs: Vec<&Outcome> = outcomes
                 .iter()
-                .filter(|o| o.run.rayleigh == ra && o.run.model == model && o.failure.is_none())
+                .filter(|o| o.run.rayleigh == ra && (o.run.model, o.run.gradient) == (model, gradient))
+                .filter(|o| o.failure.is_none())
                 .collect();
-            if runs.is_empty() {
-                continue;
-            }
-            let label = format!("Ra = {ra:.0e}, {}", model.label());
+            let Some(first) = runs.first() else { continue };
+            let label = format!("Ra = {ra:.0e}, {}", first.run.label());
             let error = |o: &Outcome| {
                 let e = o.errors(&r);
                 e[0].abs().max(e[1].abs()).max(e[2].abs()).max(1e-5)
@@ -253,7 +255,7 @@ pub fn history_chart(outcomes: &[Outcome], path: &Path) -> Result<()> {
     let series: Vec<plot::Series> = outcomes
         .iter()
         .map(|o| plot::Series {
-            label: format!("Ra = {:.0e}, {}, {}²", o.run.rayleigh, o.run.model.label(), o.run.cells),
+            label: format!("Ra = {:.0e}, {}, {}²", o.run.rayleigh, o.run.label(), o.run.cells),
             points: o.diagnostics.iter().filter_map(|d| d.nusselt.get("x_min").map(|&n| (d.time, n))).collect(),
             dashed: o.run.model == Model::EquationOfState,
         })
@@ -275,9 +277,16 @@ pub fn history_chart(outcomes: &[Outcome], path: &Path) -> Result<()> {
 /// 30-45 minutes per model at Ra = 1e5).
 pub const DEFAULT_CELLS: [usize; 2] = [20, 40];
 
-/// The full study: each Ra × both models × `resolutions` (empty: [`DEFAULT_CELLS`]).
-/// Writes DIR/cavity.md, pictures and DIR/cavity-runs.json.
-pub fn main(root: &Path, dir: &Path, resolutions: &[usize], rayleighs: &[Real], models: &[Model]) -> Result<i32> {
+/// The full study: each Ra × `models` × `gradients` × `resolutions` (empty:
+/// [`DEFAULT_CELLS`]). Writes DIR/cavity.md, pictures and DIR/cavity-runs.json.
+pub fn main(
+    root: &Path,
+    dir: &Path,
+    resolutions: &[usize],
+    rayleighs: &[Real],
+    models: &[Model],
+    gradients: &[Gradient],
+) -> Result<i32> {
     std::fs::create_dir_all(dir)?;
     plot::register_font()?;
     let folder = CaseFolder::new(root, de_vahl_davis::FOLDER);
@@ -285,9 +294,9 @@ pub fn main(root: &Path, dir: &Path, resolutions: &[usize], rayleighs: &[Real], 
     for &ra in rayleighs {
         let cells_here = if resolutions.is_empty() { DEFAULT_CELLS.to_vec() } else { resolutions.to_vec() };
         for &cells in &cells_here {
-            for &model in models {
+            for (&model, &gradient) in models.iter().flat_map(|m| gradients.iter().map(move |g| (m, g))) {
                 eprintln!("cavity: Ra = {ra:.0e}, {}, {cells}² ...", model.label());
-                let o = run(&folder, ra, model, cells)?;
+                let o = run(&folder, ra, model, cells, gradient)?;
                 if let Some(f) = &o.failure {
                     eprintln!("  failed: {f}");
                 }
@@ -332,7 +341,9 @@ fn write_report(
         report,
         "`cargo xtask cavity`: cases/vahl-davis-cavity/vahl-davis-cavity.toml, Pr = {PRANDTL}, β ΔT = {}, c0 from the \
          compression δ = g L/c0² = {EOS_COMPRESSION} (EOS-driven) and δ = g β ΔT L/c0² = {BOUSSINESQ_COMPRESSION} \
-         (Boussinesq, reduced pressure), Wendland C2 at h = {SMOOTHING_RATIO} dx, {threads}. In brackets: the error \
+         (Boussinesq, reduced pressure), Wendland C2 at h = {SMOOTHING_RATIO} dx (the rows marked \"renormalised ∇p\": \
+         the renormalised pressure gradient with particle shifting A = {RENORMALISED_SHIFTING} at h = \
+         {RENORMALISED_SMOOTHING_RATIO} dx), {threads}. In brackets: the error \
          against de Vahl Davis (relative for Nu, u_max, v_max, ψ; in L for the positions). Steady: the mean Nu of each wall \
          over the last {STEADY_WINDOW} diffusion times within {steady_percent} % of its mean over the {STEADY_WINDOW} before, and \
          the mean kinetic energy within {kinetic_percent} %. Targets: Nu 2 %, velocity maxima 3 %, \
@@ -372,7 +383,7 @@ fn write_report(
 }
 
 fn picture_name(o: &Outcome) -> String {
-    format!("cavity-ra{:.0e}-{}-{}.png", o.run.rayleigh, o.run.model.key(), o.run.cells)
+    format!("cavity-ra{:.0e}-{}-{}.png", o.run.rayleigh, o.run.key(), o.run.cells)
 }
 
 /// `cargo xtask cavity --merge DIR,DIR…`: one report from earlier studies' DIR/cavity-runs.json
@@ -391,7 +402,7 @@ pub fn merge(root: &Path, dir: &Path, sources: &[PathBuf]) -> Result<i32> {
             serde_json::from_str(&text).with_context(|| format!("{}: not a list of runs", file.display()))?;
         for v in &runs {
             let o = Outcome::from_json(v, &file)?;
-            let key = |o: &Outcome| (o.run.rayleigh, o.run.model, o.run.cells);
+            let key = |o: &Outcome| (o.run.rayleigh, o.run.model, o.run.cells, o.run.gradient);
             outcomes.retain(|(p, _)| key(p) != key(&o));
             outcomes.push((o, source.clone()));
         }
@@ -399,7 +410,11 @@ pub fn merge(root: &Path, dir: &Path, sources: &[PathBuf]) -> Result<i32> {
     // total_cmp: a run read back without its Ra (NaN) sorts last instead of panicking.
     outcomes.sort_by(|(a, _), (b, _)| {
         let (a, b) = (&a.run, &b.run);
-        a.rayleigh.total_cmp(&b.rayleigh).then(a.cells.cmp(&b.cells)).then((a.model as u8).cmp(&(b.model as u8)))
+        a.rayleigh
+            .total_cmp(&b.rayleigh)
+            .then(a.cells.cmp(&b.cells))
+            .then((a.model as u8).cmp(&(b.model as u8)))
+            .then((a.gradient as u8).cmp(&(b.gradient as u8)))
     });
     // Pictures first, so the report links exactly those that exist in DIR.
     for (o, source) in &outcomes {
@@ -423,10 +438,17 @@ pub fn verify(report: &mut Report) -> Result<()> {
     let checks = folder.checks()?;
     // The four runs side by side: their bits do not depend on the threads they get, and
     // two small runs keep 2 cores busier than one.
-    let runs: Vec<(Real, Model)> = [1e3, 1e4].into_iter().flat_map(|ra| Model::BOTH.map(|m| (ra, m))).collect();
-    let outcomes =
-        runs.par_iter().map(|&(ra, model)| run(&folder, ra, model, VERIFY_CELLS)).collect::<Result<Vec<_>>>()?;
-    for (&(ra, _), o) in runs.iter().zip(&outcomes) {
+    // Beside them, the EOS-driven model with the renormalised pressure gradient at
+    // h = 2 dx, where the symmetric form settles 2.6 % (Ra = 1e3) and 3.6 % (1e4) low.
+    let symmetric = Model::BOTH.map(|m| (m, Gradient::Symmetric));
+    let variants = symmetric.into_iter().chain([(Model::EquationOfState, Gradient::Renormalised)]);
+    let runs: Vec<(Real, Model, Gradient)> =
+        [1e3, 1e4].into_iter().flat_map(|ra| variants.clone().map(move |(m, g)| (ra, m, g))).collect();
+    let outcomes = runs
+        .par_iter()
+        .map(|&(ra, model, gradient)| run(&folder, ra, model, VERIFY_CELLS, gradient))
+        .collect::<Result<Vec<_>>>()?;
+    for (&(ra, ..), o) in runs.iter().zip(&outcomes) {
         let r: Reference = de_vahl_davis::reference(&folder, ra)?;
         report.extend(o.checks(&r, &checks))?;
     }

@@ -21,7 +21,9 @@ use rayon::prelude::*;
 use serde_json::json;
 use sph_core::{KernelChoice, Real};
 use sph_verification::CaseFolder;
-use sph_verification::cases::de_vahl_davis::{Model, STEADY_KINETIC_TOLERANCE, STEADY_TOLERANCE, STEADY_WINDOW};
+use sph_verification::cases::de_vahl_davis::{
+    CavityRun, Gradient, Model, STEADY_KINETIC_TOLERANCE, STEADY_TOLERANCE, STEADY_WINDOW,
+};
 use sph_verification::cases::heated_cube::{self, CubeRun, Outcome};
 
 use crate::plot;
@@ -34,8 +36,9 @@ pub const DEFAULT_CELLS: [usize; 3] = [10, 13, 16];
 
 /// The study's run of `ra`, `model`, `cells`, with the kernel `CUBE_KERNEL=NAME:H_OVER_DX`
 /// where set (for kernel studies), else the study's own.
-fn cube_run(ra: Real, model: Model, cells: usize) -> Result<CubeRun> {
+fn cube_run(ra: Real, model: Model, cells: usize, gradient: Gradient) -> Result<CubeRun> {
     let mut run = CubeRun::new(ra, model, cells);
+    run.cavity.gradient = gradient;
     if let Ok(choice) = std::env::var("CUBE_KERNEL") {
         let parsed = choice.split_once(':').and_then(|(name, ratio)| {
             Some((KernelChoice::ALL.into_iter().find(|k| k.name() == name)?, ratio.parse::<Real>().ok()?))
@@ -48,7 +51,7 @@ fn cube_run(ra: Real, model: Model, cells: usize) -> Result<CubeRun> {
 
 /// Runs one cube with a progress line every tenth of its end time.
 fn run(folder: &CaseFolder, run: CubeRun) -> Result<Outcome> {
-    let label = format!("Ra = {:e}, {}, {}³", run.cavity.rayleigh, run.cavity.model.label(), run.cavity.cells);
+    let label = format!("Ra = {:e}, {}, {}³", run.cavity.rayleigh, run.cavity.label(), run.cavity.cells);
     let mut progress = crate::cavity::progress::<3>(label, run.cavity.end_time());
     heated_cube::run(folder, run, &crate::cavity::env_overrides("CUBE_SET"), &mut [&mut progress])
 }
@@ -57,6 +60,7 @@ fn run(folder: &CaseFolder, run: CubeRun) -> Result<Outcome> {
 fn record(o: &Outcome, peak_bytes: Option<u64>) -> serde_json::Value {
     json!({
         "rayleigh": o.run.cavity.rayleigh, "model": o.run.cavity.model.key(), "cells": o.run.cavity.cells,
+        "gradient": o.run.cavity.gradient.key(),
         "kernel": o.run.kernel.name(), "smoothing_ratio": o.run.smoothing_ratio, "particles": o.particles, "wall_ghosts": o.wall_ghosts,
         "steps": o.steps, "time": o.time, "steady_time": o.steady_time, "wall_seconds": o.wall_seconds,
         "threads": rayon::current_num_threads(), "peak_resident_bytes": peak_bytes,
@@ -67,6 +71,17 @@ fn record(o: &Outcome, peak_bytes: Option<u64>) -> serde_json::Value {
 
 fn same_run(a: &serde_json::Value, b: &serde_json::Value) -> bool {
     ["rayleigh", "model", "cells", "kernel", "smoothing_ratio"].iter().all(|k| a[k] == b[k])
+        && gradient_of(a) == gradient_of(b)
+}
+
+/// A record's pressure gradient: symmetric where a record from before the choice lacks it.
+fn gradient_of(v: &serde_json::Value) -> Gradient {
+    v["gradient"].as_str().and_then(Gradient::parse).unwrap_or_default()
+}
+
+/// A record's model as reports name it ([`CavityRun::label`]).
+fn model_label(model: Model, v: &serde_json::Value) -> String {
+    CavityRun { gradient: gradient_of(v), ..CavityRun::new(1.0, model, 1) }.label()
 }
 
 /// The temperature of the mid-plane y = L/2 with the in-plane velocity as arrows.
@@ -77,8 +92,7 @@ fn picture(o: &Outcome, path: &Path) -> Result<()> {
         (None, Some(_)) => "steady".to_string(),
         (None, None) => format!("t = {:.2}, not steady", o.time),
     };
-    let title =
-        format!("Ra = {:.0e}, {}, {}³, mid-plane y = L/2 (up: z), {state}", c.rayleigh, c.model.label(), c.cells);
+    let title = format!("Ra = {:.0e}, {}, {}³, mid-plane y = L/2 (up: z), {state}", c.rayleigh, c.label(), c.cells);
     // Arrows on every other particle of the two layers, so that they stay legible.
     let spacing = 1.0 / c.cells as Real;
     let longest = o.plane_velocity.iter().map(|v| v.0.hypot(v.1)).fold(0.0, Real::max).max(1e-300);
@@ -101,7 +115,7 @@ fn view_3d(o: &Outcome, path: &Path) -> Result<()> {
     let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
     root.fill(&WHITE)?;
     let c = &o.run.cavity;
-    let title = format!("Ra = {:.0e}, {}, {}³: T in the half y ≥ L/2", c.rayleigh, c.model.label(), c.cells);
+    let title = format!("Ra = {:.0e}, {}, {}³: T in the half y ≥ L/2", c.rayleigh, c.label(), c.cells);
     let mut chart = ChartBuilder::on(&root).caption(title, ("sans-serif", 20)).margin(20).build_cartesian_3d(
         0.0..1.0,
         0.0..1.0,
@@ -133,13 +147,20 @@ fn view_name(run: &CubeRun) -> String {
 
 fn picture_name(run: &CubeRun) -> String {
     let c = &run.cavity;
-    format!("cube-ra{:.0e}-{}-{}.png", c.rayleigh, c.model.key(), c.cells)
+    format!("cube-ra{:.0e}-{}-{}.png", c.rayleigh, c.key(), c.cells)
 }
 
 /// The study: each Ra × model × resolution (ascending, so the process's peak resident
 /// memory after each run is that run's own). Writes DIR/cavity3d.md, pictures and
 /// DIR/cavity3d-runs.json.
-pub fn main(root: &Path, dir: &Path, cells: &[usize], rayleighs: &[Real], models: &[Model]) -> Result<i32> {
+pub fn main(
+    root: &Path,
+    dir: &Path,
+    cells: &[usize],
+    rayleighs: &[Real],
+    models: &[Model],
+    gradients: &[Gradient],
+) -> Result<i32> {
     std::fs::create_dir_all(dir)?;
     plot::register_font()?;
     let folder = CaseFolder::new(root, heated_cube::FOLDER);
@@ -152,8 +173,8 @@ pub fn main(root: &Path, dir: &Path, cells: &[usize], rayleighs: &[Real], models
     cells.sort_unstable();
     for &n in &cells {
         for &ra in rayleighs {
-            for &model in models {
-                let r = cube_run(ra, model, n)?;
+            for (&model, &gradient) in models.iter().flat_map(|m| gradients.iter().map(move |g| (m, g))) {
+                let r = cube_run(ra, model, n, gradient)?;
                 eprintln!("cavity3d: {} ...", r.name());
                 let o = run(&folder, r)?;
                 if let Some(f) = &o.failure {
@@ -189,8 +210,8 @@ fn number(v: &serde_json::Value, key: &str) -> Real {
 fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) -> Result<()> {
     let mut records = records.to_vec();
     records.sort_by(|a, b| {
-        (number(a, "rayleigh"), a["model"].as_str(), number(a, "cells"))
-            .partial_cmp(&(number(b, "rayleigh"), b["model"].as_str(), number(b, "cells")))
+        (number(a, "rayleigh"), a["model"].as_str(), gradient_of(a) as u8, number(a, "cells"))
+            .partial_cmp(&(number(b, "rayleigh"), b["model"].as_str(), gradient_of(b) as u8, number(b, "cells")))
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     let checks = folder.checks()?;
@@ -233,7 +254,7 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
         writeln!(
             md,
             "| {ra:.0e} | {} | {}, h = {} dx | {n}³ | {} | {} | {steady} | {:.0} ({}) | {:.0} | {hot:.4} | {cold:.4} | {} | {:+.2} % | {} | {:+.2} % | {:.2} % | {} |",
-            model.label(),
+            model_label(model, v),
             v["kernel"].as_str().unwrap_or("?"),
             number(v, "smoothing_ratio"),
             v["wall_ghosts"],
@@ -250,7 +271,7 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
         )?;
         let label = format!(
             "Ra = {ra:.0e}, {}, {} h = {} dx",
-            model.label(),
+            model_label(model, v),
             v["kernel"].as_str().unwrap_or("?"),
             number(v, "smoothing_ratio")
         );
@@ -305,7 +326,7 @@ pub fn verify(report: &mut Report) -> Result<()> {
     // Both models side by side (bits do not depend on the threads a run gets).
     let outcomes = Model::BOTH
         .par_iter()
-        .map(|&model| run(&folder, cube_run(1e4, model, VERIFY_CELLS)?))
+        .map(|&model| run(&folder, cube_run(1e4, model, VERIFY_CELLS, Gradient::Symmetric)?))
         .collect::<Result<Vec<_>>>()?;
     for (model, o) in Model::BOTH.into_iter().zip(outcomes) {
         report.extend(o.checks(&r, &checks, true))?;

@@ -29,7 +29,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use sph_core::Real;
-use sph_verification::cases::de_vahl_davis::Model;
+use sph_verification::cases::de_vahl_davis::{Gradient, Model};
 
 const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | dambreak | lidcavity | chart | eosmap | bench> [--out DIR] [--threads N] [--only SECTION]\n\
   verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
@@ -42,10 +42,11 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)\n\
   cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5 at 20² and 40²;\n\
           write DIR/cavity.md, pictures and DIR/cavity-runs.json (default target/verify); --cells N,M,\n\
-          --ra A,B and --model boussinesq|equation_of_state pick the runs; --merge DIR,DIR makes one report\n\
+          --ra A,B and --model boussinesq|equation_of_state pick the runs, --gradient symmetric|renormalised the\n\
+          pressure gradient (renormalised: with particle shifting at h = 2 dx); --merge DIR,DIR makes one report\n\
           from earlier studies' cavity-runs.json (a later DIR's run replaces an earlier one's)\n\
   cavity3d  the differentially heated cube, both buoyancy models, Ra = 1e4 and 1e5 at 10³, 13³, 16³ (--cells, --ra,\n\
-          --model pick runs); DIR/cavity3d.md, pictures, and DIR/cavity3d-runs.json, which keeps every run made\n\
+          --model, --gradient pick runs; renormalised keeps the cube's h = 1.5 dx); DIR/cavity3d.md, pictures, and DIR/cavity3d-runs.json, which keeps every run made\n\
           (default target/cavity3d)\n\
   dambreak  the dam break at water viscosity over free-surface variants (--only picks by name) at a/dx = 25, 50 (--cells picks,
           --set adds overrides); DIR/dambreak.md and DIR/dambreak.json (default target/dambreak);
@@ -96,6 +97,7 @@ struct Options {
     cells: Vec<usize>,
     rayleighs: Vec<Real>,
     models: Vec<Model>,
+    gradients: Vec<Gradient>,
     merge: Vec<PathBuf>,
     positional: Vec<String>,
 }
@@ -120,6 +122,7 @@ fn parse(args: &[String]) -> std::result::Result<Options, String> {
             "--cells" => o.cells.extend(list::<usize>(rest.next())),
             "--ra" => o.rayleighs.extend(list::<Real>(rest.next())),
             "--model" => o.models.extend(rest.next().and_then(|m| Model::parse(m))),
+            "--gradient" => o.gradients.extend(rest.next().and_then(|g| Gradient::parse(g))),
             "--merge" => o.merge.extend(list::<PathBuf>(rest.next())),
             "--config" => {
                 let parsed = rest.next().and_then(|c| {
@@ -166,7 +169,9 @@ fn real_main() -> Result<i32> {
         "cavity3d" => {
             let rayleighs = if options.rayleighs.is_empty() { vec![1e4, 1e5] } else { options.rayleighs.clone() };
             let models = if options.models.is_empty() { Model::BOTH.to_vec() } else { options.models.clone() };
-            cavity3d::main(&root, &dir("target/cavity3d"), &options.cells, &rayleighs, &models)
+            let gradients =
+                if options.gradients.is_empty() { vec![Gradient::Symmetric] } else { options.gradients.clone() };
+            cavity3d::main(&root, &dir("target/cavity3d"), &options.cells, &rayleighs, &models, &gradients)
         }
         "chart" => {
             let report = verify::verify(&root, &dir("target/verify"), Some("chart"))?;
@@ -227,7 +232,8 @@ fn cavity_task(dir: &std::path::Path, options: Options) -> Result<i32> {
     }
     let rayleighs = if options.rayleighs.is_empty() { vec![1e3, 1e4, 1e5] } else { options.rayleighs };
     let models = if options.models.is_empty() { Model::BOTH.to_vec() } else { options.models };
-    cavity::main(&root, dir, &options.cells, &rayleighs, &models)
+    let gradients = if options.gradients.is_empty() { vec![Gradient::Symmetric] } else { options.gradients };
+    cavity::main(&root, dir, &options.cells, &rayleighs, &models, &gradients)
 }
 
 /// `cargo xtask chart` and `eosmap`: one section's report into DIR/FILE; exit 1 on a

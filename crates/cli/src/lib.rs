@@ -382,13 +382,17 @@ fn report_check<const D: usize>(sim: &Simulation<D>, file: &str, out: &mut dyn W
     match s.fluid() {
         Some(f) => writeln!(
             out,
-            "  fluid: {}; {} density, {}, gravity {:?} m/s²",
+            "  fluid: {}; {} density, {}, {} pressure gradient, gravity {:?} m/s²",
             f.equations_of_state[0].describe(),
             match f.density {
                 sph_physics::density::DensityModel::Summation(_) => "summation",
                 sph_physics::density::DensityModel::Continuity(_) => "continuity",
             },
             if f.pressure.free_surface { "free surface (negative pressures clamped)" } else { "no free surface" },
+            match f.pressure.gradient {
+                sph_physics::pressure::PressureGradient::Symmetric => "symmetric",
+                sph_physics::pressure::PressureGradient::Renormalised => "renormalised",
+            },
             f.body_force.gravity.as_slice()
         )?,
         None => writeln!(out, "  static: particles never move (no pressure, viscosity or gravity)")?,

@@ -13,7 +13,9 @@
 //!   renormalised form (Antuono et al. 2010);
 //! - [`eos`]: the linear (eq. 8), Tait (eq. 9) and temperature (eq. 10) equations of state,
 //!   and the kernel-smoothed temperature eq. 10 reads;
-//! - [`pressure`]: the number-density pressure force (Hu & Adams 2006);
+//! - [`pressure`]: the number-density pressure force (Hu & Adams 2006), and
+//!   [`renormalised_pressure`], the force from the renormalised pressure gradient
+//!   (Bonet & Lok 1999) for buoyancy from the equation of state;
 //! - [`viscosity`]: Morris, Fox & Zhu (1997) laminar viscosity; Monaghan's (1992)
 //!   artificial viscosity with the Morris & Monaghan (1997) switch;
 //! - [`body_force`]: gravity and Boussinesq buoyancy;
@@ -39,6 +41,7 @@ pub mod geometry;
 pub mod interpolate;
 pub mod kernel;
 pub mod pressure;
+pub mod renormalised_pressure;
 pub mod shifting;
 pub mod terms;
 pub mod viscosity;

@@ -18,11 +18,25 @@ use sph_core::{Real, Vector};
 
 use crate::terms::{InteractionInputs, InteractionSums, InteractionTerm, Neighbour};
 
-/// The pressure force (an interaction-pass term).
+/// The pressure force (an interaction-pass term), and which gradient the scene uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PressureForce {
     /// Clamp negative pressures at zero.
     pub free_surface: bool,
+    /// The symmetric form of this module, or the renormalised gradient of
+    /// [`crate::renormalised_pressure`] in its place.
+    pub gradient: PressureGradient,
+}
+
+/// Which discrete pressure gradient the force uses (`fluid.pressure_gradient`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PressureGradient {
+    /// −Σ_j (p_i/n_i² + p_j/n_j²) ∇_i W_ij: conserves momentum and energy.
+    #[default]
+    Symmetric,
+    /// −V_i L_i Σ_j (p_j − p_i) ∇_i W_ij V_j (Bonet & Lok 1999): exact for a linear
+    /// pressure field, conserves neither.
+    Renormalised,
 }
 
 impl PressureForce {

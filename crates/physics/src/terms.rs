@@ -18,6 +18,7 @@ use sph_core::{Real, Vector};
 use crate::conduction::RowHeat;
 use crate::density_diffusion::GradientSums;
 use crate::kernel::Kernel;
+use crate::renormalised_pressure::PressureGradientSums;
 use crate::shifting::ShiftingSums;
 use crate::walls::GhostVelocity;
 
@@ -178,7 +179,8 @@ pub struct InteractionInputs<'a, const D: usize> {
     /// n and ρ of every particle, 1/m^D and kg/m^D.
     pub number_density: &'a [Real],
     pub density: &'a [Real],
-    /// p/n² of every particle, Pa m^(2D) ([`crate::pressure::pressure_terms`]).
+    /// p, Pa, and p/n², Pa m^(2D) ([`crate::pressure::pressure_terms`]), of every particle.
+    pub pressure: &'a [Real],
     pub pressure_term: &'a [Real],
     /// Dynamic viscosity μ of every particle, Pa s.
     pub viscosity: &'a [Real],
@@ -225,6 +227,8 @@ pub struct InteractionSums<const D: usize> {
     pub shifting: ShiftingSums<D>,
     /// The renormalised density-gradient sums ([`crate::density_diffusion`]).
     pub density_gradient: GradientSums<D>,
+    /// The renormalised pressure-gradient sums ([`crate::renormalised_pressure`]).
+    pub pressure_gradient: PressureGradientSums<D>,
 }
 
 impl<const D: usize> Default for InteractionSums<D> {
@@ -236,6 +240,7 @@ impl<const D: usize> Default for InteractionSums<D> {
             heat: RowHeat::default(),
             shifting: ShiftingSums::default(),
             density_gradient: GradientSums::default(),
+            pressure_gradient: PressureGradientSums::default(),
         }
     }
 }
@@ -262,6 +267,10 @@ pub trait InteractionTerm<const D: usize>: Sync {
         neighbour: &Neighbour<D>,
         sums: &mut InteractionSums<D>,
     );
+    /// After the last neighbour: what the term makes of its sums (a term whose force
+    /// needs every pair first, as a renormalised gradient does).
+    #[inline(always)]
+    fn finish(&self, _own: &Self::Own, _inputs: &InteractionInputs<'_, D>, _i: usize, _sums: &mut InteractionSums<D>) {}
 }
 
 impl<const D: usize> InteractionTerm<D> for Off {
@@ -289,6 +298,11 @@ impl<const D: usize, A: InteractionTerm<D>, B: InteractionTerm<D>> InteractionTe
     ) {
         self.0.pair(&own.0, inputs, i, neighbour, sums);
         self.1.pair(&own.1, inputs, i, neighbour, sums);
+    }
+    #[inline(always)]
+    fn finish(&self, own: &Self::Own, inputs: &InteractionInputs<'_, D>, i: usize, sums: &mut InteractionSums<D>) {
+        self.0.finish(&own.0, inputs, i, sums);
+        self.1.finish(&own.1, inputs, i, sums);
     }
 }
 
@@ -319,6 +333,10 @@ impl<const D: usize, T: InteractionTerm<D>> InteractionTerm<D> for &T {
         sums: &mut InteractionSums<D>,
     ) {
         (**self).pair(own, inputs, i, neighbour, sums);
+    }
+    #[inline(always)]
+    fn finish(&self, own: &Self::Own, inputs: &InteractionInputs<'_, D>, i: usize, sums: &mut InteractionSums<D>) {
+        (**self).finish(own, inputs, i, sums);
     }
 }
 
@@ -365,6 +383,7 @@ pub(crate) mod testing {
             mass: &scalars,
             number_density: &scalars,
             density,
+            pressure: &scalars,
             pressure_term: &scalars,
             viscosity: &scalars,
             viscous: &vec![false; n],
@@ -376,21 +395,76 @@ pub(crate) mod testing {
             ghost_weight: &[],
             heat_face: &[],
         };
+        sums_over(term, positions, &inputs)
+    }
+
+    /// Every particle's sums under `term` by brute force over `positions`.
+    fn sums_over<const D: usize, T: InteractionTerm<D>>(
+        term: &T,
+        positions: &[Vector<D>],
+        inputs: &InteractionInputs<'_, D>,
+    ) -> Vec<InteractionSums<D>> {
+        let (n, kernel) = (positions.len(), inputs.kernel);
         let support2 = kernel.support_radius().powi(2);
         (0..n)
             .map(|i| {
-                let own = term.particle(&inputs, i);
+                let own = term.particle(inputs, i);
                 let mut sums = InteractionSums::<D>::default();
                 for j in (0..n).filter(|&j| j != i) {
                     let r_ij = positions[i] - positions[j];
                     let r2 = r_ij.norm_squared();
                     if r2 < support2 {
                         let neighbour = Neighbour::new(j, r_ij, r2, kernel.derivative_over_r(r2.sqrt()));
-                        term.pair(&own, &inputs, i, &neighbour, &mut sums);
+                        term.pair(&own, inputs, i, &neighbour, &mut sums);
                     }
                 }
+                term.finish(&own, inputs, i, &mut sums);
                 sums
             })
             .collect()
+    }
+
+    /// The summation number density Σ_j W_ij (self included) of every particle, 1/m^D.
+    pub fn number_densities<const D: usize>(positions: &[Vector<D>], kernel: &Kernel<D>) -> Vec<Real> {
+        let values = positions.iter().map(|x| positions.iter().map(|y| kernel.value((x - y).norm())).sum());
+        values.collect()
+    }
+
+    /// The sums of every particle under `term`, with each particle's own number density
+    /// and pressure (unit masses, no walls, open space).
+    pub fn interaction_sums_with<const D: usize, T: InteractionTerm<D>>(
+        term: &T,
+        positions: &[Vector<D>],
+        kernel: &Kernel<D>,
+        number_density: &[Real],
+        pressure: &[Real],
+    ) -> Vec<InteractionSums<D>> {
+        let n = positions.len();
+        let zeros = vec![Vector::<D>::zeros(); n];
+        let ones = vec![1.0; n];
+        let mut pressure_term = Vec::new();
+        crate::pressure::pressure_terms(pressure, number_density, &mut pressure_term);
+        let inputs = InteractionInputs {
+            kernel,
+            smoothing_length: kernel.smoothing_length,
+            smoothing_length_squared: kernel.smoothing_length.powi(2),
+            first_ghost: n,
+            velocity: &zeros,
+            mass: &ones,
+            number_density,
+            density: number_density,
+            pressure,
+            pressure_term: &pressure_term,
+            viscosity: &ones,
+            viscous: &vec![false; n],
+            sound_speed: &[],
+            alpha: &[],
+            temperature: &ones,
+            thermal_conductivity: &ones,
+            conduction_density: number_density,
+            ghost_weight: &[],
+            heat_face: &[],
+        };
+        sums_over(term, positions, &inputs)
     }
 }

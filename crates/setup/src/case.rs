@@ -318,6 +318,11 @@ pub struct Fluid {
     /// Free surfaces: negative pressures are clamped to zero (no tension at a surface).
     #[serde(default)]
     pub free_surface: bool,
+    /// The discrete pressure gradient: `symmetric` (Hu & Adams 2006; conserves momentum
+    /// and energy) or `renormalised` (Bonet & Lok 1999; exact for a linear pressure
+    /// field, for buoyancy from the equation of state; pair it with particle shifting).
+    #[serde(default)]
+    pub pressure_gradient: PressureGradient,
     /// How number density is found: `summation` (n_i = Σ_j W_ij) or `continuity`
     /// (dn_i/dt = Σ_j v_ij·∇_i W_ij from the lattice value; for free surfaces).
     #[serde(default)]
@@ -358,6 +363,17 @@ pub struct Fluid {
     /// and settles through acoustic waves). See [`crate::hydrostatic`].
     #[serde(default)]
     pub hydrostatic_start: bool,
+}
+
+/// The discrete pressure gradient of the pressure force (`fluid.pressure_gradient`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureGradient {
+    /// −Σ_j (p_i/n_i² + p_j/n_j²) ∇_i W_ij.
+    #[default]
+    Symmetric,
+    /// −V_i L_i Σ_j (p_j − p_i) ∇_i W_ij V_j.
+    Renormalised,
 }
 
 /// The form of the δ-SPH density diffusion (`fluid.density_diffusion_form`).
@@ -1076,6 +1092,14 @@ impl Case {
                 return err(
                     "fluid.density_diffusion_form",
                     "chooses the form of the density diffusion, which is off: set fluid.density_diffusion (δ, e.g. 0.1)".into(),
+                );
+            }
+            if fluid.pressure_gradient == PressureGradient::Renormalised && fluid.free_surface {
+                return err(
+                    "fluid.pressure_gradient",
+                    "\"renormalised\" needs every particle's support full (fluid or wall ghosts), which a free \
+                     surface cuts: use \"symmetric\" with fluid.free_surface"
+                        .into(),
                 );
             }
             if let Some(a) = fluid.particle_shifting

@@ -9,7 +9,7 @@ use sph_physics::conduction::Conduction;
 use sph_physics::density::{Continuity, DensityModel, Summation, lattice_number_density};
 use sph_physics::density_diffusion::DensityDiffusion;
 use sph_physics::eos::{EquationOfState, Linear, Tait, TemperatureEos, TemperatureSmoothing};
-use sph_physics::pressure::PressureForce;
+use sph_physics::pressure::{PressureForce, PressureGradient};
 use sph_physics::shifting::ParticleShifting;
 use sph_physics::viscosity::{ArtificialViscosity, MorrisViscosity};
 use sph_physics::walls::WallGhosts;
@@ -59,7 +59,13 @@ pub fn resolve<const D: usize>(
         density_diffusion: density_diffusion(fluid, kernel, materials),
         equations_of_state: materials.iter().map(|m| equation_of_state(fluid, m.density)).collect(),
         temperature_smoothing: temperature_smoothing(fluid),
-        pressure: PressureForce { free_surface: fluid.free_surface },
+        pressure: PressureForce {
+            free_surface: fluid.free_surface,
+            gradient: match fluid.pressure_gradient {
+                case::PressureGradient::Symmetric => PressureGradient::Symmetric,
+                case::PressureGradient::Renormalised => PressureGradient::Renormalised,
+            },
+        },
         viscosity: materials
             .iter()
             .any(|m| m.viscosity > 0.0)

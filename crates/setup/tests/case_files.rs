@@ -360,6 +360,27 @@ fn particle_shifting_is_checked_and_resolved() {
     }
 }
 
+/// `fluid.pressure_gradient`: symmetric by default, renormalised where asked, and the
+/// renormalised gradient refused beside a free surface (which cuts the support it
+/// inverts), naming the key.
+#[test]
+fn pressure_gradient_is_checked_and_resolved() {
+    use sph_physics::pressure::PressureGradient;
+    let cavity = include_str!("../../../cases/vahl-davis-cavity/vahl-davis-cavity.toml");
+    let file = "vahl-davis-cavity.toml";
+    let gradient = |overrides: &[&str]| {
+        let case = case_with(cavity, file, overrides).unwrap();
+        build_scene::<2>(&case, file).unwrap().scene.fluid().unwrap().pressure.gradient
+    };
+    assert_eq!(gradient(&[]), PressureGradient::Symmetric);
+    assert_eq!(gradient(&["fluid.pressure_gradient=\"renormalised\""]), PressureGradient::Renormalised);
+    let dam = include_str!("../../../cases/dam-break/dam-break.toml");
+    let e = case_with(dam, "dam-break.toml", &["fluid.pressure_gradient=\"renormalised\""]).expect_err("refused");
+    assert!(e.key == "fluid.pressure_gradient" && e.reason.contains("free surface"), "{e}");
+    let e = case_with(cavity, file, &["fluid.pressure_gradient=\"corrected\""]).expect_err("refused");
+    assert!(e.to_string().contains("pressure_gradient"), "{e}");
+}
+
 #[test]
 fn runs_that_would_never_end_or_mean_nothing_are_refused() {
     // A step that would never reach the end time: the estimate is in the message.

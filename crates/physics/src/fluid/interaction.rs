@@ -2,7 +2,8 @@
 //! particle's neighbours for every interaction-pass term of the scene.
 //!
 //! Terms ([`crate::terms::InteractionTerm`]), in the order they add to each pair: the
-//! pressure force ([`crate::pressure`]), artificial viscosity
+//! pressure force ([`crate::pressure`], or [`crate::renormalised_pressure`], which adds
+//! its force once every pair is summed), artificial viscosity
 //! ([`crate::viscosity::monaghan`]), laminar viscosity ([`crate::viscosity::morris`])
 //! and conduction ([`crate::conduction`]). The body force follows, per particle
 //! ([`crate::body_force`]).
@@ -15,7 +16,8 @@ use crate::conduction::RowHeat;
 use crate::density::mass_density_in;
 use crate::density_diffusion::DensityGradient;
 use crate::geometry::{BATCH, Pairs};
-use crate::pressure::pressure_terms;
+use crate::pressure::{PressureGradient, pressure_terms};
+use crate::renormalised_pressure::RenormalisedPressureForce;
 use crate::shifting::ShiftingSums;
 use crate::terms::{InteractionInputs, InteractionSums, InteractionTerm, Neighbour};
 use crate::walls::{FluidSide, GhostState, WallGhosts, weights};
@@ -99,6 +101,7 @@ fn interact_one<const D: usize, T: InteractionTerm<D>, const STORED: bool>(
             }
         });
     }
+    terms.finish(&own, inputs, i, &mut sums);
     let forces = ParticleForces {
         acceleration: sums.force / inputs.mass[i],
         viscous_heating: sums.heating,
@@ -226,6 +229,7 @@ impl<const D: usize> FluidModel<D> {
             mass: &particles.mass,
             number_density: &fields.number_density,
             density: &fields.density,
+            pressure: &fields.pressure,
             pressure_term: &work.pressure_term,
             viscosity: &self.particle_viscosity,
             viscous: &self.viscous,
@@ -241,21 +245,37 @@ impl<const D: usize> FluidModel<D> {
         work.forces.resize(mc, ParticleForces::default());
         work.heat.resize(if self.conduction.is_some() { mc } else { 0 }, RowHeat::default());
         let (forces, heat) = (&mut work.forces, &mut work.heat);
-        let pressure = &self.pressure;
-        let gradient = self.density_diffusion.as_ref().filter(|d| d.renormalised).map(|_| DensityGradient);
-        with_term!(self.artificial_viscosity, |artificial| with_term!(self.viscosity, |viscosity| {
-            with_term!(self.conduction, |conduction| with_term!(self.shifting, |shifting| {
-                with_term!(gradient, |gradient| {
-                    let terms = (pressure, (artificial, (viscosity, (conduction, (shifting, gradient)))));
-                    interact(&terms, &inputs, &pairs, forces, heat)
-                })
-            }))
-        }));
+        match self.pressure.gradient {
+            PressureGradient::Symmetric => self.interact_with(&self.pressure, &inputs, &pairs, forces, heat),
+            PressureGradient::Renormalised => {
+                self.interact_with(&RenormalisedPressureForce, &inputs, &pairs, forces, heat)
+            }
+        }
         if let Some(split) = &mut work.split {
             split.share_fluid(&mut work.forces);
             split.share_fluid(&mut work.heat);
         }
         self.collect(particles, fields, work);
+    }
+
+    /// The pass with `pressure` as the pressure term and the scene's other terms.
+    fn interact_with<P: InteractionTerm<D>>(
+        &self,
+        pressure: &P,
+        inputs: &InteractionInputs<'_, D>,
+        pairs: &Pairs<'_, D>,
+        forces: &mut [ParticleForces<D>],
+        heat: &mut [RowHeat],
+    ) {
+        let gradient = self.density_diffusion.as_ref().filter(|d| d.renormalised).map(|_| DensityGradient);
+        with_term!(self.artificial_viscosity, |artificial| with_term!(self.viscosity, |viscosity| {
+            with_term!(self.conduction, |conduction| with_term!(self.shifting, |shifting| {
+                with_term!(gradient, |gradient| {
+                    let terms = (pressure, (artificial, (viscosity, (conduction, (shifting, gradient)))));
+                    interact(&terms, inputs, pairs, forces, heat)
+                })
+            }))
+        }));
     }
 
     /// Accelerations (body force added), heat, the closest pair and the walls' heat
@@ -304,7 +324,7 @@ mod tests {
     use crate::density::number_density;
     use crate::geometry::{PairGeometry, Pairs};
     use crate::kernel::Kernel;
-    use crate::pressure::{PressureForce, pressure_pair_force};
+    use crate::pressure::{PressureForce, PressureGradient, pressure_pair_force};
     use crate::terms::Off;
     use crate::viscosity::{ArtificialViscosity, MorrisViscosity};
     use sph_core::{KernelChoice, Space};
@@ -340,6 +360,7 @@ mod tests {
             mass: &mass,
             number_density: &nd,
             density: &nd,
+            pressure: &pressure,
             pressure_term: &pressure_term,
             viscosity: &viscosity,
             viscous: &vec![true; n],
@@ -354,7 +375,7 @@ mod tests {
         let geometry = PairGeometry::default();
         let pairs = Pairs::new(&positions, &lists, &kernel, &space, &geometry);
         let terms = (
-            PressureForce { free_surface: false },
+            PressureForce { free_surface: false, gradient: PressureGradient::Symmetric },
             (
                 ArtificialViscosity { low: 0.1, high: 0.1 },
                 (MorrisViscosity { regularisation: 0.01 }, (Off, (Off, Off))),

@@ -105,6 +105,49 @@ impl Model {
     }
 }
 
+/// The discrete pressure gradient of a run, with what it needs beside it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Gradient {
+    /// The symmetric form (`fluid.pressure_gradient = "symmetric"`) at h = [`SMOOTHING_RATIO`] dx.
+    #[default]
+    Symmetric,
+    /// The renormalised gradient (Bonet & Lok 1999) with particle shifting A =
+    /// [`RENORMALISED_SHIFTING`], at h = [`RENORMALISED_SMOOTHING_RATIO`] dx: it removes the
+    /// gradient error the EOS-driven buoyancy magnifies, so half the neighbours suffice.
+    Renormalised,
+}
+
+/// h/dx of the renormalised runs (Wendland C2): 2 dx, about 50 neighbours against 113.
+pub const RENORMALISED_SMOOTHING_RATIO: Real = 2.0;
+
+/// A of the particle shifting beside the renormalised gradient, which has no background
+/// pressure to keep particles apart (without it the closest pairs fell to 0.23 dx).
+pub const RENORMALISED_SHIFTING: Real = 2.0;
+
+impl Gradient {
+    pub fn key(self) -> &'static str {
+        match self {
+            Gradient::Symmetric => "symmetric",
+            Gradient::Renormalised => "renormalised",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Gradient> {
+        [Gradient::Symmetric, Gradient::Renormalised].into_iter().find(|g| g.key() == name)
+    }
+
+    /// The case overrides the variant adds (none for the symmetric form, the case's own).
+    pub fn overrides(self) -> Vec<String> {
+        match self {
+            Gradient::Symmetric => Vec::new(),
+            Gradient::Renormalised => vec![
+                "fluid.pressure_gradient=\"renormalised\"".into(),
+                format!("fluid.particle_shifting={RENORMALISED_SHIFTING}"),
+            ],
+        }
+    }
+}
+
 /// One row of de Vahl Davis' table, in his scaling.
 #[derive(Clone, Copy, Debug)]
 pub struct Reference {
@@ -153,12 +196,45 @@ pub struct CavityRun {
     pub compression: Real,
     /// β ΔT.
     pub expansion: Real,
+    pub gradient: Gradient,
 }
 
 impl CavityRun {
     /// Ra, the model and the resolution, at the model's default δ and [`EXPANSION`].
     pub fn new(rayleigh: Real, model: Model, cells: usize) -> Self {
-        CavityRun { rayleigh, model, cells, compression: model.compression(), expansion: EXPANSION }
+        CavityRun {
+            rayleigh,
+            model,
+            cells,
+            compression: model.compression(),
+            expansion: EXPANSION,
+            gradient: Gradient::Symmetric,
+        }
+    }
+
+    /// The model as reports name it, with the pressure gradient where it is not the
+    /// symmetric default.
+    pub fn label(&self) -> String {
+        match self.gradient {
+            Gradient::Symmetric => self.model.label().into(),
+            Gradient::Renormalised => format!("{}, renormalised ∇p", self.model.label()),
+        }
+    }
+
+    /// The model's key for file names, with the gradient's where it is not the default.
+    pub fn key(&self) -> String {
+        match self.gradient {
+            Gradient::Symmetric => self.model.key().into(),
+            Gradient::Renormalised => format!("{}-renormalised", self.model.key()),
+        }
+    }
+
+    /// h/dx of the 2D cavity: [`SMOOTHING_RATIO`], or [`RENORMALISED_SMOOTHING_RATIO`].
+    pub fn smoothing_ratio(&self) -> Real {
+        match self.gradient {
+            Gradient::Symmetric => SMOOTHING_RATIO,
+            Gradient::Renormalised => RENORMALISED_SMOOTHING_RATIO,
+        }
     }
 
     /// Simulated time allowed to reach steady state, diffusion times (the runs reach it
@@ -202,13 +278,13 @@ impl CavityRun {
 
     /// The case overrides: g from Ra, c0 from δ, p_b, the resolution and the steady test.
     pub fn overrides(&self) -> Vec<String> {
-        self.overrides_with(&format!("[0.0, {}]", -self.gravity()), SMOOTHING_RATIO)
+        self.overrides_with(&format!("[0.0, {}]", -self.gravity()), self.smoothing_ratio())
     }
 
     /// [`CavityRun::overrides`] with the gravity vector (a TOML array, m/s²) and h/dx
     /// given: the 3D cube's, whose gravity points along −z.
     pub fn overrides_with(&self, gravity: &str, smoothing_ratio: Real) -> Vec<String> {
-        vec![
+        let mut list = vec![
             format!("resolution.spacing={}", 1.0 / self.cells as Real),
             format!("resolution.smoothing_length_ratio={smoothing_ratio}"),
             format!("fluid.gravity={gravity}"),
@@ -225,7 +301,9 @@ impl CavityRun {
             format!("time.steady_tolerance={STEADY_TOLERANCE}"),
             format!("time.steady_window={STEADY_WINDOW}"),
             format!("time.steady_kinetic_energy_tolerance={STEADY_KINETIC_TOLERANCE}"),
-        ]
+        ];
+        list.extend(self.gradient.overrides());
+        list
     }
 }
 
@@ -387,7 +465,7 @@ impl Outcome {
     /// This run judged against `r` by the case folder's `checks`: completion and steady
     /// state, then (if it completed) Nu, u_max and v_max with their positions.
     pub fn checks(&self, r: &Reference, checks: &Checks) -> Result<Vec<Check>> {
-        let name = format!("cavity Ra = {:.0e}, {}, {}²", self.run.rayleigh, self.run.model.label(), self.run.cells);
+        let name = format!("cavity Ra = {:.0e}, {}, {}²", self.run.rayleigh, self.run.label(), self.run.cells);
         // The EOS-driven maxima are compared through their centro-symmetric means.
         let (u_item, v_item) = match self.run.model {
             Model::Boussinesq => ("u_max on x = ½", "v_max on y = ½"),
@@ -451,6 +529,11 @@ impl Outcome {
             cells: cells as usize,
             compression: number("compression"),
             expansion: v.get("expansion").and_then(|e| e.as_f64()).unwrap_or(EXPANSION),
+            gradient: match v.get("gradient").and_then(|g| g.as_str()) {
+                None => Gradient::Symmetric,
+                Some(g) => Gradient::parse(g)
+                    .with_context(|| format!("{}: a run with an unknown `gradient` {g:?}", file.display()))?,
+            },
         };
         Ok(Outcome {
             run,
@@ -484,7 +567,7 @@ impl Outcome {
         let r = &self.run;
         serde_json::json!({
             "rayleigh": r.rayleigh, "model": r.model.key(), "cells": r.cells, "compression": r.compression,
-            "expansion": r.expansion,
+            "expansion": r.expansion, "gradient": r.gradient.key(),
             "failure": self.failure, "time": self.time, "steps": self.steps,
             "steady_time": self.steady_time, "wall_seconds": self.wall_seconds, "nusselt_hot": self.nusselt_hot,
             "nusselt_cold": self.nusselt_cold,
@@ -543,9 +626,35 @@ mod tests {
         assert_eq!(Outcome::from_json(&run(&sloshing), file).unwrap().steady_time, None);
         let unknown = serde_json::json!({ "model": "magic", "cells": 20 });
         assert!(Outcome::from_json(&unknown, file).unwrap_err().to_string().contains("model"));
-        // What a study writes reads back.
+        // What a study writes reads back, its pressure gradient included (a record from
+        // before the choice is a symmetric run).
+        assert_eq!(o.run.gradient, Gradient::Symmetric);
         let again = Outcome::from_json(&o.to_json(), file).unwrap();
         assert_eq!((again.run, again.nusselt_hot, again.steady_time), (o.run, o.nusselt_hot, o.steady_time));
+        let mut renormalised = o.clone();
+        renormalised.run.gradient = Gradient::Renormalised;
+        assert_eq!(Outcome::from_json(&renormalised.to_json(), file).unwrap().run.gradient, Gradient::Renormalised);
+        let mut odd = run(&settled);
+        odd["gradient"] = "corrected".into();
+        assert!(Outcome::from_json(&odd, file).unwrap_err().to_string().contains("gradient"));
+    }
+
+    /// The renormalised variant's overrides: its gradient, the shifting it needs and
+    /// h = 2 dx in 2D; the symmetric run adds none of them.
+    #[test]
+    fn the_renormalised_variant_sets_its_gradient_shifting_and_support() {
+        let symmetric = CavityRun::new(1e3, Model::EquationOfState, 40);
+        let renormalised = CavityRun { gradient: Gradient::Renormalised, ..symmetric };
+        let has = |run: &CavityRun, item: &str| run.overrides().iter().any(|o| o == item);
+        assert!(has(&renormalised, "fluid.pressure_gradient=\"renormalised\""));
+        assert!(has(&renormalised, "fluid.particle_shifting=2"));
+        assert!(has(&renormalised, "resolution.smoothing_length_ratio=2"));
+        assert!(has(&symmetric, "resolution.smoothing_length_ratio=3"));
+        assert!(!symmetric.overrides().iter().any(|o| o.contains("pressure_gradient") || o.contains("shifting")));
+        assert_eq!(
+            (renormalised.label(), renormalised.key()),
+            ("EOS-driven, renormalised ∇p".into(), "equation_of_state-renormalised".into())
+        );
     }
 
     /// The parameterisation: Ra = g β ΔT L³/(ν α) with ν = Pr, c0 from δ.

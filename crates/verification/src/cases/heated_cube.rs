@@ -70,7 +70,7 @@ impl CubeRun {
     /// The run's name in reports.
     pub fn name(&self) -> String {
         let c = &self.cavity;
-        format!("cube Ra = {:.0e}, {}, {}³", c.rayleigh, c.model.label(), c.cells)
+        format!("cube Ra = {:.0e}, {}, {}³", c.rayleigh, c.label(), c.cells)
     }
 
     /// The case overrides: the square cavity's, with gravity along −z and this kernel.
