@@ -226,13 +226,17 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
          Nu: the mean over the steady window ({STEADY_WINDOW} diffusion times) of each heated wall's conduction heat rate, \
          Q L/(A κ ΔT). Steady: both walls' window means within {} % and the kinetic energy's within {} %. Target: the hot \
          wall within {target} of Tric et al., the hot and cold walls within 1 % of each other. Wall times on this machine \
-         with the threads given; memory is the process's peak resident set after the run (runs in ascending size).\n",
+         with the threads given; memory is the process's peak resident set after the run (runs in ascending size). \
+         Mach: the largest particle speed over c0 at the end; a resolved flow peaks near a quarter of the free-fall \
+         speed √(g β ΔT L) (de Vahl Davis' 2D v_max is 0.23 and 0.26 of it at Ra = 1e4 and 1e5), about 0.02 c0 \
+         EOS-driven and 0.025 c0 Boussinesq at their c0, so a run several times above that carries a spurious \
+         mode besides the convection.\n",
         100.0 * STEADY_TOLERANCE,
         100.0 * STEADY_KINETIC_TOLERANCE
     )?;
     md.push_str(
-        "| Ra | model | kernel | particles | + wall ghosts | steps | steady at | wall s (threads) | peak MB | Nu hot | Nu cold | Tric (2000) | vs Tric | Fusegi (1991) | vs Fusegi | hot − cold | targets |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| Ra | model | kernel | particles | + wall ghosts | steps | steady at | Mach | wall s (threads) | peak MB | Nu hot | Nu cold | Tric (2000) | vs Tric | Fusegi (1991) | vs Fusegi | hot − cold | targets |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut series: Vec<plot::Series> = Vec::new();
     for v in &records {
@@ -253,12 +257,13 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
         };
         writeln!(
             md,
-            "| {ra:.0e} | {} | {}, h = {} dx | {n}³ | {} | {} | {steady} | {:.0} ({}) | {:.0} | {hot:.4} | {cold:.4} | {} | {:+.2} % | {} | {:+.2} % | {:.2} % | {} |",
+            "| {ra:.0e} | {} | {}, h = {} dx | {n}³ | {} | {} | {steady} | {:.3} | {:.0} ({}) | {:.0} | {hot:.4} | {cold:.4} | {} | {:+.2} % | {} | {:+.2} % | {:.2} % | {} |",
             model_label(model, v),
             v["kernel"].as_str().unwrap_or("?"),
             number(v, "smoothing_ratio"),
             v["wall_ghosts"],
             v["steps"],
+            number(v, "mach"),
             number(v, "wall_seconds"),
             v["threads"],
             number(v, "peak_resident_bytes") / 1e6,
