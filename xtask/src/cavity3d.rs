@@ -22,7 +22,8 @@ use serde_json::json;
 use sph_core::{KernelChoice, Real};
 use sph_verification::CaseFolder;
 use sph_verification::cases::de_vahl_davis::{
-    CavityRun, Gradient, Model, STEADY_KINETIC_TOLERANCE, STEADY_TOLERANCE, STEADY_WINDOW,
+    BOUSSINESQ_COMPRESSION, CavityRun, EOS_COMPRESSION, EXPANSION, Gradient, Model, STEADY_KINETIC_TOLERANCE,
+    STEADY_TOLERANCE, STEADY_WINDOW,
 };
 use sph_verification::cases::heated_cube::{self, CubeRun, Outcome};
 
@@ -216,11 +217,15 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
     });
     let checks = folder.checks()?;
     let target = checks.spec("nusselt")?.tolerance.clone();
+    // A resolved flow peaks near a quarter of the free-fall speed √(g β ΔT L); over c0 that
+    // speed is √(β ΔT δ) EOS-driven (c0² = g L/δ) and √δ Boussinesq (c0² = g β ΔT L/δ).
+    let resolved_mach_eos = 0.25 * (EXPANSION * EOS_COMPRESSION).sqrt();
+    let resolved_mach_boussinesq = 0.25 * BOUSSINESQ_COMPRESSION.sqrt();
     let mut md =
         String::from("# The differentially heated cube against Tric et al. (2000) and Fusegi et al. (1991)\n\n");
     writeln!(
         md,
-        "`cargo xtask cavity3d`: cases/vahl-davis-cube/vahl-davis-cube.toml, Pr = 0.71, β ΔT = 0.1, gravity along −z, the \
+        "`cargo xtask cavity3d`: cases/vahl-davis-cube/vahl-davis-cube.toml, Pr = 0.71, β ΔT = {EXPANSION}, gravity along −z, the \
          square cavity's c0 and background pressures (sph_verification::cases::de_vahl_davis), the kernel each row \
          names (the case file's Wendland C2 at h = 1.5 dx unless `CUBE_KERNEL` chose another). \
          Nu: the mean over the steady window ({STEADY_WINDOW} diffusion times) of each heated wall's conduction heat rate, \
@@ -228,8 +233,8 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
          wall within {target} of Tric et al., the hot and cold walls within 1 % of each other. Wall times on this machine \
          with the threads given; memory is the process's peak resident set after the run (runs in ascending size). \
          Mach: the largest particle speed over c0 at the end; a resolved flow peaks near a quarter of the free-fall \
-         speed √(g β ΔT L) (de Vahl Davis' 2D v_max is 0.23 and 0.26 of it at Ra = 1e4 and 1e5), about 0.02 c0 \
-         EOS-driven and 0.025 c0 Boussinesq at their c0, so a run several times above that carries a spurious \
+         speed √(g β ΔT L) (de Vahl Davis' 2D v_max is 0.23 and 0.26 of it at Ra = 1e4 and 1e5), about \
+         {resolved_mach_eos:.3} c0 EOS-driven and {resolved_mach_boussinesq:.3} c0 Boussinesq at their c0, so a run several times above that carries a spurious \
          mode besides the convection.\n",
         100.0 * STEADY_TOLERANCE,
         100.0 * STEADY_KINETIC_TOLERANCE
