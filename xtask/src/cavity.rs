@@ -168,11 +168,12 @@ pub fn picture(o: &Outcome, path: &Path) -> Result<()> {
     let scale = 0.9 / 16.0 / longest;
     let arrows: Vec<(Real, Real, Real, Real)> =
         o.arrows.iter().map(|&(x, y, u, v)| (x, y, u * scale, v * scale)).collect();
-    temperature_picture(path, &title, &o.positions, &o.temperature, 1.0 / o.run.cells as Real, &arrows)
+    let spacing = 1.0 / o.run.cells as Real;
+    temperature_picture(path, &title, &o.positions, &o.temperature, spacing, &arrows, plot::PLANE_XY)
 }
 
 /// A temperature field on the cavities' 0-1 °C scale with velocity arrows (x, y, dx,
-/// dy in plot units) over it, as a 760 x 640 PNG at `path`.
+/// dy in plot units) over it, the axes titled `axes`, as a 760 x 640 PNG at `path`.
 pub fn temperature_picture(
     path: &Path,
     title: &str,
@@ -180,10 +181,12 @@ pub fn temperature_picture(
     temperature: &[Real],
     spacing: Real,
     arrows: &[(Real, Real, Real, Real)],
+    axes: [&str; 2],
 ) -> Result<()> {
     let root = BitMapBackend::new(path, (760, 640)).into_drawing_area();
     root.fill(&WHITE)?;
-    plot::draw_field_with_arrows(&root, title, positions, temperature, spacing, "T (°C)", Some((0.0, 1.0)), arrows)?;
+    let range = Some((0.0, 1.0));
+    plot::draw_field_with_arrows(&root, title, positions, temperature, spacing, "T (°C)", range, arrows, axes)?;
     root.present().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

@@ -106,7 +106,9 @@ fn picture(o: &Outcome, path: &Path) -> Result<()> {
         .filter(|(k, _)| k % 2 == 0)
         .map(|(_, (&(x, z), &(u, w)))| (x, z, u * scale, w * scale))
         .collect();
-    crate::cavity::temperature_picture(path, &title, &o.plane_positions, &o.plane_temperature, spacing, &arrows)
+    // The section y = L/2 is the x-z plane, gravity along -z.
+    let axes = ["x (m)", "z (m)"];
+    crate::cavity::temperature_picture(path, &title, &o.plane_positions, &o.plane_temperature, spacing, &arrows, axes)
 }
 
 /// A cut-away 3D view: the half y ≥ L/2 of the cube's particles coloured by

@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use sph_core::Real;
 use sph_integrate::Simulation;
 use sph_io::picture::bounds;
-pub use sph_io::picture::{draw_field_with_arrows, field_picture, register_font};
+pub use sph_io::picture::{PLANE_XY, draw_field_with_arrows, field_picture, register_font};
 
 /// Distinct colours for series.
 pub fn palette(i: usize) -> RGBColor {

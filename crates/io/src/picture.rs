@@ -76,10 +76,15 @@ pub fn draw_field<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    draw_field_with_arrows(area, title, positions, values, spacing, unit, range, &[])
+    draw_field_with_arrows(area, title, positions, values, spacing, unit, range, &[], PLANE_XY)
 }
 
-/// [`draw_field`] with arrows (x, y, dx, dy) in plot units drawn over it (a velocity field).
+/// The axis titles of a field in the x-y plane (a vertical section of a 3D case names
+/// its own, such as `["x (m)", "z (m)"]`).
+pub const PLANE_XY: [&str; 2] = ["x (m)", "y (m)"];
+
+/// [`draw_field`] with arrows (x, y, dx, dy) in plot units drawn over it (a velocity
+/// field), the axes titled `axes` (horizontal, vertical).
 #[allow(clippy::too_many_arguments)]
 pub fn draw_field_with_arrows<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -90,6 +95,7 @@ pub fn draw_field_with_arrows<DB: DrawingBackend>(
     unit: &str,
     range: Option<(f64, f64)>,
     arrows: &[(f64, f64, f64, f64)],
+    axes: [&str; 2],
 ) -> Result<(), PictureError>
 where
     DB::ErrorType: 'static,
@@ -119,8 +125,8 @@ where
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
+        .x_desc(axes[0])
+        .y_desc(axes[1])
         .label_style(("sans-serif", font * 2 / 3))
         .draw()?;
     chart.draw_series(positions.iter().zip(values).map(|(&(x, y), &v)| {
