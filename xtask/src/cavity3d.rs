@@ -144,6 +144,11 @@ fn view_3d(o: &Outcome, path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The resolution chart of one Ra: the Nu error against wall time.
+fn chart_name(rayleigh: Real) -> String {
+    format!("cube-ra{rayleigh:.0e}-error-vs-time.png")
+}
+
 fn view_name(run: &CubeRun) -> String {
     picture_name(run).replace("cube-", "cube3d-")
 }
@@ -204,6 +209,60 @@ pub fn main(
     Ok(0)
 }
 
+/// `cargo xtask cavity3d --merge DIR,DIR`: one report in `dir` from the runs of earlier
+/// studies (each DIR's cavity3d-runs.json; a later DIR's run replaces an earlier one of
+/// the same Ra, model, resolution, kernel and gradient), their pictures copied along.
+/// Runs nothing.
+pub fn merge(root: &Path, dir: &Path, sources: &[std::path::PathBuf]) -> Result<i32> {
+    std::fs::create_dir_all(dir)?;
+    plot::register_font()?;
+    let folder = CaseFolder::new(root, heated_cube::FOLDER);
+    let mut records: Vec<serde_json::Value> = Vec::new();
+    for source in sources {
+        let file = source.join("cavity3d-runs.json");
+        let text = std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
+        let runs: Vec<serde_json::Value> =
+            serde_json::from_str(&text).with_context(|| format!("{}: not a list of runs", file.display()))?;
+        for new in runs {
+            records.retain(|old| !same_run(old, &new));
+            for name in [picture_name(&record_run(&new)?), view_name(&record_run(&new)?)] {
+                let (from, to) = (source.join(&name), dir.join(&name));
+                if from.exists() && from.canonicalize()? != to.canonicalize().unwrap_or_default() {
+                    std::fs::copy(&from, &to).with_context(|| format!("copying {}", from.display()))?;
+                }
+            }
+            records.push(new);
+        }
+    }
+    std::fs::write(dir.join("cavity3d-runs.json"), serde_json::to_string_pretty(&records)?)?;
+    write_report(&folder, dir, &records)?;
+    Ok(0)
+}
+
+/// The run a record describes (for its pictures' names).
+fn record_run(v: &serde_json::Value) -> Result<CubeRun> {
+    let model = v["model"].as_str().and_then(Model::parse).context("a record's model")?;
+    let mut run = CubeRun::new(number(v, "rayleigh"), model, number(v, "cells") as usize);
+    run.cavity.gradient = gradient_of(v);
+    Ok(run)
+}
+
+/// A record's integer `key`, or "–" where a record (transcribed from a README table)
+/// lacks it.
+fn count(v: &serde_json::Value, key: &str) -> String {
+    v[key].as_u64().map_or("–".into(), |n| n.to_string())
+}
+
+/// `x` to `digits` decimals, or "–" where a record lacks it (NaN).
+fn fixed(x: Real, digits: usize) -> String {
+    if x.is_nan() { "–".into() } else { format!("{x:.digits$}") }
+}
+
+/// `e` as a signed percentage to 2 decimals, "–" where NaN.
+fn signed_percent(e: Real) -> String {
+    if e.is_nan() { "–".into() } else { format!("{:+.2} %", 100.0 * e) }
+}
+
 /// A number from a record, NaN where absent.
 fn number(v: &serde_json::Value, key: &str) -> Real {
     v[key].as_f64().unwrap_or(Real::NAN)
@@ -245,7 +304,8 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
         "| Ra | model | kernel | particles | + wall ghosts | steps | steady at | Mach | wall s (threads) | peak MB | Nu hot | Nu cold | Tric (2000) | vs Tric | Fusegi (1991) | vs Fusegi | hot − cold | targets |\n\
          |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let mut series: Vec<plot::Series> = Vec::new();
+    // Per Ra, one series per model, gradient and kernel: (Ra, series, each point's resolution).
+    let mut series: Vec<(Real, plot::Series, Vec<usize>)> = Vec::new();
     for v in &records {
         let (ra, n) = (number(v, "rayleigh"), number(v, "cells"));
         let model = v["model"].as_str().and_then(Model::parse).context("a record's model")?;
@@ -264,51 +324,79 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
         };
         writeln!(
             md,
-            "| {ra:.0e} | {} | {}, h = {} dx | {n}³ | {} | {} | {steady} | {:.3} | {:.0} ({}) | {:.0} | {hot:.4} | {cold:.4} | {} | {:+.2} % | {} | {:+.2} % | {:.2} % | {} |",
+            "| {ra:.0e} | {} | {}, h = {} dx | {n}³ | {} | {} | {steady} | {} | {} ({}) | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             model_label(model, v),
             v["kernel"].as_str().unwrap_or("?"),
             number(v, "smoothing_ratio"),
-            v["wall_ghosts"],
-            v["steps"],
-            number(v, "mach"),
-            number(v, "wall_seconds"),
-            v["threads"],
-            number(v, "peak_resident_bytes") / 1e6,
+            count(v, "wall_ghosts"),
+            count(v, "steps"),
+            fixed(number(v, "mach"), 3),
+            fixed(number(v, "wall_seconds"), 0),
+            count(v, "threads"),
+            fixed(number(v, "peak_resident_bytes") / 1e6, 0),
+            fixed(hot, 4),
+            fixed(cold, 4),
             r.tric,
-            100.0 * error,
+            signed_percent(error),
             r.fusegi,
-            100.0 * (hot / r.fusegi - 1.0),
-            100.0 * balance,
+            signed_percent(hot / r.fusegi - 1.0),
+            fixed(100.0 * balance, 2) + " %",
             if met { "met" } else { "not met" },
         )?;
         let label = format!(
-            "Ra = {ra:.0e}, {}, {} h = {} dx",
+            "{}, {} h = {} dx",
             model_label(model, v),
             v["kernel"].as_str().unwrap_or("?"),
             number(v, "smoothing_ratio")
         );
+        // A run that failed measured nothing: it has no point on the chart.
+        if !v["failure"].is_null() || !error.is_finite() {
+            continue;
+        }
         let point = (number(v, "wall_seconds"), error.abs().max(1e-4));
-        match series.iter_mut().find(|s| s.label == label) {
-            Some(s) => s.points.push(point),
-            None => series.push(plot::Series { label, points: vec![point], dashed: model == Model::EquationOfState }),
+        match series.iter_mut().find(|(r, s, _)| *r == ra && s.label == label) {
+            Some((_, s, cells)) => {
+                s.points.push(point);
+                cells.push(n as usize);
+            }
+            None => {
+                let dashed = model == Model::EquationOfState;
+                series.push((ra, plot::Series { label, points: vec![point], dashed }, vec![n as usize]));
+            }
         }
     }
-    for s in &mut series {
-        s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut rayleighs: Vec<Real> = series.iter().map(|(ra, _, _)| *ra).collect();
+    rayleighs.dedup();
+    for &ra in &rayleighs {
+        // Each series in the order of its resolutions, each point named by it.
+        let (lines, notes): (Vec<plot::Series>, Vec<Vec<String>>) = series
+            .iter()
+            .filter(|(r, _, _)| *r == ra)
+            .map(|(_, s, cells)| {
+                let mut order: Vec<usize> = (0..cells.len()).collect();
+                order.sort_by_key(|&k| cells[k]);
+                let points = order.iter().map(|&k| s.points[k]).collect();
+                let line = plot::Series { label: s.label.clone(), points, dashed: s.dashed };
+                (line, order.iter().map(|&k| format!(" {}³", cells[k])).collect())
+            })
+            .unzip();
+        let layout =
+            plot::ChartLayout { log_x: true, log_y: true, legend: SeriesLabelPosition::LowerRight, notes: &notes };
+        let name = chart_name(ra);
+        plot::line_chart_with(
+            &dir.join(&name),
+            &format!("Heated cube, Ra = {ra:.0e}: hot-wall Nu against Tric et al. (2000)"),
+            "wall time (s) (threads and load as each run's row says)",
+            "|Nu / Nu_Tric − 1|",
+            &lines,
+            &layout,
+        )?;
+        writeln!(md, "\n![Ra = {ra:.0e}: error against wall time]({name})")?;
     }
-    plot::line_chart(
-        &dir.join("cube-error-vs-time.png"),
-        "Heated cube: hot-wall Nu against Tric et al. (2000)",
-        "wall time (s)",
-        "|Nu / Nu_Tric − 1|",
-        &series,
-        true,
-        true,
-    )?;
-    md.push_str("\n![error against wall time](cube-error-vs-time.png)\n\n");
+    md.push('\n');
+
     for v in &records {
-        let model = v["model"].as_str().and_then(Model::parse).context("a record's model")?;
-        let run = CubeRun::new(number(v, "rayleigh"), model, number(v, "cells") as usize);
+        let run = record_run(v)?;
         for name in [picture_name(&run), view_name(&run)] {
             if dir.join(&name).exists() {
                 writeln!(md, "![{name}]({name})")?;

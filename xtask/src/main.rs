@@ -47,7 +47,7 @@ const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | d
           from earlier studies' cavity-runs.json (a later DIR's run replaces an earlier one's)\n\
   cavity3d  the differentially heated cube, both buoyancy models, Ra = 1e4 and 1e5 at 10³, 13³, 16³ (--cells, --ra,\n\
           --model, --gradient pick runs; renormalised keeps the cube's h = 1.5 dx); DIR/cavity3d.md, pictures, and DIR/cavity3d-runs.json, which keeps every run made\n\
-          (default target/cavity3d)\n\
+          (default target/cavity3d); --merge DIR,DIR makes one report of earlier studies' runs (cases/vahl-davis-cube/study holds the runs measured so far)\n\
   dambreak  the dam break at water viscosity over free-surface variants (--only picks by name) at a/dx = 25, 50 (--cells picks,
           --set adds overrides); DIR/dambreak.md and DIR/dambreak.json (default target/dambreak);
           `dambreak tank`: pressure noise of the still tank with and without each term (DIR/tank.md);
@@ -166,6 +166,7 @@ fn real_main() -> Result<i32> {
         "table1" if options.convergence => table1::convergence(&root, &dir("target/verify")),
         "table1" => table1::main(&root, &dir("target/verify"), &options.overrides, &options.configs, options.check),
         "cavity" => cavity_task(&dir("target/verify"), options),
+        "cavity3d" if !options.merge.is_empty() => cavity3d::merge(&root, &dir("target/cavity3d"), &options.merge),
         "cavity3d" => {
             let rayleighs = if options.rayleighs.is_empty() { vec![1e4, 1e5] } else { options.rayleighs.clone() };
             let models = if options.models.is_empty() { Model::BOTH.to_vec() } else { options.models.clone() };

@@ -49,6 +49,21 @@ pub struct Series {
     pub dashed: bool,
 }
 
+/// An axis label to 4 significant digits, without the float noise of a log axis's
+/// ticks (0.30000000000000004) or a trailing ".0".
+fn tidy(v: f64) -> String {
+    format!("{v:.3e}").parse::<f64>().map_or_else(|_| v.to_string(), |r| r.to_string())
+}
+
+/// How [`line_chart_with`] draws: log scales, where the legend sits, and a note beside
+/// each point (`notes[series][point]`, such as its resolution; none where empty).
+pub struct ChartLayout<'a> {
+    pub log_x: bool,
+    pub log_y: bool,
+    pub legend: SeriesLabelPosition,
+    pub notes: &'a [Vec<String>],
+}
+
 /// A chart of several series; log scales on request.
 pub fn line_chart(
     path: &Path,
@@ -59,6 +74,20 @@ pub fn line_chart(
     log_x: bool,
     log_y: bool,
 ) -> Result<()> {
+    let layout = ChartLayout { log_x, log_y, legend: SeriesLabelPosition::UpperLeft, notes: &[] };
+    line_chart_with(path, title, x_label, y_label, series, &layout)
+}
+
+/// [`line_chart`] laid out by `layout`.
+pub fn line_chart_with(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    layout: &ChartLayout,
+) -> Result<()> {
+    let (log_x, log_y) = (layout.log_x, layout.log_y);
     let all: Vec<(f64, f64)> = series.iter().flat_map(|s| s.points.iter().copied()).collect();
     let (mut x0, mut x1) = bounds(all.iter().map(|p| p.0));
     let (mut y0, mut y1) = bounds(all.iter().map(|p| p.1));
@@ -84,7 +113,14 @@ pub fn line_chart(
                 .x_label_area_size(50)
                 .y_label_area_size(80)
                 .build_cartesian_2d($xr, $yr)?;
-            chart.configure_mesh().x_desc(x_label).y_desc(y_label).label_style(("sans-serif", 15)).draw()?;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(y_label)
+                .x_label_formatter(&|v| tidy(*v))
+                .y_label_formatter(&|v| tidy(*v))
+                .label_style(("sans-serif", 15))
+                .draw()?;
             for (i, s) in series.iter().enumerate() {
                 let color = palette(i);
                 let style = color.stroke_width(2);
@@ -93,6 +129,9 @@ pub fn line_chart(
                         .draw_series(DashedLineSeries::new(s.points.iter().copied(), 8, 6, style))?
                         .label(s.label.clone())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+                    if !layout.notes.is_empty() {
+                        chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 4, color.stroke_width(2))))?;
+                    }
                 } else {
                     chart
                         .draw_series(LineSeries::new(s.points.iter().copied(), style))?
@@ -101,12 +140,20 @@ pub fn line_chart(
                     chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
                 }
             }
+            for (s, notes) in series.iter().zip(layout.notes) {
+                chart.draw_series(
+                    s.points
+                        .iter()
+                        .zip(notes)
+                        .map(|(&p, note)| Text::new(note.clone(), p, ("sans-serif", 13).into_font().color(&BLACK))),
+                )?;
+            }
             chart
                 .configure_series_labels()
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .label_font(("sans-serif", 15))
-                .position(SeriesLabelPosition::UpperLeft)
+                .position(layout.legend.clone())
                 .draw()?;
         }};
     }
