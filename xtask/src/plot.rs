@@ -49,10 +49,10 @@ pub struct Series {
     pub dashed: bool,
 }
 
-/// An axis label to 4 significant digits, without the float noise of a log axis's
-/// ticks (0.30000000000000004) or a trailing ".0".
+/// An axis label to 6 significant digits (enough for a linear axis's close ticks),
+/// without the float noise of a log axis's ticks (0.30000000000000004) or a trailing ".0".
 fn tidy(v: f64) -> String {
-    format!("{v:.3e}").parse::<f64>().map_or_else(|_| v.to_string(), |r| r.to_string())
+    format!("{v:.5e}").parse::<f64>().map_or_else(|_| v.to_string(), |r| r.to_string())
 }
 
 /// How [`line_chart_with`] draws: log scales, where the legend sits, and a note beside
@@ -165,4 +165,18 @@ pub fn line_chart_with(
     }
     root.present().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tidy;
+
+    /// Log-axis ticks lose their float noise; close linear ticks keep their digits.
+    #[test]
+    fn axis_labels_are_tidy() {
+        assert_eq!(tidy(0.1 + 0.2), "0.3");
+        assert_eq!(tidy(1000.0), "1000");
+        assert_eq!(tidy(182.12), "182.12");
+        assert_eq!(tidy(1e-4), "0.0001");
+    }
 }
