@@ -82,9 +82,9 @@ pub fn progress<const D: usize>(
     })
 }
 
-/// `x` to `digits` decimals, or "–" where a run read back from an older
-/// cavity-runs.json lacks it (NaN).
-fn fixed(x: Real, digits: usize) -> String {
+/// `x` to `digits` decimals, or "–" where a run read back from an older runs file (or a
+/// record transcribed from a README table) lacks it (NaN).
+pub fn fixed(x: Real, digits: usize) -> String {
     if x.is_nan() { "–".into() } else { format!("{x:.digits$}") }
 }
 
@@ -421,14 +421,21 @@ pub fn merge(root: &Path, dir: &Path, sources: &[PathBuf]) -> Result<i32> {
     });
     // Pictures first, so the report links exactly those that exist in DIR.
     for (o, source) in &outcomes {
-        let (from, to) = (source.join(picture_name(o)), dir.join(picture_name(o)));
-        if from.exists() && from.canonicalize()? != to.canonicalize().unwrap_or_default() {
-            std::fs::copy(&from, &to).with_context(|| format!("copying {}", from.display()))?;
-        }
+        copy_picture(source, dir, &picture_name(o))?;
     }
     let outcomes: Vec<Outcome> = outcomes.into_iter().map(|(o, _)| o).collect();
     write_report(&folder, dir, &outcomes, "wall times as each study measured them", |_, path| Ok(path.exists()))?;
     Ok(0)
+}
+
+/// Copies the picture `name` from a study's folder `source` into `dir`, where it exists
+/// and is not already that file (a merge into one of its own sources).
+pub fn copy_picture(source: &Path, dir: &Path, name: &str) -> Result<()> {
+    let (from, to) = (source.join(name), dir.join(name));
+    if from.exists() && from.canonicalize()? != to.canonicalize().unwrap_or_default() {
+        std::fs::copy(&from, &to).with_context(|| format!("copying {}", from.display()))?;
+    }
+    Ok(())
 }
 
 /// The `cargo xtask verify` section: Ra = 1e3 and 1e4, both models, at the CI

@@ -27,6 +27,7 @@ use sph_verification::cases::de_vahl_davis::{
 };
 use sph_verification::cases::heated_cube::{self, CubeRun, Outcome};
 
+use crate::cavity::fixed;
 use crate::plot;
 use crate::report::Report;
 
@@ -225,11 +226,9 @@ pub fn merge(root: &Path, dir: &Path, sources: &[std::path::PathBuf]) -> Result<
             serde_json::from_str(&text).with_context(|| format!("{}: not a list of runs", file.display()))?;
         for new in runs {
             records.retain(|old| !same_run(old, &new));
-            for name in [picture_name(&record_run(&new)?), view_name(&record_run(&new)?)] {
-                let (from, to) = (source.join(&name), dir.join(&name));
-                if from.exists() && from.canonicalize()? != to.canonicalize().unwrap_or_default() {
-                    std::fs::copy(&from, &to).with_context(|| format!("copying {}", from.display()))?;
-                }
+            let run = record_run(&new)?;
+            for name in [picture_name(&run), view_name(&run)] {
+                crate::cavity::copy_picture(source, dir, &name)?;
             }
             records.push(new);
         }
@@ -251,11 +250,6 @@ fn record_run(v: &serde_json::Value) -> Result<CubeRun> {
 /// lacks it.
 fn count(v: &serde_json::Value, key: &str) -> String {
     v[key].as_u64().map_or("–".into(), |n| n.to_string())
-}
-
-/// `x` to `digits` decimals, or "–" where a record lacks it (NaN).
-fn fixed(x: Real, digits: usize) -> String {
-    if x.is_nan() { "–".into() } else { format!("{x:.digits$}") }
 }
 
 /// `e` as a signed percentage to 2 decimals, "–" where NaN.
