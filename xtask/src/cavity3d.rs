@@ -271,7 +271,8 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     let checks = folder.checks()?;
-    let target = checks.spec("nusselt")?.tolerance.clone();
+    let nusselt = checks.spec("nusselt")?;
+    let target = nusselt.tolerance.clone();
     // A resolved flow peaks near a quarter of the free-fall speed √(g β ΔT L); over c0 that
     // speed is √(β ΔT δ) EOS-driven (c0² = g L/δ) and √δ Boussinesq (c0² = g β ΔT L/δ).
     let resolved_mach_eos = 0.25 * (EXPANSION * EOS_COMPRESSION).sqrt();
@@ -359,6 +360,7 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
             }
         }
     }
+    let target_label = format!("target: {target}");
     let mut rayleighs: Vec<Real> = series.iter().map(|(ra, _, _)| *ra).collect();
     rayleighs.dedup();
     for &ra in &rayleighs {
@@ -374,8 +376,13 @@ fn write_report(folder: &CaseFolder, dir: &Path, records: &[serde_json::Value]) 
                 (line, order.iter().map(|&k| format!(" {}³", cells[k])).collect())
             })
             .unzip();
-        let layout =
-            plot::ChartLayout { log_x: true, log_y: true, legend: SeriesLabelPosition::LowerRight, notes: &notes };
+        let layout = plot::ChartLayout {
+            log_x: true,
+            log_y: true,
+            legend: SeriesLabelPosition::LowerRight,
+            notes: &notes,
+            target: nusselt.at_most.map(|limit| (limit, target_label.as_str())),
+        };
         let name = chart_name(ra);
         plot::line_chart_with(
             &dir.join(&name),
