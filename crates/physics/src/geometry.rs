@@ -51,13 +51,23 @@ impl PairGeometry {
     ) {
         let support2 = kernel.support_radius() * kernel.support_radius();
         self.gradient_over_r.resize(lists.pair_count(), 0.0);
+        // In batches: the squared distances first, then the kernel over the batch with
+        // its family matched once and the support applied by a select, so the loop has
+        // no branch a skin entry mispredicts and its square roots overlap. The bits are
+        // those of one entry at a time (tested).
         for_each_row_block(&mut self.gradient_over_r, &lists.offsets, |rows, piece, base| {
+            let mut squared = [0.0; BATCH];
             for i in rows {
                 let x_i = positions[i];
+                let list = lists.of(i);
                 let start = lists.offsets[i] - base;
-                for (g, &j) in piece[start..].iter_mut().zip(lists.of(i)) {
-                    let d2 = space.delta(&x_i, &positions[j as usize]).norm_squared();
-                    *g = if d2 < support2 { kernel.derivative_over_r(d2.sqrt()) } else { 0.0 };
+                let row = &mut piece[start..start + list.len()];
+                for (gradients, batch) in row.chunks_mut(BATCH).zip(list.chunks(BATCH)) {
+                    let squared = &mut squared[..batch.len()];
+                    for (d2, &j) in squared.iter_mut().zip(batch) {
+                        *d2 = space.delta(&x_i, &positions[j as usize]).norm_squared();
+                    }
+                    kernel.derivatives_over_r_within(squared, support2, gradients);
                 }
             }
         });
@@ -297,5 +307,39 @@ mod tests {
             longest > 2 * BATCH && skipped > 0,
             "the lists exercise several batches ({longest}) and the skin ({skipped})"
         );
+    }
+
+    /// The batched, branch-free update stores, bit for bit, what the entry-at-a-time rule
+    /// gives (the gradient within the support, 0 beyond it and at a NaN position), for
+    /// every kernel family, over lists longer than a batch and with a skin.
+    #[test]
+    fn stored_gradients_are_those_of_one_entry_at_a_time() {
+        let mut rng = fastrand::Rng::with_seed(5);
+        let mut positions: Vec<Vector<2>> = (0..3000).map(|_| Vector::<2>::new(rng.f64(), rng.f64())).collect();
+        let space = Space::<2>::open();
+        for choice in [KernelChoice::CubicSpline, KernelChoice::QuinticSpline, KernelChoice::WendlandC2] {
+            let kernel = Kernel::<2>::new(choice, 0.03);
+            let radius = 1.3 * kernel.support_radius();
+            positions[17] = Vector::<2>::repeat(0.5);
+            let cells = CellList::build(&positions, radius);
+            let mut lists = NeighbourLists::default();
+            lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
+            positions[17] = Vector::<2>::new(Real::NAN, 0.5);
+            let mut geometry = PairGeometry::default();
+            geometry.update(&positions, &lists, &kernel, &space);
+            let support2 = kernel.support_radius() * kernel.support_radius();
+            let (mut inside, mut beyond, mut longest) = (0, 0, 0);
+            for i in 0..positions.len() {
+                let stored = &geometry.gradient_over_r[lists.offsets[i]..lists.offsets[i + 1]];
+                for (&j, &g) in lists.of(i).iter().zip(stored) {
+                    let d2 = space.delta(&positions[i], &positions[j as usize]).norm_squared();
+                    let one = if d2 < support2 { kernel.derivative_over_r(d2.sqrt()) } else { 0.0 };
+                    assert_eq!(g.to_bits(), one.to_bits(), "{choice:?}: pair {i}, {j}");
+                    if d2 < support2 { inside += 1 } else { beyond += 1 }
+                }
+                longest = longest.max(lists.of(i).len());
+            }
+            assert!(inside > 0 && beyond > 0 && longest > 2 * BATCH, "{choice:?}: {inside}, {beyond}, {longest}");
+        }
     }
 }

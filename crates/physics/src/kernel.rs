@@ -79,6 +79,19 @@ impl<const D: usize> Kernel<D> {
         });
     }
 
+    /// [`Self::derivatives_over_r_of_squared`] where r² < `support2`, m², and 0 elsewhere
+    /// (a list's skin entries), chosen by a select rather than a branch: bit for bit
+    /// `if r2 < support2 { self.derivative_over_r(r2.sqrt()) } else { 0.0 }` entry by entry.
+    #[inline]
+    pub fn derivatives_over_r_within(&self, squared: &[Real], support2: Real, out: &mut [Real]) {
+        per_family(self.choice, |choice| {
+            for (g, &r2) in out.iter_mut().zip(squared) {
+                let inside = self.gradient_scale * shape_derivative_over_q(choice, r2.sqrt() * self.inverse_h);
+                *g = if r2 < support2 { inside } else { 0.0 };
+            }
+        });
+    }
+
     /// W and (∂W/∂r)/r of a batch from one square root each (the summation density pass
     /// reads both), bit for bit [`Self::value`] and [`Self::derivative_over_r`].
     #[inline]
