@@ -31,43 +31,43 @@ use anyhow::Result;
 use sph_core::Real;
 use sph_verification::cases::de_vahl_davis::{Gradient, Model};
 
-const USAGE: &str = "usage: cargo xtask <verify | table1 | cavity | cavity3d | dambreak | lidcavity | chart | eosmap | bench> [--out DIR] [--threads N] [--only SECTION]\n\
-  verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;\n\
-          --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,\n\
+const USAGE: &str = r"usage: cargo xtask <verify | table1 | cavity | cavity3d | dambreak | lidcavity | chart | eosmap | bench> [--out DIR] [--threads N] [--only SECTION]
+  verify  run the verification cases, write DIR/report.md with charts (default target/verify), exit 1 on any failed tolerance;
+          --only runs the sections whose name contains SECTION (plate, convergence, lattice, energy, two-materials, cube,
           hydrostatic, 3d-hydrostatic, poiseuille, couette, 3d-duct, dam-break, lid-cavity, momentum, 3d-momentum, fluid-energy,
-          3d-fluid-energy, cavity, 3d-cube, chart, failure)\n\
-  table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity/peacock-cavity.toml), write DIR/table1.md and pictures\n\
-          (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,\n\
-          --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),\n\
-          --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)\n\
-  cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5 at 20² and 40²;\n\
-          write DIR/cavity.md, pictures and DIR/cavity-runs.json (default target/verify); --cells N,M,\n\
-          --ra A,B and --model boussinesq|equation_of_state pick the runs, --gradient symmetric|renormalised the\n\
-          pressure gradient (renormalised: with particle shifting at h = 2 dx); --merge DIR,DIR makes one report\n\
-          from earlier studies' cavity-runs.json (a later DIR's run replaces an earlier one's)\n\
-  cavity3d  the differentially heated cube, both buoyancy models, Ra = 1e4 and 1e5 at 10³, 13³, 16³ (--cells, --ra,\n\
-          --model, --gradient pick runs; renormalised keeps the cube's h = 1.5 dx); DIR/cavity3d.md, pictures, and DIR/cavity3d-runs.json, which keeps every run made\n\
-          (default target/cavity3d); --merge DIR,DIR makes one report of earlier studies' runs (cases/vahl-davis-cube/study holds the runs measured so far)\n\
+          3d-fluid-energy, cavity, 3d-cube, chart, failure)
+  table1  run the paper's Table 1 (twelve runs of cases/peacock-cavity/peacock-cavity.toml), write DIR/table1.md and pictures
+          (default target/verify); --set KEY=VALUE overrides the case, --config GAMMA,C0SQ picks rows,
+          --check compares the full sweep with the insta snapshot xtask/snapshots/table1_full.snap (exit 1 if changed),
+          --convergence runs two rows at 20², 40², 60², 80² particles instead (DIR/table1-convergence.md)
+  cavity  the de Vahl Davis (1983) cavity, both buoyancy models, Ra = 1e3, 1e4, 1e5 at 20² and 40²;
+          write DIR/cavity.md, pictures and DIR/cavity-runs.json (default target/verify); --cells N,M,
+          --ra A,B and --model boussinesq|equation_of_state pick the runs, --gradient symmetric|renormalised the
+          pressure gradient (renormalised: with particle shifting at h = 2 dx); --merge DIR,DIR makes one report
+          from earlier studies' cavity-runs.json (a later DIR's run replaces an earlier one's)
+  cavity3d  the differentially heated cube, both buoyancy models, Ra = 1e4 and 1e5 at 10³, 13³, 16³ (--cells, --ra,
+          --model, --gradient pick runs; renormalised keeps the cube's h = 1.5 dx); DIR/cavity3d.md, pictures, and DIR/cavity3d-runs.json, which keeps every run made
+          (default target/cavity3d); --merge DIR,DIR makes one report of earlier studies' runs (cases/vahl-davis-cube/study holds the runs measured so far)
   dambreak  the dam break at water viscosity over free-surface variants (--only picks by name) at a/dx = 25, 50 (--cells picks,
           --set adds overrides); DIR/dambreak.md and DIR/dambreak.json (default target/dambreak);
           `dambreak tank`: pressure noise of the still tank with and without each term (DIR/tank.md);
           `dambreak settle`: the dam break in a 4a tank to 4 s, the far wall's foot pressure against hydrostatic
-          (DIR/settle.md, --cells, --set)\n\
+          (DIR/settle.md, --cells, --set)
   lidcavity  the lid-driven cavity at Re = 100 at 40 and 80 particles across (--cells picks, --set adds overrides)
-          against Ghia et al. (1982); DIR/lidcavity.md and DIR/lidcavity.json (default target/lidcavity)\n\
-  chart   speed against accuracy: the plate over spacing x kernel x h/dx x form, errors against wall time with the\n\
-          Pareto front (DIR/chart.md and pictures; also a section of verify)\n\
+          against Ghia et al. (1982); DIR/lidcavity.md and DIR/lidcavity.json (default target/lidcavity)
+  chart   speed against accuracy: the plate over spacing x kernel x h/dx x form, errors against wall time with the
+          Pareto front (DIR/chart.md and pictures; also a section of verify)
   eosmap  where the EOS of eq. 10 fails: the Table 1 cavity at 20² over γ = 1-8 × c0² = 0.001-1 (56 runs, about 5 min on
-          2 cores; verify runs the γ = 1 column); DIR/eosmap.md and DIR/failure-eos-map.png (default target/verify)\n\
-  bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles, the cube\n\
-          (3D conduction) at 8k-512k and the heated cube (3D thermal fluid) at 8k-64k, on 1 and 2 threads, with\n\
-          stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);\n\
-          --only SCENE picks scenes (plate, Peacock, dam, cube, 3D); `bench output` times runs with and without their MCAP\n\
-          output (DIR/output.md, DIR/output.json); `bench check` the peak memory of `check` on the 3D cube at 125k and 1M\n\
+          2 cores; verify runs the γ = 1 column); DIR/eosmap.md and DIR/failure-eos-map.png (default target/verify)
+  bench   whole-scene benchmarks: the plate, the Peacock cavity and the dam break at 2.5k-160k particles, the cube
+          (3D conduction) at 8k-512k and the heated cube (3D thermal fluid) at 8k-64k, on 1 and 2 threads, with
+          stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);
+          --only SCENE picks scenes (plate, Peacock, dam, cube, 3D); `bench output` times runs with and without their MCAP
+          output (DIR/output.md, DIR/output.json); `bench check` the peak memory of `check` on the 3D cube at 125k and 1M
           particles beside a one-step run (DIR/check.md, DIR/check.json); `bench machine` measures memory bandwidth and peak flop rate and
-          places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the\n\
-          static and fluid scenes as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md);\n\
-          `bench peers` runs PySPH and SPlisHSPlasH (from PyPI, in DIR/peers-venv) on the dam break beside this\n\
+          places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the
+          static and fluid scenes as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md);
+          `bench peers` runs PySPH and SPlisHSPlasH (from PyPI, in DIR/peers-venv) on the dam break beside this
           project, 1 and 2 threads (DIR/peers.md, DIR/peers.json; about 10 min, 4 more on its first install)";
 
 fn main() {

@@ -3,8 +3,8 @@
 //! A static scene's conduction operator (12 bytes a pair, some 380 pairs a particle in
 //! 3D with the quintic spline) is what a run of it holds most of; `check` only needs
 //! its pair count and its Gershgorin step, which [`OperatorSummary`] finds row by row
-//! from the cell list, bit for bit the assembled operator's. A fluid scene is built as a run builds it
-//! (its first evaluation gives the time-step limits).
+//! from the cell list, bit for bit the assembled operator's. A fluid scene is built as
+//! a run builds it (its first evaluation gives the time-step limits).
 
 use sph_core::ParticleKind;
 use sph_physics::conduction::operator::OperatorSummary;

@@ -267,23 +267,29 @@ mod tests {
 
     use super::*;
 
+    /// 3,000 particles scattered over the unit square with particle 17 at a NaN
+    /// position, and their lists sorted with a 30 % skin (candidates beyond the
+    /// support), built where particle 17 sat at the centre.
+    fn scattered_with_skin(seed: u64, kernel: &Kernel<2>) -> (Vec<Vector<2>>, NeighbourLists) {
+        let mut rng = fastrand::Rng::with_seed(seed);
+        let mut positions: Vec<Vector<2>> = (0..3000).map(|_| Vector::<2>::new(rng.f64(), rng.f64())).collect();
+        positions[17] = Vector::<2>::repeat(0.5);
+        let radius = 1.3 * kernel.support_radius();
+        let cells = CellList::build(&positions, radius);
+        let mut lists = NeighbourLists::default();
+        lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
+        positions[17] = Vector::<2>::new(Real::NAN, 0.5);
+        (positions, lists)
+    }
+
     /// The batched walk hands over exactly the pairs of [`Pairs::of`], in its order,
     /// over lists longer than a batch and with a skin (candidates beyond the support),
     /// and skips a candidate at a NaN position as the one-at-a-time test does.
     #[test]
     fn batches_hold_the_pairs_of_the_one_at_a_time_walk() {
-        let mut rng = fastrand::Rng::with_seed(3);
-        let mut positions: Vec<Vector<2>> = (0..3000).map(|_| Vector::<2>::new(rng.f64(), rng.f64())).collect();
-        positions[17] = Vector::<2>::new(Real::NAN, 0.5);
         let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, 0.04);
         let space = Space::<2>::open();
-        let finite: Vec<Vector<2>> =
-            positions.iter().map(|p| if p.x.is_nan() { Vector::<2>::repeat(0.5) } else { *p }).collect();
-        // Lists with a 30 % skin (built where the NaN particle sat at the centre).
-        let radius = 1.3 * kernel.support_radius();
-        let cells = CellList::build(&finite, radius);
-        let mut lists = NeighbourLists::default();
-        lists.build_sorted(&cells, &finite, 0..finite.len(), radius);
+        let (positions, lists) = scattered_with_skin(3, &kernel);
         let geometry = PairGeometry::default();
         let pairs = Pairs::new(&positions, &lists, &kernel, &space, &geometry);
         let (mut longest, mut skipped) = (0, 0);
@@ -314,17 +320,10 @@ mod tests {
     /// every kernel family, over lists longer than a batch and with a skin.
     #[test]
     fn stored_gradients_are_those_of_one_entry_at_a_time() {
-        let mut rng = fastrand::Rng::with_seed(5);
-        let mut positions: Vec<Vector<2>> = (0..3000).map(|_| Vector::<2>::new(rng.f64(), rng.f64())).collect();
         let space = Space::<2>::open();
         for choice in [KernelChoice::CubicSpline, KernelChoice::QuinticSpline, KernelChoice::WendlandC2] {
             let kernel = Kernel::<2>::new(choice, 0.03);
-            let radius = 1.3 * kernel.support_radius();
-            positions[17] = Vector::<2>::repeat(0.5);
-            let cells = CellList::build(&positions, radius);
-            let mut lists = NeighbourLists::default();
-            lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
-            positions[17] = Vector::<2>::new(Real::NAN, 0.5);
+            let (positions, lists) = scattered_with_skin(5, &kernel);
             let mut geometry = PairGeometry::default();
             geometry.update(&positions, &lists, &kernel, &space);
             let support2 = kernel.support_radius() * kernel.support_radius();

@@ -285,15 +285,15 @@ impl OperatorSummary {
         let positions = &particles.position[..];
         let radius = kernel.support_radius();
         let cells = CellList::build_in(positions, radius, space);
-        // Row i's neighbours j (self included) in the visiting order of a list of them.
-        let near = |i: usize, f: &mut dyn FnMut(usize)| cells.for_each_near(&positions[i], radius, |j, _, _| f(j));
-        // n and ρ summed as `number_density_in` and `mass_density_in` sum them over a
-        // list, then mirrored onto the ghosts as `assemble` does.
+        // Each row visits its neighbours j (self included) straight from the cell list,
+        // in the order a list of them holds. n and ρ are summed as `number_density_in`
+        // and `mass_density_in` sum them over a list, then mirrored onto the ghosts as
+        // `assemble` does.
         let sums: Vec<(Real, Real)> = (0..material_count)
             .into_par_iter()
             .map(|i| {
                 let (mut number, mut mass) = (0.0, 0.0);
-                near(i, &mut |j| {
+                cells.for_each_near(&positions[i], radius, |j, _, _| {
                     let w = kernel.value(space.delta(&positions[i], &positions[j]).norm());
                     number += w;
                     mass += particles.mass[j] * w;
@@ -317,7 +317,7 @@ impl OperatorSummary {
             .map(|i| {
                 // One row of the assembled operator: self dropped, sorted by column.
                 let mut row: Vec<(u32, Real)> = Vec::new();
-                near(i, &mut |j| {
+                cells.for_each_near(&positions[i], radius, |j, _, _| {
                     if j != i {
                         row.push((j as u32, pair_coefficient(&inputs, kernel, i, j)));
                     }
