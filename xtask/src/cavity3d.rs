@@ -27,7 +27,7 @@ use sph_verification::cases::de_vahl_davis::{
 };
 use sph_verification::cases::heated_cube::{self, CubeRun, Outcome};
 
-use crate::cavity::fixed;
+use crate::cavity::{self, fixed};
 use crate::plot;
 use crate::report::Report;
 
@@ -54,8 +54,8 @@ fn cube_run(ra: Real, model: Model, cells: usize, gradient: Gradient) -> Result<
 /// Runs one cube with a progress line every tenth of its end time.
 fn run(folder: &CaseFolder, run: CubeRun) -> Result<Outcome> {
     let label = format!("Ra = {:e}, {}, {}³", run.cavity.rayleigh, run.cavity.label(), run.cavity.cells);
-    let mut progress = crate::cavity::progress::<3>(label, run.cavity.end_time());
-    heated_cube::run(folder, run, &crate::cavity::env_overrides("CUBE_SET"), &mut [&mut progress])
+    let mut progress = cavity::progress::<3>(label, run.cavity.end_time());
+    heated_cube::run(folder, run, &cavity::env_overrides("CUBE_SET"), &mut [&mut progress])
 }
 
 /// What the report keeps of a run: its scalars (the particle fields are pictured, not stored).
@@ -109,7 +109,7 @@ fn picture(o: &Outcome, path: &Path) -> Result<()> {
         .collect();
     // The section y = L/2 is the x-z plane, gravity along -z.
     let axes = ["x (m)", "z (m)"];
-    crate::cavity::temperature_picture(path, &title, &o.plane_positions, &o.plane_temperature, spacing, &arrows, axes)
+    cavity::temperature_picture(path, &title, &o.plane_positions, &o.plane_temperature, spacing, &arrows, axes)
 }
 
 /// A cut-away 3D view: the half y ≥ L/2 of the cube's particles coloured by
@@ -228,7 +228,7 @@ pub fn merge(root: &Path, dir: &Path, sources: &[std::path::PathBuf]) -> Result<
             records.retain(|old| !same_run(old, &new));
             let run = record_run(&new)?;
             for name in [picture_name(&run), view_name(&run)] {
-                crate::cavity::copy_picture(source, dir, &name)?;
+                cavity::copy_picture(source, dir, &name)?;
             }
             records.push(new);
         }

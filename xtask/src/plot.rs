@@ -61,9 +61,12 @@ const LOG_LIGHT_LINES: usize = 9;
 /// A log axis's label: only at 1, 2 and 5 times a power of ten, so that the ticks of a
 /// decade's upper end (6000, 7000, 8000, 9000) do not print over each other.
 fn log_label(v: f64) -> String {
-    let mantissa = v / 10f64.powf(v.log10().floor());
-    let near = |m: f64| (mantissa - m).abs() < 1e-6 * m || (mantissa - 10.0 * m).abs() < 1e-5 * m;
-    if [1.0, 2.0, 5.0].into_iter().any(near) { tidy(v) } else { String::new() }
+    // In [1, 10), or just under 10 where log10 rounds a power of ten down (2.9999999999999996).
+    let mut mantissa = v / 10f64.powf(v.log10().floor());
+    if mantissa > 10.0 * (1.0 - 1e-6) {
+        mantissa /= 10.0;
+    }
+    if [1.0, 2.0, 5.0].into_iter().any(|m| (mantissa - m).abs() < 1e-6 * m) { tidy(v) } else { String::new() }
 }
 
 /// A log axis's range: the lower end just below a power of ten, because plotters places a
@@ -223,6 +226,8 @@ mod tests {
     fn log_axes_label_1_2_5() {
         let labels: Vec<String> = [0.02, 0.03, 0.05, 0.1, 6000.0, 7000.0, 1e4].map(log_label).to_vec();
         assert_eq!(labels, ["0.02", "", "0.05", "0.1", "", "", "10000"]);
+        // A tick a rounding below a power of ten is that power; 9,900 is no label.
+        assert_eq!([1e-3 * (1.0 - 1e-9), 9900.0].map(log_label), ["0.001", ""]);
         for (low, power) in [(0.015, 0.01), (300.0, 100.0), (0.001, 0.001)] {
             let (start, end) = log_range(low, 0.6);
             assert!(start < power && start > power * (1.0 - 1e-8) && end == 0.6, "{low}: {start}");

@@ -32,16 +32,9 @@ impl<const D: usize> CheckPlan<D> {
         let Setup { scene, particles } = setup;
         let rows = scene.material_count;
         let heat_capacity_mass = crate::heat_capacity_mass(&particles, rows);
-        let summary = OperatorSummary::of(
-            &particles,
-            rows,
-            &scene.walls.image,
-            &scene.kernel,
-            scene.space,
-            scene.conduction,
-            &heat_capacity_mass,
-            |j| crate::mirrored_image(rows, &scene.walls, j),
-        );
+        let summary = OperatorSummary::of(&crate::static_scene(&scene, &particles), &heat_capacity_mass, |j| {
+            crate::mirrored_image(rows, &scene.walls, j)
+        });
         let mut limits = TimeStepLimits::unlimited(scene.time.fixed_dt);
         limits.diffusion = crate::diffusion_limit(&scene, &particles);
         limits.stability = summary.gershgorin_time_step;

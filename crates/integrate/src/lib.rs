@@ -45,7 +45,7 @@ use std::collections::BTreeMap;
 
 use sph_core::{ParticleKind, Particles, Real, Vector};
 use sph_physics::conduction::Conduction;
-use sph_physics::conduction::operator::{ConductionOperator, StaticConduction};
+use sph_physics::conduction::operator::{ConductionOperator, StaticConduction, StaticScene};
 use sph_physics::fluid::Workspace;
 use sph_physics::{FluidFields, FluidModel, Kernel};
 use sph_setup::{Model, Scene, Setup};
@@ -113,14 +113,7 @@ impl<const D: usize> Simulation<D> {
                 model.evaluate(&scene.walls, &mut particles, &mut fields, &mut work, 0.0, &mut StageTimes::default());
                 Solver::Fluid(Box::new(FluidSolver { fields, work }))
             }
-            Model::Static => Solver::Static(Box::new(StaticConduction::assemble(
-                &particles,
-                scene.material_count,
-                &scene.walls.image,
-                &scene.kernel,
-                scene.space,
-                scene.conduction,
-            ))),
+            Model::Static => Solver::Static(Box::new(StaticConduction::assemble(&static_scene(&scene, &particles)))),
         };
         let rows = scene.material_count;
         let heat_capacity_mass = heat_capacity_mass(&particles, rows);
@@ -487,6 +480,18 @@ fn diffusion_limit<const D: usize>(s: &Scene<D>, p: &Particles<D>) -> Real {
             Conduction::diffusion_limit(s.time.diffusion_number, h, rho, p.heat_capacity[i], p.thermal_conductivity[i])
         })
         .fold(Real::INFINITY, Real::min)
+}
+
+/// The scene a static operator is assembled (or, by `check`, summarised) from.
+fn static_scene<'a, const D: usize>(scene: &'a Scene<D>, particles: &'a Particles<D>) -> StaticScene<'a, D> {
+    StaticScene {
+        particles,
+        material_count: scene.material_count,
+        ghost_image: &scene.walls.image,
+        kernel: &scene.kernel,
+        space: scene.space,
+        conduction: scene.conduction,
+    }
 }
 
 /// For a ghost column j of a static operator, the material row its wall mirrors

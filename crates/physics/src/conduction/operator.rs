@@ -270,18 +270,13 @@ pub struct OperatorSummary {
 
 impl OperatorSummary {
     /// The summary of the operator [`StaticConduction::assemble`] builds from the same
-    /// arguments, with `heat_capacity_mass` and `image_of` as the Gershgorin step takes them.
-    #[allow(clippy::too_many_arguments)]
+    /// scene, with `heat_capacity_mass` and `image_of` as the Gershgorin step takes them.
     pub fn of<const D: usize>(
-        particles: &Particles<D>,
-        material_count: usize,
-        ghost_image: &[Option<usize>],
-        kernel: &Kernel<D>,
-        space: Space<D>,
-        conduction: Conduction,
+        scene: &StaticScene<'_, D>,
         heat_capacity_mass: &[Real],
         image_of: impl Fn(usize) -> Option<usize> + Sync,
     ) -> Self {
+        let StaticScene { particles, material_count, ghost_image, kernel, space, conduction } = *scene;
         let positions = &particles.position[..];
         let radius = kernel.support_radius();
         let cells = CellList::build_in(positions, radius, space);
@@ -372,18 +367,26 @@ pub struct StaticConduction<const D: usize> {
     pub wall_rate: Vec<Real>,
 }
 
+/// What a static scene's conduction operator is built from, for
+/// [`StaticConduction::assemble`] and [`OperatorSummary::of`] alike: particles
+/// `0..material_count` are the material, the rest wall ghosts, each mirroring the
+/// material particle `ghost_image[g]` (none: a ghost with no image).
+#[derive(Clone, Copy)]
+pub struct StaticScene<'a, const D: usize> {
+    pub particles: &'a Particles<D>,
+    pub material_count: usize,
+    pub ghost_image: &'a [Option<usize>],
+    pub kernel: &'a Kernel<D>,
+    pub space: Space<D>,
+    pub conduction: Conduction,
+}
+
 impl<const D: usize> StaticConduction<D> {
-    /// Assembles the operator of particles `0..material_count` among all `positions`.
+    /// Assembles the operator of the material particles among all the scene's particles.
     /// Ghosts mirror the material, so they take the densities of their images
     /// (`ghost_image`); their own sums would be truncated at the outer edge of the wall.
-    pub fn assemble(
-        particles: &Particles<D>,
-        material_count: usize,
-        ghost_image: &[Option<usize>],
-        kernel: &Kernel<D>,
-        space: Space<D>,
-        conduction: Conduction,
-    ) -> Self {
+    pub fn assemble(scene: &StaticScene<'_, D>) -> Self {
+        let StaticScene { particles, material_count, ghost_image, kernel, space, conduction } = *scene;
         let (positions, mass) = (&particles.position[..], &particles.mass[..]);
         let thermal_conductivity = &particles.thermal_conductivity[..];
         let lists = neighbour_lists_in(positions, material_count, kernel.support_radius(), space);
