@@ -131,18 +131,42 @@ fn read(bytes: &[u8], intact: &RunFile) -> Outcome {
     if file.damage.is_some() { Outcome::Reported } else { Outcome::Intact }
 }
 
+/// A moving fluid with walls and a static conduction scene, a few frames each.
+fn run_files(dir: &Path) -> [Vec<u8>; 2] {
+    [
+        run_file("vahl-davis-cavity", &["resolution.spacing=0.1", "time.end=0.004", "time.output_interval=0.001"], dir),
+        run_file("plate-conduction", &["resolution.spacing=0.04", "time.frame_interval=20"], dir),
+    ]
+}
+
+/// Every record's opcode turned into every other one, one at a time: a record that
+/// still parses as another kind (a chunk as a message index, a summary's channel or a
+/// message index as a message) is found by the layout sph-cli writes, never read as
+/// messages that were not written or as a file that lost messages unreported. The
+/// random damages below met these only now and then (the files' bytes differ from run
+/// to run with their wall times), so this test walks them all.
+#[test]
+fn every_record_read_as_another_kind_is_reported() {
+    let dir: PathBuf = scratch_dir("reader-opcodes");
+    for original in run_files(&dir) {
+        let intact = RunFile::parse(&original, Path::new("intact.mcap")).unwrap();
+        assert!(intact.damage.is_none(), "{:?}", intact.damage);
+        for (at, opcode, _) in records(&original) {
+            for other in (0x01..=0x0f).filter(|&o| o != opcode) {
+                let mut bytes = original.clone();
+                bytes[at] = other;
+                let outcome = std::panic::catch_unwind(|| read(&bytes, &intact));
+                assert!(outcome.is_ok(), "opcode {opcode:#04x} at byte {at} read as {other:#04x}");
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn ten_thousand_damaged_run_files_never_abort_or_panic() {
     let dir: PathBuf = scratch_dir("reader-fuzz");
-    // A moving fluid with walls and a static conduction scene, a few frames each.
-    let files = [
-        run_file(
-            "vahl-davis-cavity",
-            &["resolution.spacing=0.1", "time.end=0.004", "time.output_interval=0.001"],
-            &dir,
-        ),
-        run_file("plate-conduction", &["resolution.spacing=0.04", "time.frame_interval=20"], &dir),
-    ];
+    let files = run_files(&dir);
     let mut rng = fastrand::Rng::with_seed(0x005e_ed16);
     let mut counts: BTreeMap<(&str, Outcome), usize> = BTreeMap::new();
     let mut panics = 0;

@@ -435,58 +435,177 @@ fn parse_at<'a>(opcode: u8, body: &'a [u8], offset: usize) -> Result<mcap::recor
         .map_err(|e| (offset, format!("a record (opcode {opcode:#04x}) does not parse: {e}")))
 }
 
-/// The records of a decompressed chunk.
-fn parse_records(raw: &[u8]) -> Result<Vec<mcap::records::Record<'static>>, (usize, String)> {
+/// The records of a decompressed chunk, each with its offset in it.
+fn parse_records(raw: &[u8]) -> Result<Vec<(u64, mcap::records::Record<'static>)>, (usize, String)> {
     let mut records = Vec::new();
     let mut offset = 0;
     while offset < raw.len() {
         let (opcode, body, next) = record_at(raw, offset, "the chunk is corrupted")?;
-        records.push(parse_at(opcode, body, offset)?.into_owned());
+        records.push((offset as u64, parse_at(opcode, body, offset)?.into_owned()));
         offset = next;
     }
     Ok(records)
 }
 
+/// The messages of the last chunk that its message index records have not yet
+/// accounted for: channel id -> (log time, offset in the chunk) of each.
+type Unindexed = BTreeMap<u16, Vec<(u64, u64)>>;
+
 /// Walks the records, collecting schemas, channels and messages.
+///
+/// A damaged byte can turn one record into another that still parses (a chunk's
+/// opcode into a message index's, a channel's into a message's), so the walk also
+/// holds the file to the layout sph-cli writes: messages only inside chunks, each
+/// chunk's messages accounted for exactly by the message indexes after it, each record
+/// in its section (data, or summary after the data end), and the summary's statistics
+/// agreeing with what was read. What breaks the layout is reported as damage.
 #[derive(Default)]
 struct Walker {
     /// Schema id -> (name, encoding).
     schemas: BTreeMap<u16, (String, String)>,
     /// Channel id -> index into `RunFile::channels`.
     channels: BTreeMap<u16, usize>,
+    /// The last chunk's messages not yet found in a message index, while the records
+    /// after it are message indexes; `None` where no chunk came just before.
+    unindexed: Option<Unindexed>,
+    /// Past the data end record: in the summary section.
+    in_summary: bool,
+    chunks: u64,
+    statistics: Option<mcap::records::Statistics>,
 }
 
 impl Walker {
     fn walk(&mut self, bytes: &[u8], file: &mut RunFile) -> Result<(), (usize, String)> {
+        use mcap::records::Record;
         let mut offset = MAGIC.len();
         while offset < bytes.len() {
             let (opcode, body, next) = record_at(bytes, offset, "the file is truncated")?;
             let record = parse_at(opcode, body, offset)?;
+            let at = |m: String| (offset, m);
+            if !matches!(record, Record::MessageIndex(_)) {
+                self.all_indexed().map_err(at)?;
+            }
+            self.in_section(&record, offset == MAGIC.len()).map_err(at)?;
             match record {
-                mcap::records::Record::Chunk { header, data } => {
+                Record::Chunk { header, data } => {
                     // Parse the whole chunk before keeping any of it: a damaged chunk
                     // is dropped whole, like a frame that was never written.
-                    let raw = decompress_chunk(&header, &data).map_err(|m| (offset, m))?;
+                    let raw = decompress_chunk(&header, &data).map_err(at)?;
                     let records =
-                        parse_records(&raw).map_err(|(at, m)| (offset, format!("inside a chunk at {at}: {m}")))?;
-                    for inner in records {
-                        self.take(inner, file).map_err(|m| (offset, m))?;
+                        parse_records(&raw).map_err(|(inner, m)| at(format!("inside a chunk at {inner}: {m}")))?;
+                    let mut unindexed = Unindexed::new();
+                    for (inner, record) in records {
+                        if let Record::Message { header, .. } = &record {
+                            unindexed.entry(header.channel_id).or_default().push((header.log_time, inner));
+                        } else if !matches!(record, Record::Schema { .. } | Record::Channel(_)) {
+                            return Err(at(format!("a record (opcode {:#04x}) inside a chunk", record.opcode())));
+                        }
+                        self.take(record, file).map_err(at)?;
                     }
+                    self.unindexed = Some(unindexed);
+                    self.chunks += 1;
                 }
-                mcap::records::Record::Footer(_) => {
+                Record::MessageIndex(index) => self.indexed(&index).map_err(at)?,
+                Record::Message { .. } => {
+                    return Err(at("a message outside a chunk: sph-cli writes every message in one".into()));
+                }
+                Record::DataEnd(_) => self.in_summary = true,
+                Record::Statistics(statistics) => self.statistics = Some(statistics),
+                Record::Footer(_) => {
                     let end = next;
                     if bytes.len() < end + MAGIC.len() || &bytes[end..end + MAGIC.len()] != MAGIC {
                         return Err((end, "the closing magic bytes after the footer are missing".into()));
                     }
+                    self.counts_agree(file).map_err(at)?;
                     file.closed = true;
                     return Ok(());
                 }
-                mcap::records::Record::Unknown { opcode, .. } => {
-                    return Err((offset, format!("a record of unknown opcode {opcode:#04x}: sph-cli writes none")));
+                Record::Unknown { opcode, .. } => {
+                    return Err(at(format!("a record of unknown opcode {opcode:#04x}: sph-cli writes none")));
                 }
-                other => self.take(other, file).map_err(|m| (offset, m))?,
+                other => self.take(other, file).map_err(at)?,
             }
             offset = next;
+        }
+        Ok(())
+    }
+
+    /// Whether `record` belongs where it stands: the header first and only there;
+    /// chunks, their indexes and metadata in the data section; the summary's own
+    /// records (statistics, chunk and metadata indexes, summary offsets) after it.
+    fn in_section(&self, record: &mcap::records::Record<'_>, first: bool) -> Result<(), String> {
+        use mcap::records::Record;
+        let data =
+            matches!(record, Record::Chunk { .. } | Record::MessageIndex(_) | Record::Metadata(_) | Record::DataEnd(_));
+        let summary = matches!(
+            record,
+            Record::Statistics(_)
+                | Record::ChunkIndex(_)
+                | Record::MetadataIndex(_)
+                | Record::SummaryOffset(_)
+                | Record::AttachmentIndex(_)
+                | Record::Footer(_)
+        );
+        let placed = match record {
+            Record::Header(_) => first,
+            Record::Schema { .. } | Record::Channel(_) | Record::Unknown { .. } | Record::Message { .. } => !first,
+            _ => !first && if self.in_summary { summary } else { data },
+        };
+        if placed {
+            Ok(())
+        } else {
+            let section = if first {
+                "the start"
+            } else if self.in_summary {
+                "the summary"
+            } else {
+                "the data section"
+            };
+            Err(format!("a record (opcode {:#04x}) out of place in {section}", record.opcode()))
+        }
+    }
+
+    /// A message index after a chunk: it must list exactly that chunk's messages on its channel.
+    fn indexed(&mut self, index: &mcap::records::MessageIndex) -> Result<(), String> {
+        let unindexed = self.unindexed.as_mut().ok_or("a message index with no chunk before it")?;
+        let listed: Vec<(u64, u64)> = index.records.iter().map(|e| (e.log_time, e.offset)).collect();
+        let held = unindexed.remove(&index.channel_id).unwrap_or_default();
+        if sorted(listed) != sorted(held) {
+            return Err(format!(
+                "the message index of channel {} does not list its chunk's messages",
+                index.channel_id
+            ));
+        }
+        Ok(())
+    }
+
+    /// After the last chunk's indexes: every one of its messages was listed.
+    fn all_indexed(&mut self) -> Result<(), String> {
+        match self.unindexed.take() {
+            Some(left) if !left.is_empty() => {
+                let missing: usize = left.values().map(Vec::len).sum();
+                Err(format!("{missing} message(s) of the chunk before this record are in no message index"))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// At the footer: the summary's statistics (where written) count what was read.
+    fn counts_agree(&self, file: &RunFile) -> Result<(), String> {
+        let Some(statistics) = &self.statistics else { return Ok(()) };
+        let read = file.messages.len() as u64;
+        let per_channel: BTreeMap<u16, u64> =
+            self.channels.iter().map(|(&id, &k)| (id, file.channels[k].messages)).filter(|&(_, n)| n > 0).collect();
+        let written: BTreeMap<u16, u64> =
+            statistics.channel_message_counts.iter().map(|(&id, &n)| (id, n)).filter(|&(_, n)| n > 0).collect();
+        if statistics.message_count != read
+            || written != per_channel
+            || u64::from(statistics.chunk_count) != self.chunks
+        {
+            return Err(format!(
+                "the summary counts {} messages in {} chunks, the data section holds {read} in {}",
+                statistics.message_count, statistics.chunk_count, self.chunks
+            ));
         }
         Ok(())
     }
@@ -543,6 +662,11 @@ impl Walker {
         }
         Ok(())
     }
+}
+
+fn sorted(mut entries: Vec<(u64, u64)>) -> Vec<(u64, u64)> {
+    entries.sort_unstable();
+    entries
 }
 
 #[cfg(test)]
