@@ -144,9 +144,11 @@ fn run_files(dir: &Path) -> [Vec<u8>; 2] {
 /// message index as a message) is found by the layout sph-cli writes, never read as
 /// messages that were not written or as a file that lost messages unreported. The
 /// random damages below met these only now and then (the files' bytes differ from run
-/// to run with their wall times), so this test walks them all.
+/// to run with their wall times), so this test walks them all. Not every change is
+/// reported: a summary schema read as a summary offset still parses and costs no
+/// message (the chunks hold the schemas too), so the file reads as intact.
 #[test]
-fn every_record_read_as_another_kind_is_reported() {
+fn every_record_read_as_another_kind_invents_or_loses_no_message() {
     let dir: PathBuf = scratch_dir("reader-opcodes");
     for original in run_files(&dir) {
         let intact = RunFile::parse(&original, Path::new("intact.mcap")).unwrap();

@@ -568,9 +568,11 @@ impl Walker {
     /// A message index after a chunk: it must list exactly that chunk's messages on its channel.
     fn indexed(&mut self, index: &mcap::records::MessageIndex) -> Result<(), String> {
         let unindexed = self.unindexed.as_mut().ok_or("a message index with no chunk before it")?;
-        let listed: Vec<(u64, u64)> = index.records.iter().map(|e| (e.log_time, e.offset)).collect();
-        let held = unindexed.remove(&index.channel_id).unwrap_or_default();
-        if sorted(listed) != sorted(held) {
+        let mut listed: Vec<(u64, u64)> = index.records.iter().map(|e| (e.log_time, e.offset)).collect();
+        let mut held = unindexed.remove(&index.channel_id).unwrap_or_default();
+        listed.sort_unstable();
+        held.sort_unstable();
+        if listed != held {
             return Err(format!(
                 "the message index of channel {} does not list its chunk's messages",
                 index.channel_id
@@ -662,11 +664,6 @@ impl Walker {
         }
         Ok(())
     }
-}
-
-fn sorted(mut entries: Vec<(u64, u64)>) -> Vec<(u64, u64)> {
-    entries.sort_unstable();
-    entries
 }
 
 #[cfg(test)]
