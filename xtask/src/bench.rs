@@ -576,52 +576,69 @@ pub fn output_overhead(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// `cargo xtask bench check`: the peak memory and time of `sph-cli check` (what
-/// [`sph_integrate::check::CheckPlan`] builds) on the cube at 216k and 1.33M particles
-/// with ghosts, beside a one-step run of the same scene (what a run builds, and what
-/// `check` built before it summarised the operator row by row); each a fresh child
-/// process on 2 threads, `check` three times (median time, largest peak), the run once.
-/// DIR/check.md and DIR/check.json.
+/// `cargo xtask bench check`: the peak memory of a static scene's runs with its operator
+/// stored and computed at every step (`conduction.operator`), and of `sph-cli check`
+/// (what [`sph_integrate::check::CheckPlan`] builds: the computed operator's pairs and
+/// Gershgorin step); the plate at 160k particles and the cube at 125k and 1M. Each a
+/// fresh child process on 2 threads: `check` three times (median time, largest peak),
+/// each run of three steps once, with its conduction stage per step (the operator's
+/// product; the computed one computes every coefficient). DIR/check.md, DIR/check.json.
 pub fn check_memory(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)?;
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(2);
     let mut text = format!(
-        "# Memory of `check`\n\n{}, {threads} threads. Peak resident memory (VmHWM) of a fresh process, \
-         over all particles (material and wall ghosts).\n\n\
-         | scene | particles (+ ghosts) | pairs | check: peak | B/particle | s (median of 3) | 1-step run: peak | B/particle | s |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+        "# Memory of static scenes: the operator stored, computed, and `check`\n\n{}, {threads} threads. Peak \
+         resident memory (VmHWM) of a fresh process, over all particles (material and wall ghosts); \
+         conduction: the stage's seconds per step of a 3-step run.\n\n\
+         | scene | particles (+ ghosts) | pairs | stored: peak | B/particle | conduction s/step | computed: peak | B/particle | conduction s/step | check: peak | B/particle | s (median of 3) |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
         machine()
     );
     let mut rows = Vec::new();
-    for (size, dx) in [("50³ = 125k", 0.002), ("100³ = 1M", 0.001)] {
-        let config = Config {
-            scene: "cube (3D)",
-            case: "cube-conduction",
+    let scenes = [
+        ("plate, cubic spline 1.5 dx", "plate-conduction", "400² = 160k", 0.00125),
+        ("cube, quintic spline 1.5 dx", "cube-conduction", "50³ = 125k", 0.002),
+        ("cube, quintic spline 1.5 dx", "cube-conduction", "100³ = 1M", 0.001),
+    ];
+    for (scene, case, size, dx) in scenes {
+        let config = |storage: &str| Config {
+            scene: "static",
+            case,
             size,
-            sets: vec![format!("resolution.spacing={dx}")],
-            steps: Some(1),
+            sets: vec![format!("resolution.spacing={dx}"), format!("conduction.operator=\"{storage}\"")],
+            steps: Some(3),
         };
-        let checks: Vec<Value> = (0..3).map(|_| child("bench-check", &config, None, threads)).collect::<Result<_>>()?;
-        let run = run_child(&config, threads)?;
+        let checks: Vec<Value> =
+            (0..3).map(|_| child("bench-check", &config("stored"), None, threads)).collect::<Result<_>>()?;
+        let stored = run_child(&config("stored"), threads)?;
+        let computed = run_child(&config("computed"), threads)?;
         let number = |v: &Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
         let all = number(&checks[0], "particles") + number(&checks[0], "wall_particles");
         let check_peak = checks.iter().map(|c| number(c, "peak_memory_bytes")).fold(0.0, f64::max);
         let check_seconds = median(checks.iter().map(|c| number(c, "seconds")).collect());
-        let run_peak = number(&run, "peak_memory_bytes");
-        let run_seconds = number(&run, "setup_seconds") + number(&run, "wall_seconds");
+        let conduction = |run: &Value| {
+            let stages = run["stages"].as_array().cloned().unwrap_or_default();
+            let seconds = stages.iter().find(|s| s[0] == "conduction").and_then(|s| s[1].as_f64());
+            seconds.unwrap_or(f64::NAN) / number(run, "steps")
+        };
+        let peak = |run: &Value| number(run, "peak_memory_bytes");
         let line = format!(
-            "| cube, quintic spline 1.5 dx, dx = {dx} m | {:.0} (+ {:.0}) | {:.3e} | {:.0} MB | {:.0} | {check_seconds:.2} | {:.0} MB | {:.0} | {run_seconds:.1} |",
+            "| {scene}, dx = {dx} m | {:.0} (+ {:.0}) | {:.3e} | {:.0} MB | {:.0} | {:.3} | {:.0} MB | {:.0} | {:.3} | {:.0} MB | {:.0} | {check_seconds:.2} |",
             number(&checks[0], "particles"),
             number(&checks[0], "wall_particles"),
             number(&checks[0], "pairs"),
+            peak(&stored) / 1e6,
+            peak(&stored) / all,
+            conduction(&stored),
+            peak(&computed) / 1e6,
+            peak(&computed) / all,
+            conduction(&computed),
             check_peak / 1e6,
             check_peak / all,
-            run_peak / 1e6,
-            run_peak / all,
         );
         println!("{line}");
         writeln!(text, "{line}")?;
-        rows.push(json!({"spacing": dx, "check": checks, "run": run}));
+        rows.push(json!({"case": case, "spacing": dx, "check": checks, "stored": stored, "computed": computed}));
     }
     std::fs::write(dir.join("check.md"), &text)?;
     std::fs::write(dir.join("check.json"), serde_json::to_string_pretty(&rows)? + "\n")?;

@@ -63,8 +63,9 @@ const USAGE: &str = r"usage: cargo xtask <verify | table1 | cavity | cavity3d | 
           (3D conduction) at 8k-512k and the heated cube (3D thermal fluid) at 8k-64k, on 1 and 2 threads, with
           stage profiles and peak memory; DIR/report.md and DIR/bench.json (default target/bench);
           --only SCENE picks scenes (plate, Peacock, dam, cube, 3D); `bench output` times runs with and without their MCAP
-          output (DIR/output.md, DIR/output.json); `bench check` the peak memory of `check` on the 3D cube at 125k and 1M
-          particles beside a one-step run (DIR/check.md, DIR/check.json); `bench machine` measures memory bandwidth and peak flop rate and
+          output (DIR/output.md, DIR/output.json); `bench check` the peak memory of static runs with the operator stored and
+          computed, and of `check`, on the plate at 160k and the 3D cube at 125k and 1M particles (DIR/check.md,
+          DIR/check.json); `bench machine` measures memory bandwidth and peak flop rate and
           places each pass of the dam break under them (DIR/machine.md, DIR/machine.json); `bench ranks` runs the
           static and fluid scenes as 1 x 1, 1 x 2 and 2 x 1 ranks x threads (needs OpenMPI; DIR/ranks.md);
           `bench peers` runs PySPH and SPlisHSPlasH (from PyPI, in DIR/peers-venv) on the dam break beside this

@@ -328,13 +328,18 @@ fn memory_guard(
     {
         anyhow::bail!(
             "{file}: the case needs about {} at its peak ({:.3e} material particles + {:.3e} wall ghosts, about \
-             {:.3e} neighbour pairs), more than the {} {source}; coarsen resolution.spacing, or set \
+             {:.3e} neighbour pairs), more than the {} {source}; coarsen resolution.spacing{}, or set \
              --max-memory if you know better",
             human_bytes(need.bytes),
             need.material,
             need.ghosts,
             need.pairs,
-            human_bytes(bytes)
+            human_bytes(bytes),
+            if case.fluid.is_none() && case.conduction.operator != Some(sph_core::OperatorStorage::Computed) {
+                ", set conduction.operator = \"computed\" (no pairs held, slower steps)"
+            } else {
+                ""
+            }
         );
     }
     Ok((need, limit))
@@ -399,7 +404,14 @@ fn report_check<const D: usize>(
             },
             f.body_force.gravity.as_slice()
         )?,
-        None => writeln!(out, "  static: particles never move (no pressure, viscosity or gravity)")?,
+        None => writeln!(
+            out,
+            "  static: particles never move (no pressure, viscosity or gravity); conduction operator {}",
+            match s.operator_storage {
+                sph_core::OperatorStorage::Stored => "stored (12 bytes a pair)",
+                sph_core::OperatorStorage::Computed => "computed at every step (no pairs held)",
+            }
+        )?,
     }
     writeln!(out, "  time-step limits:")?;
     writeln!(out, "    diffusion  C h² ρ c / κ (C = {}): {:.6e} s", s.time.diffusion_number, limits.diffusion)?;

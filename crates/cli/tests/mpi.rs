@@ -62,19 +62,25 @@ fn messages(path: &Path) -> Vec<(String, u64, Vec<u8>)> {
     file.messages.iter().map(|m| (file.channels[m.channel].topic.clone(), m.log_time, m.data.clone())).collect()
 }
 
-/// The plate (2D) and the cube (3D), static conduction, on 1, 2 and 3 ranks: the same
-/// frames, records and resumable states, bit for bit; the file says how it was run.
+/// The plate (2D) and the cube (3D), static conduction, on 1, 2 and 3 ranks, the cube
+/// also with its operator computed at every step: the same frames, records and
+/// resumable states, bit for bit; the file says how it was run.
 #[test]
 fn static_cases_on_two_and_three_ranks_write_the_single_process_bits() {
     let dir = scratch("static");
     let cases = [
-        ("cases/plate-conduction/plate-conduction.toml", vec!["resolution.spacing=0.02", "time.end=60"]),
-        ("cases/cube-conduction/cube-conduction.toml", vec!["resolution.spacing=0.01", "time.end=10"]),
+        ("plate", "cases/plate-conduction/plate-conduction.toml", vec!["resolution.spacing=0.02", "time.end=60"]),
+        ("cube", "cases/cube-conduction/cube-conduction.toml", vec!["resolution.spacing=0.01", "time.end=10"]),
+        (
+            "cube-computed",
+            "cases/cube-conduction/cube-conduction.toml",
+            vec!["resolution.spacing=0.01", "time.end=10", "conduction.operator=\"computed\""],
+        ),
     ];
-    for (case, sets) in &cases {
+    for (name, case, sets) in &cases {
         let mut reference = None;
         for ranks in [1, 2, 3] {
-            let out = dir.join(format!("{}-{ranks}.mcap", if case.contains("cube") { "cube" } else { "plate" }));
+            let out = dir.join(format!("{name}-{ranks}.mcap"));
             let output = run(ranks, case, sets, &["--out", out.to_str().unwrap()]);
             assert_eq!(output.status.code(), Some(0), "{case} on {ranks}: {}", text(&output));
             let file = RunFile::open(&out).unwrap();
@@ -86,7 +92,7 @@ fn static_cases_on_two_and_three_ranks_write_the_single_process_bits() {
             assert!(written.iter().filter(|m| m.0 == "/state").count() >= 2, "{case}: frames with states");
             match &reference {
                 None => reference = Some(written),
-                Some(one) => assert!(&written == one, "{case}: {ranks} ranks wrote other bytes than one process"),
+                Some(one) => assert!(&written == one, "{name}: {ranks} ranks wrote other bytes than one process"),
             }
         }
     }

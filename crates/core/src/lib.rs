@@ -75,6 +75,28 @@ pub enum ConductionForm {
     Standard,
 }
 
+/// How a static scene holds its conduction operator C_ij (case key `conduction.operator`).
+/// Both sum each row over the same neighbours in the same order, so they give the same bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OperatorStorage {
+    /// C_ij assembled once and kept (12 bytes a pair): the fastest step.
+    #[default]
+    Stored,
+    /// C_ij computed from the cell list at every step (no bytes a pair): a slower step
+    /// for scenes whose operator would not fit in memory.
+    Computed,
+}
+
+impl OperatorStorage {
+    pub fn name(self) -> &'static str {
+        match self {
+            OperatorStorage::Stored => "stored",
+            OperatorStorage::Computed => "computed",
+        }
+    }
+}
+
 /// How the pair conductivity is formed from κ_i and κ_j.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -1,13 +1,14 @@
 //! What `sph-cli check` reports of a scene, without building all that a run needs.
 //!
-//! A static scene's conduction operator (12 bytes a pair, some 380 pairs a particle in
-//! 3D with the quintic spline) is what a run of it holds most of; `check` only needs
-//! its pair count and its Gershgorin step, which [`OperatorSummary`] finds row by row
-//! from the cell list, bit for bit the assembled operator's. A fluid scene is built as
-//! a run builds it (its first evaluation gives the time-step limits).
+//! A static scene's stored conduction operator (12 bytes a pair, some 380 pairs a
+//! particle in 3D with the quintic spline) is what a run of it holds most of; `check`
+//! only needs its pair count and its Gershgorin step, which the same operator with its
+//! coefficients computed from the cell list gives bit for bit, holding no pairs. A
+//! fluid scene is built as a run builds it (its first evaluation gives the time-step
+//! limits).
 
-use sph_core::ParticleKind;
-use sph_physics::conduction::operator::OperatorSummary;
+use sph_core::{OperatorStorage, ParticleKind};
+use sph_physics::conduction::operator::{StaticConduction, StaticScene};
 use sph_setup::{Model, Scene, Setup};
 
 use crate::{Simulation, TimeStepLimits};
@@ -32,14 +33,14 @@ impl<const D: usize> CheckPlan<D> {
         let Setup { scene, particles } = setup;
         let rows = scene.material_count;
         let heat_capacity_mass = crate::heat_capacity_mass(&particles, rows);
-        let summary = OperatorSummary::of(&crate::static_scene(&scene, &particles), &heat_capacity_mass, |j| {
-            crate::mirrored_image(rows, &scene.walls, j)
-        });
+        let computed = StaticScene { storage: OperatorStorage::Computed, ..crate::static_scene(&scene, &particles) };
+        let operator = StaticConduction::assemble(&computed);
         let mut limits = TimeStepLimits::unlimited(scene.time.fixed_dt);
         limits.diffusion = crate::diffusion_limit(&scene, &particles);
-        limits.stability = summary.gershgorin_time_step;
+        limits.stability = operator
+            .gershgorin_time_step(&particles, &heat_capacity_mass, |j| crate::mirrored_image(rows, &scene.walls, j));
         let limits = crate::chosen_limits(&scene, limits, scene.time.end);
-        CheckPlan { scene, walls, limits, pairs: summary.pairs }
+        CheckPlan { scene, walls, limits, pairs: operator.pairs() }
     }
 
     /// The resolved scene.
@@ -105,5 +106,49 @@ mod tests {
         same::<2>("two-material bar", &read("two-material-bar"), &[]);
         same::<3>("cube", &read("cube-conduction"), &[]);
         same::<2>("small box (fluid)", crate::testing::BOX, &[]);
+    }
+
+    /// Every static case shipped, its coefficients computed at each step instead of
+    /// stored, on 1 and 2 threads: 40 steps end with the stored run's bits in every
+    /// temperature (ghosts included), the wall heat, the records at the start and the
+    /// end (face Nusselt numbers and probes included), and the same pair count.
+    #[test]
+    fn computed_coefficients_give_the_stored_bits() {
+        fn bits<const D: usize>(sim: &Simulation<D>) -> (Vec<u64>, u64, Vec<crate::Diagnostics>, usize) {
+            let t = sim.temperature().iter().map(|t| t.to_bits()).collect();
+            (t, sim.wall_heat.to_bits(), sim.diagnostics.clone(), sim.pair_count())
+        }
+        fn run<const D: usize>(
+            text: &str,
+            storage: &str,
+            threads: usize,
+        ) -> (Vec<u64>, u64, Vec<crate::Diagnostics>, usize) {
+            let overrides = format!("conduction.operator=\"{storage}\"");
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut sim = Simulation::new(setup::<D>(text, &[&overrides]));
+                let start = sim.temperature().to_vec();
+                for _ in 0..40 {
+                    sim.step();
+                }
+                assert!(sim.status.is_completed() && sim.temperature() != start, "40 steps that conduct");
+                // The record of the state reached, face heat included.
+                sim.diagnostics.push(sim.diagnostics());
+                bits(&sim)
+            })
+        }
+        fn same<const D: usize>(name: &str, text: &str) {
+            let stored = run::<D>(text, "stored", 2);
+            assert!(stored.2.len() >= 2, "{name}: records");
+            for threads in [1, 2] {
+                assert!(run::<D>(text, "computed", threads) == stored, "{name}: computed on {threads} threads");
+            }
+        }
+        let cases = "../../cases";
+        let read = |case: &str| std::fs::read_to_string(format!("{cases}/{case}/{case}.toml")).expect("shipped case");
+        same::<2>("plate", &read("plate-conduction"));
+        same::<2>("adiabatic plate", &read("adiabatic-plate"));
+        same::<2>("two-material bar", &read("two-material-bar"));
+        same::<3>("cube", &read("cube-conduction"));
     }
 }

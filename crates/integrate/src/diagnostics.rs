@@ -62,8 +62,7 @@ impl<const D: usize> Simulation<D> {
         };
         let Some(fluid) = self.fluid() else {
             if let Some(st) = self.static_conduction() {
-                let temperature = &self.particles().temperature;
-                let rates = st.wall_part.face_heat_rates(temperature, scene.material_count, &scene.walls.heat_face);
+                let rates = st.face_heat_rates(self.particles(), scene.material_count, &scene.walls.heat_face);
                 record.nusselt = self.nusselt_numbers(&rates);
             }
             return record;

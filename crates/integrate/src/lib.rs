@@ -45,7 +45,7 @@ use std::collections::BTreeMap;
 
 use sph_core::{ParticleKind, Particles, Real, Vector};
 use sph_physics::conduction::Conduction;
-use sph_physics::conduction::operator::{ConductionOperator, StaticConduction, StaticScene};
+use sph_physics::conduction::operator::{StaticConduction, StaticScene};
 use sph_physics::fluid::Workspace;
 use sph_physics::{FluidFields, FluidModel, Kernel};
 use sph_setup::{Model, Scene, Setup};
@@ -159,10 +159,9 @@ impl<const D: usize> Simulation<D> {
         if comm.size() > 1 {
             match &mut sim.solver {
                 Solver::Static(st) => {
-                    let share =
-                        ranks::StaticShare::new(comm.clone(), &sim.scene, &sim.particles.position, &st.operator);
-                    // The full operator's rows are held by their owners now.
-                    st.operator = ConductionOperator::empty();
+                    let share = ranks::StaticShare::new(comm.clone(), &sim.scene, &sim.particles, st);
+                    // Each rank sums its own rows from now on.
+                    st.keep_rows(&share.owned);
                     sim.share = Some(Box::new(share));
                 }
                 Solver::Fluid(f) => f.work.share_over(comm.clone(), sim.scene.spacing),
@@ -300,9 +299,9 @@ impl<const D: usize> Simulation<D> {
         match (&self.solver, &scene.model) {
             (Solver::Static(st), _) => {
                 let (first_ghost, walls) = (scene.material_count, &scene.walls);
-                limits.stability = st
-                    .operator
-                    .gershgorin_time_step(&self.heat_capacity_mass, |j| mirrored_image(first_ghost, walls, j));
+                limits.stability = st.gershgorin_time_step(&self.particles, &self.heat_capacity_mass, |j| {
+                    mirrored_image(first_ghost, walls, j)
+                });
             }
             (Solver::Fluid(f), Model::Fluid(model)) => {
                 (limits.cfl, limits.viscous, limits.force) = model.time_step_limits(&self.particles, &f.fields);
@@ -332,7 +331,7 @@ impl<const D: usize> Simulation<D> {
         match &self.solver {
             Solver::Static(st) => match &self.share {
                 Some(share) => share.total_pairs,
-                None => st.operator.neighbours.len(),
+                None => st.pairs(),
             },
             Solver::Fluid(f) => f.fields.pairs,
         }
@@ -367,7 +366,7 @@ impl<const D: usize> Simulation<D> {
             (Solver::Static(st), _) => {
                 let (particles, hcm, heat) = (&mut self.particles, &self.heat_capacity_mass, &mut self.wall_heat);
                 match self.share.as_mut() {
-                    Some(share) => step::static_step_shared(&self.scene, particles, share, hcm, dt, heat, times),
+                    Some(share) => step::static_step_shared(&self.scene, particles, (st, share), hcm, dt, heat, times),
                     None => step::static_step(&self.scene, particles, st, hcm, dt, heat, times),
                 }
                 None
@@ -482,7 +481,7 @@ fn diffusion_limit<const D: usize>(s: &Scene<D>, p: &Particles<D>) -> Real {
         .fold(Real::INFINITY, Real::min)
 }
 
-/// The scene a static operator is assembled (or, by `check`, summarised) from.
+/// The scene a static operator is assembled (or, for `check`, computed) from.
 fn static_scene<'a, const D: usize>(scene: &'a Scene<D>, particles: &'a Particles<D>) -> StaticScene<'a, D> {
     StaticScene {
         particles,
@@ -491,6 +490,7 @@ fn static_scene<'a, const D: usize>(scene: &'a Scene<D>, particles: &'a Particle
         kernel: &scene.kernel,
         space: scene.space,
         conduction: scene.conduction,
+        storage: scene.operator_storage,
     }
 }
 

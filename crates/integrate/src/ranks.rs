@@ -1,7 +1,7 @@
 //! A static scene spread over several ranks (`mpirun -n N sph-cli run CASE`).
 //!
-//! Every rank builds the same scene and the same assembled operator, then keeps only
-//! the rows of the particles it owns: slabs of the cell grid along the scene's longest
+//! Every rank builds the same scene and the same conduction operator (stored or
+//! computed), then sums only the rows of the particles it owns: slabs of the cell grid along the scene's longest
 //! axis, cut so that each rank holds about the same number of material particles. Each
 //! step a rank computes its rows, advances its particles, and sends the new
 //! temperatures its neighbours' rows read (the halo: the particles within one support
@@ -15,8 +15,8 @@
 
 use std::sync::Arc;
 
-use sph_core::{Communicator, ExactSum, Real, Vector, slab_owners};
-use sph_physics::conduction::operator::ConductionOperator;
+use sph_core::{Communicator, ExactSum, Particles, Real, slab_owners};
+use sph_physics::conduction::operator::StaticConduction;
 use sph_setup::Scene;
 
 /// This rank's share of a static scene and the plan of its exchanges.
@@ -24,8 +24,6 @@ pub(crate) struct StaticShare {
     pub comm: Arc<dyn Communicator>,
     /// Material particles this rank owns, ascending.
     pub owned: Vec<usize>,
-    /// The operator's rows of `owned`, in that order.
-    pub operator: ConductionOperator,
     /// Pairs of the whole operator, over every rank.
     pub total_pairs: usize,
     /// q and its part from the walls of each owned particle, W (2D: W/m).
@@ -48,13 +46,15 @@ pub(crate) struct StaticShare {
 
 impl StaticShare {
     /// Cuts the scene into slabs and plans this rank's exchanges, from the full
-    /// operator (rows `0..material_count`, every rank holds the same one).
+    /// operator (rows `0..material_count`, every rank holds the same one; each then keeps
+    /// its own rows, [`StaticConduction::keep_rows`]).
     pub fn new<const D: usize>(
         comm: Arc<dyn Communicator>,
         scene: &Scene<D>,
-        positions: &[Vector<D>],
-        operator: &ConductionOperator,
+        particles: &Particles<D>,
+        conduction: &StaticConduction<D>,
     ) -> Self {
+        let positions = &particles.position;
         let (mc, size, me) = (scene.material_count, comm.size(), comm.rank());
         // Layers one spacing thick: the cut can fall between any two lattice planes (slabs
         // a support thick left the cube at 40³ with 5 of 9 on one rank, 25 % more work).
@@ -69,8 +69,7 @@ impl StaticShare {
         let mut ghosts = Vec::new();
         for i in 0..mc {
             let r = owner[i];
-            for &j in operator.columns(i) {
-                let j = j as usize;
+            conduction.for_each_column(particles, i, |j| {
                 let read = if j < mc { Some(j) } else { scene.walls.image[j - mc] };
                 if j >= mc && r == me {
                     ghosts.push(j - mc);
@@ -78,7 +77,7 @@ impl StaticShare {
                 if let Some(k) = read.filter(|&k| owner[k] != r) {
                     reads[r].push(k);
                 }
-            }
+            });
         }
         for list in reads.iter_mut().chain([&mut ghosts]) {
             list.sort_unstable();
@@ -90,8 +89,7 @@ impl StaticShare {
             (0..size).map(|r| if r == me { Vec::new() } else { filter_owned(&reads[me], &owner, r) }).collect();
         let owned = owned_by[me].clone();
         StaticShare {
-            operator: operator.rows_of(&owned),
-            total_pairs: operator.neighbours.len(),
+            total_pairs: conduction.pairs(),
             heat_rate: vec![0.0; owned.len()],
             wall_rate: vec![0.0; owned.len()],
             send_buffers: send.iter().map(|l| Vec::with_capacity(l.len())).collect(),
@@ -267,22 +265,24 @@ mod tests {
     }
 
     /// A 20 x 20 plate, one face adiabatic, on 1, 2, 3 and 4 ranks (threads standing in
-    /// for processes): every temperature, ghosts included, the wall heat and every
-    /// record are bitwise those of the single-process run.
+    /// for processes), its operator stored and computed: every temperature, ghosts
+    /// included, the wall heat and every record are bitwise those of the single-process
+    /// run with the stored operator.
     #[test]
     fn a_static_scene_on_several_ranks_has_the_single_process_bits() {
-        let overrides = ["resolution.spacing=0.005", "walls.y_max={thermal=\"adiabatic\"}"];
-        let mut alone = Simulation::new(setup::<2>(PLATE, &overrides));
+        let stored = ["resolution.spacing=0.005", "walls.y_max={thermal=\"adiabatic\"}"];
+        let mut alone = Simulation::new(setup::<2>(PLATE, &stored));
         alone.run(&mut []).unwrap();
         let expected = bits(&alone);
         assert!(expected.3 > 50 && alone.wall_heat > 0.0, "{} steps, wall heat {}", expected.3, alone.wall_heat);
-        for size in [1, 2, 3, 4] {
+        let computed = [&stored[..], &["conduction.operator=\"computed\""]].concat();
+        for (size, overrides) in [1, 2, 3, 4].into_iter().flat_map(|n| [(n, &stored[..]), (n, &computed[..])]) {
             let ends: Vec<_> = std::thread::scope(|scope| {
                 let runs: Vec<_> = threads::ranks(size)
                     .into_iter()
                     .map(|rank| {
                         scope.spawn(move || {
-                            let mut sim = Simulation::new_on_ranks(setup::<2>(PLATE, &overrides), Arc::new(rank));
+                            let mut sim = Simulation::new_on_ranks(setup::<2>(PLATE, overrides), Arc::new(rank));
                             let halo = sim.halo_counts();
                             sim.run(&mut []).unwrap();
                             (bits(&sim), halo)
@@ -292,7 +292,7 @@ mod tests {
                 runs.into_iter().map(|r| r.join().unwrap()).collect()
             });
             for (rank, (end, (sent, received))) in ends.iter().enumerate() {
-                assert!(end == &expected, "{size} ranks, rank {rank}: differs from one process");
+                assert!(end == &expected, "{size} ranks, rank {rank}, {overrides:?}: differs from one process");
                 // A slab border has 3 columns of 20 within the cubic spline's support (3 dx).
                 assert_eq!(sent > &0 && received > &0, size > 1, "rank {rank} of {size}: {sent}, {received}");
             }

@@ -1,4 +1,4 @@
-//! One step of each model: forward Euler over a static scene's assembled operator, and
+//! One step of each model: forward Euler over a static scene's conduction operator, and
 //! kick-drift-kick leapfrog around a fluid's evaluation.
 
 use std::time::Instant;
@@ -26,7 +26,7 @@ pub(crate) fn static_step<const D: usize>(
     let started = Instant::now();
     let first_ghost = scene.material_count;
     // Heat rates, and the part of each that crosses a wall (for the energy balance).
-    st.operator.heat_rates(&particles.temperature, first_ghost, &mut st.heat_rate, &mut st.wall_rate);
+    st.heat_rates(particles, first_ghost);
     let started = times.lap(Stage::Conduction, started);
     let t = &mut particles.temperature;
     for i in 0..first_ghost {
@@ -44,7 +44,7 @@ pub(crate) fn static_step<const D: usize>(
 pub(crate) fn static_step_shared<const D: usize>(
     scene: &Scene<D>,
     particles: &mut Particles<D>,
-    share: &mut StaticShare,
+    (st, share): (&StaticConduction<D>, &mut StaticShare),
     heat_capacity_mass: &[Real],
     dt: Real,
     wall_heat: &mut Real,
@@ -52,9 +52,9 @@ pub(crate) fn static_step_shared<const D: usize>(
 ) {
     let started = Instant::now();
     let first_ghost = scene.material_count;
-    let t = &mut particles.temperature;
-    share.operator.heat_rates_of(&share.owned, t, first_ghost, &mut share.heat_rate, &mut share.wall_rate);
+    st.heat_rates_of(particles, &share.owned, first_ghost, &mut share.heat_rate, &mut share.wall_rate);
     let started = times.lap(Stage::Conduction, started);
+    let t = &mut particles.temperature;
     for (k, &i) in share.owned.iter().enumerate() {
         t[i] += dt * share.heat_rate[k] / heat_capacity_mass[i];
     }

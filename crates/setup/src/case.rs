@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use serde::Deserialize;
-use sph_core::{ConductionForm, ConductivityMean, KernelChoice, Real, ThermalExpansion};
+use sph_core::{ConductionForm, ConductivityMean, KernelChoice, OperatorStorage, Real, ThermalExpansion};
 
 use crate::CaseError;
 
@@ -256,11 +256,15 @@ pub struct Conduction {
     /// η²/h² in the denominator |r|² + η² of eqs. 6-7; 0 by default (see cases/README.md).
     #[serde(default)]
     pub regularisation: Real,
+    /// A static scene's C_ij stored (default) or computed at every step; refused with a
+    /// fluid, which computes its coefficients in its interaction pass anyway.
+    #[serde(default)]
+    pub operator: Option<OperatorStorage>,
 }
 
 impl Default for Conduction {
     fn default() -> Self {
-        Conduction { form: default_form(), conductivity_mean: default_mean(), regularisation: 0.0 }
+        Conduction { form: default_form(), conductivity_mean: default_mean(), regularisation: 0.0, operator: None }
     }
 }
 fn default_form() -> ConductionForm {
@@ -1061,6 +1065,12 @@ impl Case {
                     format!("must be zero or positive (Pa s), got {}", m.viscosity),
                 );
             }
+        }
+        if self.fluid.is_some() && self.conduction.operator.is_some() {
+            return err(
+                "conduction.operator",
+                "applies to a static scene (no [fluid]): a fluid computes its pair coefficients at every step".into(),
+            );
         }
         if let Some(fluid) = &self.fluid {
             check_point(file, "fluid.gravity", &fluid.gravity, d)?;

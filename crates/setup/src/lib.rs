@@ -26,7 +26,7 @@ pub const FACE_NAMES: [&str; 6] = case::Walls::FACE_NAMES;
 
 pub use case::Case;
 pub use model::Model;
-use sph_core::{Particles, Real, Space, Vector};
+use sph_core::{OperatorStorage, Particles, Real, Space, Vector};
 use sph_physics::Kernel;
 use sph_physics::conduction::Conduction;
 use sph_physics::walls::WallGhosts;
@@ -163,6 +163,8 @@ pub struct Scene<const D: usize> {
     pub kernel: Kernel<D>,
     /// The conduction settings of the case (form, pair conductivity, η²).
     pub conduction: Conduction,
+    /// How a static scene holds its conduction operator (`conduction.operator`).
+    pub operator_storage: OperatorStorage,
     /// Domain corners, m.
     pub domain_min: Vector<D>,
     pub domain_max: Vector<D>,
@@ -247,6 +249,7 @@ pub fn build_scene<const D: usize>(case: &Case, file: &str) -> Result<Setup<D>, 
         spacing: case.resolution.spacing,
         kernel,
         conduction,
+        operator_storage: case.conduction.operator.unwrap_or_default(),
         domain_min: min,
         domain_max: max,
         space,

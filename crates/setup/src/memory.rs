@@ -24,14 +24,16 @@
 //! above every measured peak (it had lain 1.5-2.1 times above the summation-density
 //! runs and 7 % below the shipped dam break).
 
-use sph_core::Real;
+use sph_core::{OperatorStorage, Real};
 
 use crate::case::{Case, DensityModel};
 
 /// The process's own memory before a scene: code, thread stacks, allocator, bytes.
 const BASE_BYTES: Real = 8e6;
-/// A static (conduction-only) scene: per particle, per neighbour pair, bytes.
+/// A static (conduction-only) scene: per particle, per neighbour pair, bytes; its
+/// operator stored, and computed at every step (`conduction.operator`).
 const STATIC_BYTES: (Real, Real) = (125.0, 16.0);
+const COMPUTED_STATIC_BYTES: (Real, Real) = (200.0, 0.0);
 /// A moving (fluid) scene, bytes: per particle in 2D and in 3D, per Verlet-list pair,
 /// and per pair again where continuity density stores the pair's kernel gradient.
 const FLUID_PARTICLE_BYTES: [Real; 2] = [650.0, 866.0];
@@ -70,6 +72,7 @@ pub fn estimate(case: &Case) -> MemoryEstimate {
     let neighbours = lattice_neighbours(case.support_radius() * skin / dx, cells.len());
     let pairs = material * neighbours;
     let (per_particle, per_pair) = match &case.fluid {
+        None if case.conduction.operator == Some(OperatorStorage::Computed) => COMPUTED_STATIC_BYTES,
         None => STATIC_BYTES,
         Some(fluid) => {
             let gradients = if fluid.density == DensityModel::Continuity { STORED_GRADIENT_BYTES } else { 0.0 };

@@ -60,6 +60,8 @@ fn impossible_values_are_refused_with_their_key() {
     refused(&["walls.x_min.thermal=\"adiabatic\""], "walls.x_min.temperature", "no temperature");
     refused(&["resolution.smoothing_length_ratio=9"], "resolution.smoothing_length_ratio", "[0.5, 4]");
     refused(&["conduction.regularisation=-1"], "conduction.regularisation", "[0, 1]");
+    refused(&["conduction.operator=\"on_disk\""], "conduction.operator", "unknown variant");
+    assert!(plate_with(&["conduction.operator=\"computed\""]).is_ok());
 }
 
 #[test]
@@ -178,6 +180,8 @@ fn cavity_keys_are_checked() {
         let x = scene_particles.position[i].x;
         assert!((scene_particles.temperature[i] - (1.0 - x)).abs() < 1e-12);
     }
+    // A fluid computes its coefficients anyway: the key of a static scene is refused.
+    cavity_refused(&["conduction.operator=\"computed\""], "conduction.operator", "static scene");
     let steady = scene.time.steady.unwrap();
     assert_eq!((steady.tolerance, steady.window, steady.kinetic_energy_tolerance), (0.001, 0.05, Some(0.01)));
     let fluid = scene.fluid().unwrap();

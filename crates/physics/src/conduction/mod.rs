@@ -13,8 +13,8 @@
 //! Symmetry of C_ij makes every pair exchange equal and opposite, so energy is
 //! conserved to rounding.
 //!
-//! A scene whose particles never move assembles C_ij once ([`operator`]); each step is
-//! then one sparse product. A moving fluid computes C_ij in its interaction pass
+//! A scene whose particles never move assembles C_ij once, or computes it at each use
+//! where the case asks for no stored pairs ([`operator`]). A moving fluid computes C_ij in its interaction pass
 //! ([`Conduction`] is an [`InteractionTerm`]): each step's coefficients are used once,
 //! so assembling them (an allocation and a write and a read per pair) would cost more
 //! than it saves.
@@ -168,8 +168,8 @@ impl<const D: usize> InteractionTerm<D> for Conduction {
     fn particle(&self, inputs: &InteractionInputs<'_, D>, i: usize) -> (Side, Real) {
         (side(inputs, i), inputs.temperature[i])
     }
-    /// The same sums, in the same order, as [`ConductionOperator::heat_rates`] over an
-    /// operator whose ghost columns are scaled by the ghosts' weights.
+    /// The same sums as [`operator::StaticConduction::heat_rates`] over an operator whose
+    /// ghost columns are scaled by the ghosts' weights, in the order of the pass's lists.
     #[inline(always)]
     fn pair(
         &self,
@@ -222,6 +222,11 @@ mod tests {
         assert_eq!(pair_conductivity(ConductivityMean::Arithmetic, 1.0, 100.0), 101.0);
     }
 
+    /// q_i = Σ_j C_ij (T_i − T_j) of every row of `op`.
+    fn heat_rates(op: &ConductionOperator, temperature: &[Real]) -> Vec<Real> {
+        (0..op.rows()).map(|i| op.row(i).map(|(j, c)| c * (temperature[i] - temperature[j])).sum()).collect()
+    }
+
     /// A disordered 3D cloud with two materials and unequal masses.
     fn cloud() -> (Vec<Vector<3>>, Vec<Real>, Vec<Real>, Vec<Real>) {
         let mut rng = fastrand::Rng::with_seed(11);
@@ -265,9 +270,7 @@ mod tests {
                     assert!(cij <= 0.0 && cij.is_finite());
                 }
             }
-            let op = ConductionOperator::assemble(&inputs, &lists, &kernel);
-            let mut q = vec![0.0; positions.len()];
-            op.heat_rates(&temperature, usize::MAX, &mut q, &mut vec![0.0; positions.len()]);
+            let q = heat_rates(&ConductionOperator::assemble(&inputs, &lists, &kernel), &temperature);
             let total: Real = q.iter().sum();
             let scale: Real = q.iter().map(|v| v.abs()).sum();
             assert!(total.abs() < 1e-12 * scale, "{form:?}: net heat {total} of {scale}");
@@ -298,10 +301,7 @@ mod tests {
                 conduction: Conduction { form, mean: ConductivityMean::Harmonic, regularisation: 0.01 },
                 space: Space::open(),
             };
-            let op = ConductionOperator::assemble(&inputs, &lists, &kernel);
-            let mut q = vec![0.0; positions.len()];
-            op.heat_rates(&temperature, usize::MAX, &mut q, &mut vec![0.0; positions.len()]);
-            q
+            heat_rates(&ConductionOperator::assemble(&inputs, &lists, &kernel), &temperature)
         };
         let (a, b) = (rates(ConductionForm::Nform), rates(ConductionForm::Standard));
         for (x, y) in a.iter().zip(&b) {

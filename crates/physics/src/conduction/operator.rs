@@ -1,10 +1,13 @@
-//! The assembled conduction operator of a scene whose particles never move: the pair
-//! coefficients C_ij are built once, and each step is one sparse product
-//! q_i = Σ_j C_ij (T_i − T_j) ([`StaticConduction`]).
+//! The conduction operator of a scene whose particles never move, q_i = Σ_j C_ij (T_i − T_j)
+//! ([`StaticConduction`]): its pair coefficients C_ij are either assembled once and kept
+//! ([`ConductionOperator`], 12 bytes a pair) or computed from the cell list at every use
+//! (no bytes a pair), as the case's `conduction.operator` chooses. Each row is summed
+//! over the same neighbours in the same order either way, ascending column, so the two
+//! give the same bits.
 
 use rayon::prelude::*;
-use sph_core::{Particles, Real, Space, Vector};
-use sph_neighbours::{CellList, NeighbourLists, neighbour_lists_in};
+use sph_core::{OperatorStorage, Particles, Real, Space, Vector};
+use sph_neighbours::{CellList, NeighbourLists};
 
 use super::{Conduction, Side};
 use crate::density::{mass_density_in, number_density_in};
@@ -48,8 +51,7 @@ pub fn pair_coefficient<const D: usize>(
     inputs.conduction.coefficient(kernel, r, &inputs.side(i), &inputs.side(j))
 }
 
-/// The assembled conduction operator of a static scene (CSR rows for the
-/// evolving particles; columns may be ghosts).
+/// An assembled conduction operator (CSR rows; columns may be ghosts).
 #[derive(Clone, Debug)]
 pub struct ConductionOperator {
     pub offsets: Vec<usize>,
@@ -107,7 +109,8 @@ impl ConductionOperator {
     }
 
     /// Orders each row by column, so a static scene's repeated products read the
-    /// temperature array in ascending order (cache friendly). One-time cost.
+    /// temperature array in ascending order (cache friendly: the cell list's order measured the
+    /// plate's conduction 6-19 % slower on 2 threads). One-time cost.
     pub fn sort_rows(&mut self) {
         for i in 0..self.rows() {
             let range = self.offsets[i]..self.offsets[i + 1];
@@ -124,74 +127,17 @@ impl ConductionOperator {
         }
     }
 
-    /// The ghost columns (`first_ghost..`) alone, the same rows in the same order: the
-    /// face heat of each diagnostics record reads these, a few per cent of the pairs.
-    pub fn ghost_columns(&self, first_ghost: usize) -> ConductionOperator {
-        let mut part = ConductionOperator::empty();
-        for i in 0..self.rows() {
-            let range = self.offsets[i]..self.offsets[i + 1];
-            for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
-                if j as usize >= first_ghost {
-                    part.neighbours.push(j);
-                    part.coefficient.push(c);
-                }
-            }
-            part.offsets.push(part.neighbours.len());
-        }
-        part
-    }
-
-    /// Heat flowing into each row particle, W (2D: W/m): q_i = Σ_j C_ij (T_i − T_j),
-    /// and the part of it that comes from columns `first_ghost..` (the walls).
-    /// Gather-style: bitwise identical for any thread count.
-    pub fn heat_rates(&self, temperature: &[Real], first_ghost: usize, total: &mut [Real], from_walls: &mut [Real]) {
-        total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate().for_each(|(i, (q, w))| {
-            (*q, *w) = self.row_flows(i, temperature, first_ghost);
-        });
-    }
-
-    /// [`ConductionOperator::heat_rates`] of an operator holding only `particles`' rows
-    /// ([`ConductionOperator::rows_of`]): row k is particle `particles[k]`, summed as the
-    /// full operator sums it, so each rate is bitwise the same.
-    pub fn heat_rates_of(
-        &self,
-        particles: &[usize],
-        temperature: &[Real],
-        first_ghost: usize,
-        total: &mut [Real],
-        from_walls: &mut [Real],
-    ) {
-        total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate().for_each(|(k, (q, w))| {
-            (*q, *w) = self.row_flows_at(k, particles[k], temperature, first_ghost);
-        });
-    }
-
-    /// The rows of `particles` alone, in that order (a rank's share of a static scene).
-    pub fn rows_of(&self, particles: &[usize]) -> ConductionOperator {
-        let mut part = ConductionOperator::empty();
-        for &i in particles {
-            let range = self.offsets[i]..self.offsets[i + 1];
-            part.neighbours.extend_from_slice(&self.neighbours[range.clone()]);
-            part.coefficient.extend_from_slice(&self.coefficient[range]);
-            part.offsets.push(part.neighbours.len());
-        }
-        part
-    }
-
-    /// The columns of row `row`.
-    pub fn columns(&self, row: usize) -> &[u32] {
-        &self.neighbours[self.offsets[row]..self.offsets[row + 1]]
-    }
-
-    /// (q_i, the part of q_i from columns `first_ghost..`) for one row.
+    /// (column, C_ij) of row `row`, in the row's order.
     #[inline]
-    pub fn row_flows(&self, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
-        self.row_flows_at(i, i, temperature, first_ghost)
+    pub fn row(&self, row: usize) -> impl Iterator<Item = (usize, Real)> + '_ {
+        let range = self.offsets[row]..self.offsets[row + 1];
+        self.neighbours[range.clone()].iter().map(|&j| j as usize).zip(self.coefficient[range].iter().copied())
     }
 
-    /// [`ConductionOperator::row_flows`] of row `row`, which belongs to particle `i`.
+    /// (q_i, the part of q_i from columns `first_ghost..`) of row `row`, which belongs to
+    /// particle `i`: the same sums as a computed row's, in the same order.
     #[inline]
-    fn row_flows_at(&self, row: usize, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
+    fn row_flows(&self, row: usize, i: usize, temperature: &[Real], first_ghost: usize) -> (Real, Real) {
         let ti = temperature[i];
         let range = self.offsets[row]..self.offsets[row + 1];
         let (mut total, mut wall) = (0.0, 0.0);
@@ -205,23 +151,270 @@ impl ConductionOperator {
         (total, wall)
     }
 
+    /// The columns `first_ghost..` (the walls) alone, the same rows in the same order:
+    /// the face heat of each diagnostics record reads these, a few per cent of the pairs.
+    fn ghost_columns(&self, first_ghost: usize) -> ConductionOperator {
+        self.filtered(0..self.rows(), |j| j >= first_ghost)
+    }
+
+    /// The rows of `particles` alone, in that order (a rank's share of a static scene).
+    fn rows_of(&self, particles: &[usize]) -> ConductionOperator {
+        self.filtered(particles.iter().copied(), |_| true)
+    }
+
+    fn filtered(&self, rows: impl Iterator<Item = usize>, keep: impl Fn(usize) -> bool) -> ConductionOperator {
+        let mut part = ConductionOperator::empty();
+        for i in rows {
+            for (j, c) in self.row(i).filter(|&(j, _)| keep(j)) {
+                part.neighbours.push(j as u32);
+                part.coefficient.push(c);
+            }
+            part.offsets.push(part.neighbours.len());
+        }
+        part
+    }
+}
+
+/// What a static scene's conduction operator is built from, for
+/// [`StaticConduction::assemble`]: particles `0..material_count` are the material, the
+/// rest wall ghosts, each mirroring the material particle `ghost_image[g]` (none: a
+/// ghost with no image).
+#[derive(Clone, Copy)]
+pub struct StaticScene<'a, const D: usize> {
+    pub particles: &'a Particles<D>,
+    pub material_count: usize,
+    pub ghost_image: &'a [Option<usize>],
+    pub kernel: &'a Kernel<D>,
+    pub space: Space<D>,
+    pub conduction: Conduction,
+    pub storage: OperatorStorage,
+}
+
+/// Where C_ij comes from (see the module docs).
+enum Coefficients {
+    /// The rows this process sums (every material row, or a rank's own), and the ghost
+    /// columns of every material row (the face heat).
+    Stored { rows: ConductionOperator, walls: ConductionOperator },
+    /// n and ρ of every particle (ghosts mirror their images), from which each use
+    /// computes C_ij.
+    Computed { number_density: Vec<Real>, mass_density: Vec<Real> },
+}
+
+/// Conduction in a scene whose particles never move: where its coefficients come from,
+/// the cell list (which probes sample through and computed rows visit), and the rate
+/// buffers each step refills.
+pub struct StaticConduction<const D: usize> {
+    coefficients: Coefficients,
+    pub cells: CellList<D>,
+    kernel: Kernel<D>,
+    conduction: Conduction,
+    /// Pairs of every material row (self pairs excluded).
+    pairs: usize,
+    /// q_i and its part from the walls, W (2D: W/m), of each row this process sums.
+    pub heat_rate: Vec<Real>,
+    pub wall_rate: Vec<Real>,
+}
+
+impl<const D: usize> StaticConduction<D> {
+    /// The operator of the material particles among all the scene's particles, stored or
+    /// computed as `scene.storage` says. Ghosts mirror the material, so they take the
+    /// densities of their images (`ghost_image`); their own sums would be truncated at
+    /// the outer edge of the wall.
+    pub fn assemble(scene: &StaticScene<'_, D>) -> Self {
+        let StaticScene { particles, material_count, ghost_image, kernel, space, conduction, storage } = *scene;
+        let positions = &particles.position[..];
+        let radius = kernel.support_radius();
+        let cells = CellList::build_in(positions, radius, space);
+        let (coefficients, pairs) = match storage {
+            OperatorStorage::Stored => {
+                let lists = cells.lists(positions, 0..material_count, radius);
+                let n = with_ghost_images(number_density_in(positions, &lists, kernel, &space), ghost_image);
+                let rho =
+                    with_ghost_images(mass_density_in(positions, &particles.mass, &lists, kernel, &space), ghost_image);
+                let inputs = ConductionInputs {
+                    positions,
+                    mass: &particles.mass,
+                    thermal_conductivity: &particles.thermal_conductivity,
+                    number_density: &n,
+                    mass_density: &rho,
+                    conduction,
+                    space,
+                };
+                let mut rows = ConductionOperator::assemble(&inputs, &lists, kernel);
+                drop(lists);
+                rows.sort_rows();
+                let pairs = rows.neighbours.len();
+                (Coefficients::Stored { walls: rows.ghost_columns(material_count), rows }, pairs)
+            }
+            OperatorStorage::Computed => {
+                // n and ρ summed over each row's neighbours in the order a list holds them
+                // (`number_density_in`, `mass_density_in`), so the stored operator's bits.
+                let sums: Vec<(Real, Real, usize)> = (0..material_count)
+                    .into_par_iter()
+                    .with_min_len(64)
+                    .map(|i| {
+                        let (mut number, mut mass, mut count) = (0.0, 0.0, 0);
+                        cells.for_each_near(&positions[i], radius, |j, _, _| {
+                            let w = kernel.value(space.delta(&positions[i], &positions[j]).norm());
+                            number += w;
+                            mass += particles.mass[j] * w;
+                            count += usize::from(j != i);
+                        });
+                        (number, mass, count)
+                    })
+                    .collect();
+                let pairs = sums.iter().map(|s| s.2).sum();
+                let number_density = with_ghost_images(sums.iter().map(|s| s.0).collect(), ghost_image);
+                let mass_density = with_ghost_images(sums.iter().map(|s| s.1).collect(), ghost_image);
+                (Coefficients::Computed { number_density, mass_density }, pairs)
+            }
+        };
+        StaticConduction {
+            coefficients,
+            cells,
+            kernel: *kernel,
+            conduction,
+            pairs,
+            heat_rate: vec![0.0; material_count],
+            wall_rate: vec![0.0; material_count],
+        }
+    }
+
+    /// How the coefficients are held.
+    pub fn storage(&self) -> OperatorStorage {
+        match self.coefficients {
+            Coefficients::Stored { .. } => OperatorStorage::Stored,
+            Coefficients::Computed { .. } => OperatorStorage::Computed,
+        }
+    }
+
+    /// Neighbour pairs of every material row (self pairs excluded).
+    pub fn pairs(&self) -> usize {
+        self.pairs
+    }
+
+    /// Calls `f(j, C_ij)` for each column of row `row`, which belongs to material
+    /// particle `i` (the same unless a rank kept only its own rows), in ascending column.
+    /// A computed row is gathered into `row_buffer` and sorted as the stored rows were.
+    #[inline]
+    fn for_each_in_row(
+        &self,
+        particles: &Particles<D>,
+        (row, i): (usize, usize),
+        row_buffer: &mut Vec<(u32, Real)>,
+        mut f: impl FnMut(usize, Real),
+    ) {
+        match &self.coefficients {
+            Coefficients::Stored { rows, .. } => rows.row(row).for_each(|(j, c)| f(j, c)),
+            Coefficients::Computed { number_density, mass_density } => {
+                let side = |k: usize| Side {
+                    conductivity: particles.thermal_conductivity[k],
+                    number_density: number_density[k],
+                    mass: particles.mass[k],
+                    density: mass_density[k],
+                };
+                let own = side(i);
+                row_buffer.clear();
+                self.cells.for_each_near(&particles.position[i], self.kernel.support_radius(), |j, _, r| {
+                    if j != i {
+                        row_buffer.push((j as u32, self.conduction.coefficient(&self.kernel, r, &own, &side(j))));
+                    }
+                });
+                row_buffer.sort_unstable_by_key(|&(j, _)| j);
+                row_buffer.iter().for_each(|&(j, c)| f(j as usize, c));
+            }
+        }
+    }
+
+    /// The columns of material row `i` (before any rank kept only its own rows).
+    pub fn for_each_column(&self, particles: &Particles<D>, i: usize, mut f: impl FnMut(usize)) {
+        self.for_each_in_row(particles, (i, i), &mut Vec::new(), |j, _| f(j));
+    }
+
+    /// Heat flowing into each material particle, W (2D: W/m), into `heat_rate`:
+    /// q_i = Σ_j C_ij (T_i − T_j), and into `wall_rate` the part of it from columns
+    /// `first_ghost..` (the walls). Gather-style: bitwise identical for any thread count.
+    pub fn heat_rates(&mut self, particles: &Particles<D>, first_ghost: usize) {
+        let (mut total, mut from_walls) = (std::mem::take(&mut self.heat_rate), std::mem::take(&mut self.wall_rate));
+        self.heat_rates_into(particles, None, first_ghost, &mut total, &mut from_walls);
+        (self.heat_rate, self.wall_rate) = (total, from_walls);
+    }
+
+    /// [`StaticConduction::heat_rates`] of the rows of `owned` alone, after
+    /// [`StaticConduction::keep_rows`]: entry k is particle `owned[k]`, summed as one
+    /// process sums it, so each rate is bitwise the same.
+    pub fn heat_rates_of(
+        &self,
+        particles: &Particles<D>,
+        owned: &[usize],
+        first_ghost: usize,
+        total: &mut [Real],
+        from_walls: &mut [Real],
+    ) {
+        self.heat_rates_into(particles, Some(owned), first_ghost, total, from_walls);
+    }
+
+    fn heat_rates_into(
+        &self,
+        particles: &Particles<D>,
+        owned: Option<&[usize]>,
+        first_ghost: usize,
+        total: &mut [Real],
+        from_walls: &mut [Real],
+    ) {
+        let temperature = &particles.temperature;
+        let rows = total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate();
+        let particle = |row: usize| owned.map_or(row, |owned| owned[row]);
+        match &self.coefficients {
+            // The stored rows' own loop: a closure per entry here costs the plate a third.
+            Coefficients::Stored { rows: operator, .. } => rows.for_each(|(row, (q, w))| {
+                (*q, *w) = operator.row_flows(row, particle(row), temperature, first_ghost);
+            }),
+            Coefficients::Computed { .. } => rows.with_min_len(64).for_each_init(Vec::new, |buffer, (row, (q, w))| {
+                let i = particle(row);
+                let (ti, mut sum, mut wall) = (temperature[i], 0.0, 0.0);
+                self.for_each_in_row(particles, (row, i), buffer, |j, c| {
+                    let flow = c * (ti - temperature[j]);
+                    sum += flow;
+                    if j >= first_ghost {
+                        wall += flow;
+                    }
+                });
+                (*q, *w) = (sum, wall);
+            }),
+        }
+    }
+
+    /// Keeps only the rows of `owned` (a rank's share of the scene, [`Self::heat_rates_of`]).
+    /// Computed coefficients keep what they compute from, which every row needs.
+    pub fn keep_rows(&mut self, owned: &[usize]) {
+        if let Coefficients::Stored { rows, .. } = &mut self.coefficients {
+            *rows = rows.rows_of(owned);
+        }
+        self.heat_rate = Vec::new();
+        self.wall_rate = Vec::new();
+    }
+
     /// Conduction heat into the material through each fixed-temperature face (indexed as
-    /// the case's face names), W (2D: W/m): the ghost columns of each row, grouped by the
-    /// face whose heat they carry. Rows in parallel, summed in row order.
-    pub fn face_heat_rates(&self, temperature: &[Real], first_ghost: usize, heat_face: &[Option<u8>]) -> [Real; 6] {
-        let per_row: Vec<[Real; 6]> = (0..self.rows())
+    /// the case's face names), W (2D: W/m): the ghost columns of every material row,
+    /// grouped by the face whose heat they carry. Rows in parallel, summed in row order.
+    pub fn face_heat_rates(&self, particles: &Particles<D>, first_ghost: usize, heat_face: &[Option<u8>]) -> [Real; 6] {
+        let temperature = &particles.temperature;
+        let per_row: Vec<[Real; 6]> = (0..first_ghost)
             .into_par_iter()
             .with_min_len(256)
-            .map(|i| {
+            .map_init(Vec::new, |buffer, i| {
                 let mut faces = [0.0; 6];
-                let range = self.offsets[i]..self.offsets[i + 1];
-                for (&j, &c) in self.neighbours[range.clone()].iter().zip(&self.coefficient[range]) {
-                    let j = j as usize;
+                let mut add = |j: usize, c: Real| {
                     if j >= first_ghost
                         && let Some(face) = heat_face[j - first_ghost]
                     {
                         faces[face as usize] += c * (temperature[i] - temperature[j]);
                     }
+                };
+                match &self.coefficients {
+                    Coefficients::Stored { walls, .. } => walls.row(i).for_each(|(j, c)| add(j, c)),
+                    Coefficients::Computed { .. } => self.for_each_in_row(particles, (i, i), buffer, add),
                 }
                 faces
             })
@@ -236,92 +429,31 @@ impl ConductionOperator {
 
     /// A forward-Euler step that is guaranteed stable, s (Gershgorin discs of
     /// dT/dt = −A T: each eigenvalue lies in a disc of centre −c_i, radius ρ_i ≤ c_i,
-    /// so dt ≤ min_i 2/(c_i + ρ_i) keeps |1 + dt λ| ≤ 1). `image_of(j)` gives, for a
-    /// ghost column, the material row it mirrors (T_g = 2 T_w − T_image).
+    /// so dt ≤ min_i 2/(c_i + ρ_i) keeps |1 + dt λ| ≤ 1), over every material row (before
+    /// [`Self::keep_rows`]). `image_of(j)` gives, for a ghost column, the material row it
+    /// mirrors (T_g = 2 T_w − T_image).
     pub fn gershgorin_time_step(
         &self,
+        particles: &Particles<D>,
         heat_capacity_mass: &[Real],
         image_of: impl Fn(usize) -> Option<usize> + Sync,
     ) -> Real {
-        (0..self.rows())
+        (0..heat_capacity_mass.len())
             .into_par_iter()
-            .map(|i| {
-                let range = self.offsets[i]..self.offsets[i + 1];
-                let row = self.neighbours[range.clone()].iter().copied().zip(self.coefficient[range].iter().copied());
-                gershgorin_row_step(i, row, heat_capacity_mass[i], &image_of)
-            })
-            .reduce(|| Real::INFINITY, Real::min)
-    }
-}
-
-/// What [`StaticConduction::assemble`]'s operator would give `sph-cli check`, found row
-/// by row without it: the pairs (self pairs excluded) and the Gershgorin step
-/// ([`ConductionOperator::gershgorin_time_step`]), bit for bit. Each row visits the cell
-/// list's neighbours in the order a list built from it holds them (the same sums of n
-/// and ρ) and sorts its coefficients by column as the operator does, so a million
-/// particles in 3D (some 380 pairs each: 4.5 GB of operator and lists) need only their
-/// particles, the cell list, n and ρ.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OperatorSummary {
-    pub pairs: usize,
-    /// s: [`ConductionOperator::gershgorin_time_step`] of the assembled operator.
-    pub gershgorin_time_step: Real,
-}
-
-impl OperatorSummary {
-    /// The summary of the operator [`StaticConduction::assemble`] builds from the same
-    /// scene, with `heat_capacity_mass` and `image_of` as the Gershgorin step takes them.
-    pub fn of<const D: usize>(
-        scene: &StaticScene<'_, D>,
-        heat_capacity_mass: &[Real],
-        image_of: impl Fn(usize) -> Option<usize> + Sync,
-    ) -> Self {
-        let StaticScene { particles, material_count, ghost_image, kernel, space, conduction } = *scene;
-        let positions = &particles.position[..];
-        let radius = kernel.support_radius();
-        let cells = CellList::build_in(positions, radius, space);
-        // Each row visits its neighbours j (self included) straight from the cell list,
-        // in the order a list of them holds. n and ρ are summed as `number_density_in`
-        // and `mass_density_in` sum them over a list, then mirrored onto the ghosts as
-        // `assemble` does.
-        let sums: Vec<(Real, Real)> = (0..material_count)
-            .into_par_iter()
-            .map(|i| {
-                let (mut number, mut mass) = (0.0, 0.0);
-                cells.for_each_near(&positions[i], radius, |j, _, _| {
-                    let w = kernel.value(space.delta(&positions[i], &positions[j]).norm());
-                    number += w;
-                    mass += particles.mass[j] * w;
-                });
-                (number, mass)
-            })
-            .collect();
-        let n = with_ghost_images(sums.iter().map(|s| s.0).collect(), ghost_image);
-        let rho = with_ghost_images(sums.iter().map(|s| s.1).collect(), ghost_image);
-        let inputs = ConductionInputs {
-            positions,
-            mass: &particles.mass,
-            thermal_conductivity: &particles.thermal_conductivity,
-            number_density: &n,
-            mass_density: &rho,
-            conduction,
-            space,
-        };
-        let (pairs, gershgorin_time_step) = (0..material_count)
-            .into_par_iter()
-            .map(|i| {
-                // One row of the assembled operator: self dropped, sorted by column.
-                let mut row: Vec<(u32, Real)> = Vec::new();
-                cells.for_each_near(&positions[i], radius, |j, _, _| {
-                    if j != i {
-                        row.push((j as u32, pair_coefficient(&inputs, kernel, i, j)));
+            .with_min_len(64)
+            .map_init(Vec::new, |buffer, i| {
+                let (mut centre, mut radius) = (0.0, 0.0);
+                self.for_each_in_row(particles, (i, i), buffer, |j, c| {
+                    centre += c.abs();
+                    // A mirrored ghost of i itself adds to the diagonal, others to the radius.
+                    match image_of(j) {
+                        Some(k) if k == i => centre += c.abs(),
+                        _ => radius += c.abs(),
                     }
                 });
-                row.sort_unstable_by_key(|&(j, _)| j);
-                (row.len(), gershgorin_row_step(i, row.into_iter(), heat_capacity_mass[i], &image_of))
+                if centre + radius > 0.0 { 2.0 * heat_capacity_mass[i] / (centre + radius) } else { Real::INFINITY }
             })
-            .reduce(|| (0, Real::INFINITY), |a, b| (a.0 + b.0, a.1.min(b.1)));
-        OperatorSummary { pairs, gershgorin_time_step }
+            .reduce(|| Real::INFINITY, Real::min)
     }
 }
 
@@ -333,83 +465,4 @@ fn with_ghost_images(mut own: Vec<Real>, ghost_image: &[Option<usize>]) -> Vec<R
     let ghosts: Vec<Real> = ghost_image.iter().map(|k| k.map_or(bulk, |k| own[k])).collect();
     own.extend(ghosts);
     own
-}
-
-/// Row i's bound 2 m c / (c_i + ρ_i) of [`ConductionOperator::gershgorin_time_step`]
-/// from its (column, C_ij) pairs in column order.
-fn gershgorin_row_step(
-    i: usize,
-    row: impl Iterator<Item = (u32, Real)>,
-    heat_capacity_mass: Real,
-    image_of: &impl Fn(usize) -> Option<usize>,
-) -> Real {
-    let (mut centre, mut radius) = (0.0, 0.0);
-    for (j, c) in row {
-        centre += c.abs();
-        // A mirrored ghost of i itself adds to the diagonal, others to the radius.
-        match image_of(j as usize) {
-            Some(k) if k == i => centre += c.abs(),
-            _ => radius += c.abs(),
-        }
-    }
-    if centre + radius > 0.0 { 2.0 * heat_capacity_mass / (centre + radius) } else { Real::INFINITY }
-}
-
-/// Conduction in a scene whose particles never move: the operator, its ghost columns,
-/// the cell list probes sample through, and the rate buffers each step refills.
-pub struct StaticConduction<const D: usize> {
-    pub operator: ConductionOperator,
-    /// The ghost columns of `operator` alone ([`ConductionOperator::ghost_columns`]).
-    pub wall_part: ConductionOperator,
-    pub cells: CellList<D>,
-    /// q_i and its part from the walls, W (2D: W/m).
-    pub heat_rate: Vec<Real>,
-    pub wall_rate: Vec<Real>,
-}
-
-/// What a static scene's conduction operator is built from, for
-/// [`StaticConduction::assemble`] and [`OperatorSummary::of`] alike: particles
-/// `0..material_count` are the material, the rest wall ghosts, each mirroring the
-/// material particle `ghost_image[g]` (none: a ghost with no image).
-#[derive(Clone, Copy)]
-pub struct StaticScene<'a, const D: usize> {
-    pub particles: &'a Particles<D>,
-    pub material_count: usize,
-    pub ghost_image: &'a [Option<usize>],
-    pub kernel: &'a Kernel<D>,
-    pub space: Space<D>,
-    pub conduction: Conduction,
-}
-
-impl<const D: usize> StaticConduction<D> {
-    /// Assembles the operator of the material particles among all the scene's particles.
-    /// Ghosts mirror the material, so they take the densities of their images
-    /// (`ghost_image`); their own sums would be truncated at the outer edge of the wall.
-    pub fn assemble(scene: &StaticScene<'_, D>) -> Self {
-        let StaticScene { particles, material_count, ghost_image, kernel, space, conduction } = *scene;
-        let (positions, mass) = (&particles.position[..], &particles.mass[..]);
-        let thermal_conductivity = &particles.thermal_conductivity[..];
-        let lists = neighbour_lists_in(positions, material_count, kernel.support_radius(), space);
-        let n = with_ghost_images(number_density_in(positions, &lists, kernel, &space), ghost_image);
-        let rho = with_ghost_images(mass_density_in(positions, mass, &lists, kernel, &space), ghost_image);
-        let inputs = ConductionInputs {
-            positions,
-            mass,
-            thermal_conductivity,
-            number_density: &n,
-            mass_density: &rho,
-            conduction,
-            space,
-        };
-        let mut operator = ConductionOperator::assemble(&inputs, &lists, kernel);
-        drop(lists);
-        operator.sort_rows();
-        StaticConduction {
-            wall_part: operator.ghost_columns(material_count),
-            operator,
-            cells: CellList::build_in(positions, kernel.support_radius(), space),
-            heat_rate: vec![0.0; material_count],
-            wall_rate: vec![0.0; material_count],
-        }
-    }
 }
