@@ -111,7 +111,7 @@ impl ConductionOperator {
     /// Orders each row by column, so a static scene's repeated products read the
     /// temperature array in ascending order (cache friendly: the cell list's order measured the
     /// plate's conduction 6-19 % slower on 2 threads). One-time cost.
-    pub fn sort_rows(&mut self) {
+    fn sort_rows(&mut self) {
         for i in 0..self.rows() {
             let range = self.offsets[i]..self.offsets[i + 1];
             let mut row: Vec<(u32, Real)> = self.neighbours[range.clone()]
@@ -280,14 +280,6 @@ impl<const D: usize> StaticConduction<D> {
         }
     }
 
-    /// How the coefficients are held.
-    pub fn storage(&self) -> OperatorStorage {
-        match self.coefficients {
-            Coefficients::Stored { .. } => OperatorStorage::Stored,
-            Coefficients::Computed { .. } => OperatorStorage::Computed,
-        }
-    }
-
     /// Neighbour pairs of every material row (self pairs excluded).
     pub fn pairs(&self) -> usize {
         self.pairs
@@ -326,9 +318,20 @@ impl<const D: usize> StaticConduction<D> {
         }
     }
 
-    /// The columns of material row `i` (before any rank kept only its own rows).
+    /// The columns of material row `i` (before any rank kept only its own rows), in no
+    /// set order: a computed row's are its cell-list neighbours, with no coefficient
+    /// computed and no sort.
     pub fn for_each_column(&self, particles: &Particles<D>, i: usize, mut f: impl FnMut(usize)) {
-        self.for_each_in_row(particles, (i, i), &mut Vec::new(), |j, _| f(j));
+        match &self.coefficients {
+            Coefficients::Stored { rows, .. } => rows.row(i).for_each(|(j, _)| f(j)),
+            Coefficients::Computed { .. } => {
+                self.cells.for_each_near(&particles.position[i], self.kernel.support_radius(), |j, _, _| {
+                    if j != i {
+                        f(j)
+                    }
+                })
+            }
+        }
     }
 
     /// Heat flowing into each material particle, W (2D: W/m), into `heat_rate`:
