@@ -169,15 +169,8 @@ impl<const D: usize> CellList<D> {
     #[inline]
     pub fn for_each_near(&self, point: &Vector<D>, radius: Real, mut f: impl FnMut(usize, Vector<D>, Real)) {
         debug_assert!(radius <= self.cell_size() * (1.0 + 1e-12));
-        let center = self.coords(point);
         let radius2 = radius * radius;
-        // The 3^D stencil in lexicographic order, x fastest (fixed, thread-independent).
-        // Without a period along x the three cells of a stencil row are adjacent in
-        // `sorted`, so a row is one contiguous run of candidates.
-        let rows = 3usize.pow(D as u32 - 1);
-        let (nx, periodic_x) = (self.dims[0] as isize, self.space.periodic[0]);
-        let mut visit = |first: usize, last: usize| {
-            let range = self.cell_start[first]..self.cell_start[last + 1];
+        self.for_each_stencil_run(self.coords(point), |range| {
             for (&j, x_j) in self.sorted[range.clone()].iter().zip(&self.sorted_positions[range]) {
                 let r = self.space.delta(point, x_j);
                 let d2 = r.norm_squared();
@@ -185,7 +178,49 @@ impl<const D: usize> CellList<D> {
                     f(j as usize, r, d2.sqrt());
                 }
             }
-        };
+        });
+    }
+
+    /// How many cells the grid has.
+    pub fn cell_count(&self) -> usize {
+        self.cell_start.len() - 1
+    }
+
+    /// Every particle index, cell by cell (cells in order, ascending index within each).
+    pub fn sorted(&self) -> &[u32] {
+        &self.sorted
+    }
+
+    /// The particles binned in cell `c`, ascending index.
+    pub fn particles_of(&self, c: usize) -> &[u32] {
+        &self.sorted[self.cell_start[c]..self.cell_start[c + 1]]
+    }
+
+    /// Every particle of the 3^D cells around cell `c`, ascending index, into `out`
+    /// (cleared first): the candidates [`CellList::for_each_near`] tests for any point
+    /// binned in `c`. A gather that walks a cell's particles together sorts them once
+    /// for all of them, where a sorted row per particle would sort its own.
+    pub fn stencil_candidates(&self, c: usize, out: &mut Vec<u32>) {
+        out.clear();
+        let mut center = [0usize; D];
+        let mut rest = c;
+        for (coordinate, &n) in center.iter_mut().zip(&self.dims) {
+            *coordinate = rest % n;
+            rest /= n;
+        }
+        self.for_each_stencil_run(center, |range| out.extend_from_slice(&self.sorted[range]));
+        out.sort_unstable();
+    }
+
+    /// Calls `visit` with each run of `sorted` that the 3^D stencil around the cell at
+    /// `center` covers, in lexicographic order, x fastest (fixed, thread-independent).
+    /// Without a period along x the three cells of a stencil row are adjacent in
+    /// `sorted`, so a row is one contiguous run of candidates.
+    #[inline(always)]
+    fn for_each_stencil_run(&self, center: [usize; D], mut visit: impl FnMut(std::ops::Range<usize>)) {
+        let rows = 3usize.pow(D as u32 - 1);
+        let (nx, periodic_x) = (self.dims[0] as isize, self.space.periodic[0]);
+        let mut cells = |first: usize, last: usize| visit(self.cell_start[first]..self.cell_start[last + 1]);
         'rows: for s in 0..rows {
             let mut rest = s;
             let mut c = [0usize; D];
@@ -206,13 +241,13 @@ impl<const D: usize> CellList<D> {
                 for offset in -1..=1 {
                     c[0] = (x + offset).rem_euclid(nx) as usize;
                     let cell = self.flat(&c);
-                    visit(cell, cell);
+                    cells(cell, cell);
                 }
             } else {
                 c[0] = (x - 1).max(0) as usize;
                 let first = self.flat(&c);
                 c[0] = (x + 1).min(nx - 1) as usize;
-                visit(first, self.flat(&c));
+                cells(first, self.flat(&c));
             }
         }
     }
@@ -550,6 +585,36 @@ mod tests {
                 (0..positions.len()).filter(|&j| (point - positions[j]).norm() < 0.11).map(|j| j as u32).collect();
             assert_eq!(lists.of(q), expected.as_slice());
         }
+    }
+
+    /// A cell's stencil candidates: ascending, each once, and holding every neighbour
+    /// of every particle binned in the cell, periodic axes included.
+    #[test]
+    fn stencil_candidates_hold_every_neighbour_of_the_cell_in_ascending_order() {
+        let mut rng = fastrand::Rng::with_seed(8);
+        let space = Space::<3> {
+            min: Vector::<3>::zeros(),
+            length: Vector::<3>::new(1.0, 0.0, 0.8),
+            periodic: [true, false, true],
+        };
+        let positions: Vec<Vector<3>> =
+            (0..1500).map(|_| Vector::<3>::new(rng.f64(), 0.6 * rng.f64(), 0.8 * rng.f64())).collect();
+        let radius = 0.15;
+        let cells = CellList::build_in(&positions, radius, space);
+        let mut candidates = Vec::new();
+        let mut binned = 0;
+        for c in 0..cells.cell_count() {
+            cells.stencil_candidates(c, &mut candidates);
+            assert!(candidates.windows(2).all(|w| w[0] < w[1]), "cell {c}: not strictly ascending");
+            for &i in cells.particles_of(c) {
+                binned += 1;
+                for j in brute_force_periodic(&positions, i as usize, radius, &space) {
+                    assert!(candidates.binary_search(&j).is_ok(), "cell {c}: neighbour {j} of {i} missing");
+                }
+            }
+        }
+        assert_eq!(binned, positions.len());
+        assert_eq!(cells.sorted().len(), positions.len());
     }
 
     #[test]

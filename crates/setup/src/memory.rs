@@ -31,9 +31,12 @@ use crate::case::{Case, DensityModel};
 /// The process's own memory before a scene: code, thread stacks, allocator, bytes.
 const BASE_BYTES: Real = 8e6;
 /// A static (conduction-only) scene: per particle, per neighbour pair, bytes; its
-/// operator stored, and computed at every step (`conduction.operator`).
+/// operator stored, and computed at every step (`conduction.operator`: no pairs; the
+/// particles' fields, the cell list, and each step's rates in the cell list's order,
+/// fitted to the plate at 160k and the cube at 125k and 1M, `cargo xtask bench check`:
+/// 143-205 bytes a particle beyond the base, before the margin).
 const STATIC_BYTES: (Real, Real) = (125.0, 16.0);
-const COMPUTED_STATIC_BYTES: (Real, Real) = (200.0, 0.0);
+const COMPUTED_STATIC_BYTES: (Real, Real) = (215.0, 0.0);
 /// A moving (fluid) scene, bytes: per particle in 2D and in 3D, per Verlet-list pair,
 /// and per pair again where continuity density stores the pair's kernel gradient.
 const FLUID_PARTICLE_BYTES: [Real; 2] = [650.0, 866.0];

@@ -19,6 +19,7 @@
 //! so assembling them (an allocation and a write and a read per pair) would cost more
 //! than it saves.
 
+mod computed;
 pub mod nform;
 pub mod operator;
 pub mod standard;

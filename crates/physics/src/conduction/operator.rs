@@ -1,14 +1,15 @@
 //! The conduction operator of a scene whose particles never move, q_i = Σ_j C_ij (T_i − T_j)
 //! ([`StaticConduction`]): its pair coefficients C_ij are either assembled once and kept
 //! ([`ConductionOperator`], 12 bytes a pair) or computed from the cell list at every use
-//! (no bytes a pair), as the case's `conduction.operator` chooses. Each row is summed
-//! over the same neighbours in the same order either way, ascending column, so the two
-//! give the same bits.
+//! (no bytes a pair, [`super::computed`]), as the case's `conduction.operator` chooses.
+//! Each row is summed over the same neighbours in the same order either way, ascending
+//! column, so the two give the same bits.
 
 use rayon::prelude::*;
 use sph_core::{OperatorStorage, Particles, Real, Space, Vector};
 use sph_neighbours::{CellList, NeighbourLists};
 
+use super::computed::{ComputedRows, Pairing, Walk};
 use super::{Conduction, Side};
 use crate::density::{mass_density_in, number_density_in};
 use crate::geometry::for_each_row_block;
@@ -195,9 +196,8 @@ enum Coefficients {
     /// The rows this process sums (every material row, or a rank's own), and the ghost
     /// columns of every material row (the face heat).
     Stored { rows: ConductionOperator, walls: ConductionOperator },
-    /// n and ρ of every particle (ghosts mirror their images), from which each use
-    /// computes C_ij.
-    Computed { number_density: Vec<Real>, mass_density: Vec<Real> },
+    /// What each use computes C_ij from ([`super::computed`]).
+    Computed(ComputedRows),
 }
 
 /// Conduction in a scene whose particles never move: where its coefficients come from,
@@ -266,7 +266,7 @@ impl<const D: usize> StaticConduction<D> {
                 let pairs = sums.iter().map(|s| s.2).sum();
                 let number_density = with_ghost_images(sums.iter().map(|s| s.0).collect(), ghost_image);
                 let mass_density = with_ghost_images(sums.iter().map(|s| s.1).collect(), ghost_image);
-                (Coefficients::Computed { number_density, mass_density }, pairs)
+                (Coefficients::Computed(ComputedRows::new(&cells, number_density, mass_density)), pairs)
             }
         };
         StaticConduction {
@@ -285,37 +285,9 @@ impl<const D: usize> StaticConduction<D> {
         self.pairs
     }
 
-    /// Calls `f(j, C_ij)` for each column of row `row`, which belongs to material
-    /// particle `i` (the same unless a rank kept only its own rows), in ascending column.
-    /// A computed row is gathered into `row_buffer` and sorted as the stored rows were.
-    #[inline]
-    fn for_each_in_row(
-        &self,
-        particles: &Particles<D>,
-        (row, i): (usize, usize),
-        row_buffer: &mut Vec<(u32, Real)>,
-        mut f: impl FnMut(usize, Real),
-    ) {
-        match &self.coefficients {
-            Coefficients::Stored { rows, .. } => rows.row(row).for_each(|(j, c)| f(j, c)),
-            Coefficients::Computed { number_density, mass_density } => {
-                let side = |k: usize| Side {
-                    conductivity: particles.thermal_conductivity[k],
-                    number_density: number_density[k],
-                    mass: particles.mass[k],
-                    density: mass_density[k],
-                };
-                let own = side(i);
-                row_buffer.clear();
-                self.cells.for_each_near(&particles.position[i], self.kernel.support_radius(), |j, _, r| {
-                    if j != i {
-                        row_buffer.push((j as u32, self.conduction.coefficient(&self.kernel, r, &own, &side(j))));
-                    }
-                });
-                row_buffer.sort_unstable_by_key(|&(j, _)| j);
-                row_buffer.iter().for_each(|&(j, c)| f(j as usize, c));
-            }
-        }
+    /// How computed coefficients `rows` are formed over `particles`.
+    fn pairing<'a>(&'a self, particles: &'a Particles<D>, rows: &'a ComputedRows) -> Pairing<'a, D> {
+        Pairing { cells: &self.cells, kernel: &self.kernel, conduction: self.conduction, particles, rows }
     }
 
     /// The columns of material row `i` (before any rank kept only its own rows), in no
@@ -324,7 +296,7 @@ impl<const D: usize> StaticConduction<D> {
     pub fn for_each_column(&self, particles: &Particles<D>, i: usize, mut f: impl FnMut(usize)) {
         match &self.coefficients {
             Coefficients::Stored { rows, .. } => rows.row(i).for_each(|(j, _)| f(j)),
-            Coefficients::Computed { .. } => {
+            Coefficients::Computed(_) => {
                 self.cells.for_each_near(&particles.position[i], self.kernel.support_radius(), |j, _, _| {
                     if j != i {
                         f(j)
@@ -366,33 +338,49 @@ impl<const D: usize> StaticConduction<D> {
         from_walls: &mut [Real],
     ) {
         let temperature = &particles.temperature;
-        let rows = total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate();
         let particle = |row: usize| owned.map_or(row, |owned| owned[row]);
+        let flows_of = |i: usize, row: &[(u32, Real)]| {
+            let (ti, mut sum, mut wall) = (temperature[i], 0.0, 0.0);
+            for &(j, c) in row {
+                let flow = c * (ti - temperature[j as usize]);
+                sum += flow;
+                if j as usize >= first_ghost {
+                    wall += flow;
+                }
+            }
+            (sum, wall)
+        };
+        let rows = total.par_iter_mut().zip(from_walls.par_iter_mut()).enumerate();
         match &self.coefficients {
             // The stored rows' own loop: a closure per entry here costs the plate a third.
             Coefficients::Stored { rows: operator, .. } => rows.for_each(|(row, (q, w))| {
                 (*q, *w) = operator.row_flows(row, particle(row), temperature, first_ghost);
             }),
-            Coefficients::Computed { .. } => rows.with_min_len(64).for_each_init(Vec::new, |buffer, (row, (q, w))| {
-                let i = particle(row);
-                let (ti, mut sum, mut wall) = (temperature[i], 0.0, 0.0);
-                self.for_each_in_row(particles, (row, i), buffer, |j, c| {
-                    let flow = c * (ti - temperature[j]);
-                    sum += flow;
-                    if j >= first_ghost {
-                        wall += flow;
-                    }
+            Coefficients::Computed(computed) => {
+                let pairing = self.pairing(particles, computed);
+                // Group by group into the cell list's order, then each row from its place.
+                let mut flows = vec![(0.0, 0.0); computed.position.len()];
+                for_each_row_block(&mut flows, &computed.start, |groups, piece, base| {
+                    let mut walk = Walk::default();
+                    let wanted = |i| computed.keeps(i, first_ghost);
+                    pairing.walk(groups, &mut walk, wanted, |k, i, row| piece[k - base] = flows_of(i, row));
                 });
-                (*q, *w) = (sum, wall);
-            }),
+                rows.for_each(|(row, (q, w))| (*q, *w) = flows[computed.position[particle(row)] as usize]);
+            }
         }
     }
 
     /// Keeps only the rows of `owned` (a rank's share of the scene, [`Self::heat_rates_of`]).
-    /// Computed coefficients keep what they compute from, which every row needs.
+    /// Computed coefficients keep what they compute from, which every row needs, and
+    /// compute the rows of `owned` alone.
     pub fn keep_rows(&mut self, owned: &[usize]) {
-        if let Coefficients::Stored { rows, .. } = &mut self.coefficients {
-            *rows = rows.rows_of(owned);
+        match &mut self.coefficients {
+            Coefficients::Stored { rows, .. } => *rows = rows.rows_of(owned),
+            Coefficients::Computed(computed) => {
+                let mut kept = vec![false; computed.position.len()];
+                owned.iter().for_each(|&i| kept[i] = true);
+                computed.kept = Some(kept);
+            }
         }
         self.heat_rate = Vec::new();
         self.wall_rate = Vec::new();
@@ -403,26 +391,52 @@ impl<const D: usize> StaticConduction<D> {
     /// grouped by the face whose heat they carry. Rows in parallel, summed in row order.
     pub fn face_heat_rates(&self, particles: &Particles<D>, first_ghost: usize, heat_face: &[Option<u8>]) -> [Real; 6] {
         let temperature = &particles.temperature;
-        let per_row: Vec<[Real; 6]> = (0..first_ghost)
-            .into_par_iter()
-            .with_min_len(256)
-            .map_init(Vec::new, |buffer, i| {
-                let mut faces = [0.0; 6];
-                let mut add = |j: usize, c: Real| {
-                    if j >= first_ghost
-                        && let Some(face) = heat_face[j - first_ghost]
-                    {
-                        faces[face as usize] += c * (temperature[i] - temperature[j]);
-                    }
-                };
-                match &self.coefficients {
-                    Coefficients::Stored { walls, .. } => walls.row(i).for_each(|(j, c)| add(j, c)),
-                    Coefficients::Computed { .. } => self.for_each_in_row(particles, (i, i), buffer, add),
+        let faces_of = |i: usize, row: &mut dyn Iterator<Item = (usize, Real)>| {
+            let mut faces = [0.0; 6];
+            let mut touched = false;
+            for (j, c) in row {
+                if j >= first_ghost
+                    && let Some(face) = heat_face[j - first_ghost]
+                {
+                    faces[face as usize] += c * (temperature[i] - temperature[j]);
+                    touched = true;
                 }
-                faces
-            })
-            .collect();
-        per_row.iter().fold([0.0; 6], |mut sum, row| {
+            }
+            touched.then_some(faces)
+        };
+        let per_row: Vec<(usize, [Real; 6])> = match &self.coefficients {
+            Coefficients::Stored { walls, .. } => (0..first_ghost)
+                .into_par_iter()
+                .with_min_len(256)
+                .filter_map(|i| faces_of(i, &mut walls.row(i)).map(|f| (i, f)))
+                .collect(),
+            Coefficients::Computed(computed) => {
+                let pairing = self.pairing(particles, computed);
+                let mut found: Vec<(usize, [Real; 6])> = (0..computed.groups())
+                    .into_par_iter()
+                    .with_min_len(64)
+                    .map_init(Walk::default, |walk, g| {
+                        let mut found = Vec::new();
+                        pairing.walk(
+                            g..g + 1,
+                            walk,
+                            |i| i < first_ghost,
+                            |_, i, row| {
+                                let mut columns = row.iter().map(|&(j, c)| (j as usize, c));
+                                found.extend(faces_of(i, &mut columns).map(|f| (i, f)));
+                            },
+                        );
+                        found
+                    })
+                    .flatten_iter()
+                    .collect();
+                found.sort_unstable_by_key(|&(i, _)| i);
+                found
+            }
+        };
+        // Rows with no face column add +0.0 to each sum, which never changes it (a sum
+        // from +0.0 is never −0.0), so summing only the others gives the same bits.
+        per_row.iter().fold([0.0; 6], |mut sum, (_, row)| {
             for (s, r) in sum.iter_mut().zip(row) {
                 *s += r;
             }
@@ -441,22 +455,46 @@ impl<const D: usize> StaticConduction<D> {
         heat_capacity_mass: &[Real],
         image_of: impl Fn(usize) -> Option<usize> + Sync,
     ) -> Real {
-        (0..heat_capacity_mass.len())
-            .into_par_iter()
-            .with_min_len(64)
-            .map_init(Vec::new, |buffer, i| {
-                let (mut centre, mut radius) = (0.0, 0.0);
-                self.for_each_in_row(particles, (i, i), buffer, |j, c| {
-                    centre += c.abs();
-                    // A mirrored ghost of i itself adds to the diagonal, others to the radius.
-                    match image_of(j) {
-                        Some(k) if k == i => centre += c.abs(),
-                        _ => radius += c.abs(),
-                    }
-                });
-                if centre + radius > 0.0 { 2.0 * heat_capacity_mass[i] / (centre + radius) } else { Real::INFINITY }
-            })
-            .reduce(|| Real::INFINITY, Real::min)
+        let step_of = |i: usize, row: &mut dyn Iterator<Item = (usize, Real)>| {
+            let (mut centre, mut radius) = (0.0, 0.0);
+            for (j, c) in row {
+                centre += c.abs();
+                // A mirrored ghost of i itself adds to the diagonal, others to the radius.
+                match image_of(j) {
+                    Some(k) if k == i => centre += c.abs(),
+                    _ => radius += c.abs(),
+                }
+            }
+            if centre + radius > 0.0 { 2.0 * heat_capacity_mass[i] / (centre + radius) } else { Real::INFINITY }
+        };
+        let rows = heat_capacity_mass.len();
+        // The minimum is exact, so neither the order nor the grouping moves its bits.
+        match &self.coefficients {
+            Coefficients::Stored { rows: operator, .. } => (0..rows)
+                .into_par_iter()
+                .with_min_len(64)
+                .map(|i| step_of(i, &mut operator.row(i)))
+                .reduce(|| Real::INFINITY, Real::min),
+            Coefficients::Computed(computed) => {
+                let pairing = self.pairing(particles, computed);
+                (0..computed.groups())
+                    .into_par_iter()
+                    .with_min_len(64)
+                    .map_init(Walk::default, |walk, g| {
+                        let mut step = Real::INFINITY;
+                        pairing.walk(
+                            g..g + 1,
+                            walk,
+                            |i| i < rows,
+                            |_, i, row| {
+                                step = step.min(step_of(i, &mut row.iter().map(|&(j, c)| (j as usize, c))));
+                            },
+                        );
+                        step
+                    })
+                    .reduce(|| Real::INFINITY, Real::min)
+            }
+        }
     }
 }
 
