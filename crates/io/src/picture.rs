@@ -102,6 +102,10 @@ where
 {
     let (x0, mut x1) = bounds(positions.iter().map(|p| p.0));
     let (y0, mut y1) = bounds(positions.iter().map(|p| p.1));
+    let font = (area.dim_in_pixel().1 as f64 / 29.0).clamp(10.0, 22.0) as u32;
+    // The title across the whole picture, colour bar included, its font shrunk until it
+    // fits: centred over the plot alone, a long one ran off both edges.
+    let area = area.titled(title, ("sans-serif", title_font(title, area.dim_in_pixel().0, font)))?;
     let (width, height) = area.dim_in_pixel();
     let bar_width = (width as f64 * 0.16) as u32;
     // Equal scales on both axes: widen the shorter range to the plot's aspect ratio.
@@ -115,9 +119,7 @@ where
     let span = (v1 - v0).max(1e-300);
     let (plot, bar) = area.split_horizontally(width - bar_width);
     let half = spacing / 2.0;
-    let font = (height as f64 / 29.0).clamp(10.0, 22.0) as u32;
     let mut chart = ChartBuilder::on(&plot)
-        .caption(title, ("sans-serif", font))
         .margin(8)
         .x_label_area_size(font * 2)
         .y_label_area_size(font * 3)
@@ -143,9 +145,10 @@ where
             chart.draw_series(std::iter::once(PathElement::new(vec![tip, head], style)))?;
         }
     }
+    // The bar spans the plot's height: its margins are the plot's and its axis labels'.
     let mut scale = ChartBuilder::on(&bar)
-        .margin_top(font * 2)
-        .margin_bottom(font * 3)
+        .margin_top(8)
+        .margin_bottom(font * 2 + 8)
         .margin_right(6)
         .y_label_area_size(bar_width * 3 / 5)
         .build_cartesian_2d(0.0..1.0, v0..v1.max(v0 + 1e-300))?;
@@ -163,6 +166,13 @@ where
         Rectangle::new([(0.0, a), (1.0, b)], colour_map((k as f64 + 0.5) / steps as f64).filled())
     }))?;
     Ok(())
+}
+
+/// A title's font size, px: `font`, or smaller where the title would not fit in `width`
+/// px (DejaVu Sans averages under half its size a character), at least 8.
+fn title_font(title: &str, width: u32, font: u32) -> u32 {
+    let fits = (width as f64 - 16.0) / (0.5 * title.chars().count().max(1) as f64);
+    (fits.floor() as u32).clamp(8, font.max(8))
 }
 
 /// The scalar fields a frame carries, with the label its colour bar shows.
@@ -221,4 +231,33 @@ pub fn frame_picture(
     draw_frame(&root, frame, style)?;
     root.present().map_err(|e| PictureError(format!("writing {}: {e}", path.display())))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A title as long as a 3D study's shrinks to fit its picture, a short one keeps the
+    /// picture's font, and a field with such a title and arrows draws.
+    #[test]
+    fn long_titles_shrink_to_fit_the_picture() {
+        let long = "Ra = 1e6, Boussinesq, renormalised ∇p, 16³, mid-plane y = L/2 (up: z), t = 0.30, not steady";
+        let font = title_font(long, 760, 22);
+        assert!(font < 22 && 0.5 * font as f64 * long.chars().count() as f64 <= 760.0 - 16.0, "{font}");
+        assert_eq!(title_font("Plate at 190 s", 1000, 22), 22);
+        register_font().unwrap();
+        let path = std::env::temp_dir().join(format!("sph-picture-title-{}.png", std::process::id()));
+        let positions: Vec<(f64, f64)> = (0..100).map(|k| ((k % 10) as f64 * 0.1, (k / 10) as f64 * 0.1)).collect();
+        let values: Vec<f64> = (0..100).map(|k| k as f64 / 99.0).collect();
+        let arrows: Vec<(f64, f64, f64, f64)> = positions.iter().map(|&(x, y)| (x, y, 0.03, 0.05)).collect();
+        let root = BitMapBackend::new(&path, (760, 640)).into_drawing_area();
+        root.fill(&WHITE).unwrap();
+        draw_field_with_arrows(&root, long, &positions, &values, 0.1, "T (°C)", None, &arrows, PLANE_XY).unwrap();
+        root.present().unwrap();
+        drop(root);
+        assert!(std::fs::metadata(&path).unwrap().len() > 1000);
+        if std::env::var_os("SPH_KEEP_PICTURE").is_none() {
+            std::fs::remove_file(&path).unwrap();
+        }
+    }
 }
