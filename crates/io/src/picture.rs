@@ -256,8 +256,6 @@ mod tests {
         root.present().unwrap();
         drop(root);
         assert!(std::fs::metadata(&path).unwrap().len() > 1000);
-        if std::env::var_os("SPH_KEEP_PICTURE").is_none() {
-            std::fs::remove_file(&path).unwrap();
-        }
+        std::fs::remove_file(&path).unwrap();
     }
 }

@@ -13,6 +13,7 @@
 //! of its bounding box, and each member's row filters those in batches without a branch
 //! and weighs each batch at once ([`Kernel::derivatives_over_r_of_squared`]).
 
+use rayon::prelude::*;
 use sph_core::{Particles, Real, Vector};
 use sph_neighbours::CellList;
 
@@ -127,6 +128,21 @@ impl<const D: usize> Pairing<'_, D> {
                 }
             }
         }
+    }
+
+    /// Every group in parallel, folding the rows `wanted` takes into one `T` a group:
+    /// `fold(value, i, row)` for each, from `init()`, in group order.
+    pub fn fold_groups<T: Send>(
+        &self,
+        wanted: impl Fn(usize) -> bool + Sync + Send,
+        init: impl Fn() -> T + Sync + Send,
+        fold: impl Fn(&mut T, usize, &[(u32, Real)]) + Sync + Send,
+    ) -> impl IndexedParallelIterator<Item = T> {
+        (0..self.rows.groups()).into_par_iter().with_min_len(64).map_init(Walk::default, move |walk, g| {
+            let mut value = init();
+            self.walk(g..g + 1, walk, &wanted, |_, i, row| fold(&mut value, i, row));
+            value
+        })
     }
 
     /// The candidates of a group: those of its cell's stencil within the support of

@@ -411,23 +411,12 @@ impl<const D: usize> StaticConduction<D> {
                 .filter_map(|i| faces_of(i, &mut walls.row(i)).map(|f| (i, f)))
                 .collect(),
             Coefficients::Computed(computed) => {
-                let pairing = self.pairing(particles, computed);
-                let mut found: Vec<(usize, [Real; 6])> = (0..computed.groups())
-                    .into_par_iter()
-                    .with_min_len(64)
-                    .map_init(Walk::default, |walk, g| {
-                        let mut found = Vec::new();
-                        pairing.walk(
-                            g..g + 1,
-                            walk,
-                            |i| i < first_ghost,
-                            |_, i, row| {
-                                let mut columns = row.iter().map(|&(j, c)| (j as usize, c));
-                                found.extend(faces_of(i, &mut columns).map(|f| (i, f)));
-                            },
-                        );
-                        found
-                    })
+                let add = |found: &mut Vec<_>, i, row: &[(u32, Real)]| {
+                    found.extend(faces_of(i, &mut columns(row)).map(|f| (i, f)));
+                };
+                let mut found: Vec<(usize, [Real; 6])> = self
+                    .pairing(particles, computed)
+                    .fold_groups(|i| i < first_ghost, Vec::new, add)
                     .flatten_iter()
                     .collect();
                 found.sort_unstable_by_key(|&(i, _)| i);
@@ -476,26 +465,17 @@ impl<const D: usize> StaticConduction<D> {
                 .map(|i| step_of(i, &mut operator.row(i)))
                 .reduce(|| Real::INFINITY, Real::min),
             Coefficients::Computed(computed) => {
+                let lower = |step: &mut Real, i, row: &[(u32, Real)]| *step = step.min(step_of(i, &mut columns(row)));
                 let pairing = self.pairing(particles, computed);
-                (0..computed.groups())
-                    .into_par_iter()
-                    .with_min_len(64)
-                    .map_init(Walk::default, |walk, g| {
-                        let mut step = Real::INFINITY;
-                        pairing.walk(
-                            g..g + 1,
-                            walk,
-                            |i| i < rows,
-                            |_, i, row| {
-                                step = step.min(step_of(i, &mut row.iter().map(|&(j, c)| (j as usize, c))));
-                            },
-                        );
-                        step
-                    })
-                    .reduce(|| Real::INFINITY, Real::min)
+                pairing.fold_groups(|i| i < rows, || Real::INFINITY, lower).reduce(|| Real::INFINITY, Real::min)
             }
         }
     }
+}
+
+/// A computed row's (column, C_ij) as the stored rows hand them out.
+fn columns(row: &[(u32, Real)]) -> impl Iterator<Item = (usize, Real)> + '_ {
+    row.iter().map(|&(j, c)| (j as usize, c))
 }
 
 /// The material's values `own` followed by each ghost's: its image's, or the material's
