@@ -299,7 +299,7 @@ impl RunFile {
             .states()
             .rfind(|m| m.log_time == nanos)
             .ok_or_else(|| self.content_error(format!("no /state message at t = {} s", nanos as f64 * 1e-9)))?;
-        postcard::from_bytes(&message.data)
+        decode_state(&message.data)
             .map_err(|e| self.content_error(format!("/state at t = {} s does not decode: {e}", nanos as f64 * 1e-9)))
     }
 
@@ -311,7 +311,7 @@ impl RunFile {
             .states()
             .rev()
             .filter(|m| particle_times.contains(&m.log_time))
-            .find_map(|m| postcard::from_bytes::<Checkpoint>(&m.data).ok());
+            .find_map(|m| decode_state(&m.data).ok());
         last.ok_or_else(|| {
             self.content_error(format!(
                 "no complete frame (a /particles and a /state message at the same time) to resume from{}",
@@ -666,6 +666,21 @@ impl Walker {
     }
 }
 
+/// A `/state` message's checkpoint, which must fill the message exactly: postcard reads a
+/// prefix and ignores the rest, so a message with bytes left over (damaged, or of another
+/// layout whose first fields happen to decode) is refused rather than resumed from.
+fn decode_state(data: &[u8]) -> Result<Checkpoint, String> {
+    let (state, rest) = postcard::take_from_bytes::<Checkpoint>(data).map_err(|e| e.to_string())?;
+    if !rest.is_empty() {
+        return Err(format!(
+            "{} of its {} bytes are left over after the state ends (damaged, or another layout)",
+            rest.len(),
+            data.len()
+        ));
+    }
+    Ok(state)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -693,6 +708,47 @@ mod tests {
         assert!(e.contains("postcard-1") && e.contains(crate::stream::STATE_ENCODING), "{e}");
         assert!(e.contains("cannot resume"), "{e}");
         assert!(file.checkpoint_at(0).is_err());
+    }
+
+    /// A file of one frame whose full state is `state` (postcard bytes).
+    fn one_frame(state: Vec<u8>) -> RunFile {
+        let channel = |topic: &str, encoding: &str| ChannelInfo {
+            topic: topic.into(),
+            schema_name: String::new(),
+            schema_encoding: String::new(),
+            message_encoding: encoding.into(),
+            messages: 1,
+        };
+        RunFile {
+            path: PathBuf::from("run.mcap"),
+            size: 0,
+            channels: vec![channel(PARTICLES_TOPIC, "protobuf"), channel(STATE_TOPIC, crate::stream::STATE_ENCODING)],
+            metadata: BTreeMap::new(),
+            messages: vec![
+                StoredMessage { channel: 0, log_time: 0, data: Vec::new() },
+                StoredMessage { channel: 1, log_time: 0, data: state },
+            ],
+            damage: None,
+            closed: true,
+        }
+    }
+
+    /// A state with bytes after its end does not resume (postcard alone would read the
+    /// prefix and drop the rest); the same state without them does, unchanged.
+    #[test]
+    fn a_state_with_bytes_left_over_is_refused() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/plate-conduction/plate-conduction.toml");
+        let case = sph_setup::Case::load(Path::new(path), &["resolution.spacing=0.05".into()]).unwrap();
+        let saved = sph_integrate::Simulation::new(sph_setup::build_scene::<2>(&case, path).unwrap()).checkpoint();
+        let bytes = postcard::to_allocvec(&saved).unwrap();
+        assert_eq!(one_frame(bytes.clone()).last_complete_state().unwrap(), saved);
+        assert_eq!(one_frame(bytes.clone()).checkpoint_at(0).unwrap(), saved);
+        let mut longer = bytes;
+        longer.extend_from_slice(&[0, 7]);
+        let file = one_frame(longer);
+        let e = file.checkpoint_at(0).unwrap_err().to_string();
+        assert!(e.contains("2 of its") && e.contains("left over"), "{e}");
+        assert!(file.last_complete_state().unwrap_err().to_string().contains("no complete frame"));
     }
 
     #[test]
