@@ -361,7 +361,9 @@ fn micro_benchmarks() -> String {
     format!(
         "\n## Micro-benchmarks (divan)\n\n`cargo bench -p sph-physics --bench kernels`: kernel evaluations over 4096 \
          distances, and the neighbour search of a jittered lattice (cell binning, index-sorted lists, a count \
-         of the pairs within the support; Wendland C2 at h = √2 dx) on the global rayon pool.\n\n```\n{}```\n",
+         of the pairs within the support; Wendland C2 at h = √2 dx) on the global rayon pool, and a summation-density \
+         sweep of a 141² lattice on one thread by the Verlet lists against cell-sorted particles (issue 18's \
+         cell traversal), with the sort by cell it needs.\n\n```\n{}```\n",
         table
     )
 }

@@ -1,12 +1,13 @@
-//! Micro-benchmarks (divan): the kernel evaluations every pair pays, and the neighbour
-//! search that finds the pairs. `cargo bench -p sph-physics`; `cargo xtask bench`
+//! Micro-benchmarks (divan): the kernel evaluations every pair pays, the neighbour
+//! search that finds the pairs, and a pair sweep by lists against one over cell-sorted
+//! particles. `cargo bench -p sph-physics`; `cargo xtask bench`
 //! includes the table in its report.
 
 use divan::Bencher;
 use sph_core::{KernelChoice, Real, Space, Vector};
 use sph_neighbours::{CellList, NeighbourLists};
 use sph_physics::Kernel;
-use sph_physics::geometry::{PairGeometry, Pairs};
+use sph_physics::geometry::{BATCH, PairGeometry, Pairs};
 
 fn main() {
     divan::main();
@@ -68,4 +69,149 @@ fn neighbour_search(bencher: Bencher, side: usize) {
         lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
         Pairs::new(&positions, &lists, &kernel, &space, &PairGeometry::default()).count()
     });
+}
+
+/// How a summation-density sweep (Σ_j W_ij over the support, the simplest pair loop)
+/// finds its pairs: issue 18's lever of traversing cells over cell-sorted particles
+/// instead of reading stored Verlet lists, measured on its own (one thread).
+#[derive(Clone, Copy, Debug)]
+enum Traversal {
+    /// The project's way: index-sorted Verlet lists with the 10 % skin, read in batches
+    /// of 32 ([`Pairs::for_each_batch`]).
+    Lists,
+    /// No lists: particles sorted by cell, each particle's candidates the contiguous
+    /// runs (one per stencil row) of its (2k + 1)² stencil of cells of edge support / k,
+    /// filtered in the same batches without an index per candidate. Without a skin: the
+    /// sort is cheap enough to redo at every step (`cell_sort`).
+    CellsOfSupportOver1,
+    CellsOfSupportOver2,
+    CellsOfSupportOver3,
+}
+
+/// Particles sorted into square cells of edge at least `edge` over the unit square: their
+/// positions in cell order, each one's index before the sort, and where each cell starts
+/// (row-major cells, so a stencil row of cells is one contiguous run).
+struct CellSorted {
+    positions: Vec<Vector<2>>,
+    index: Vec<usize>,
+    start: Vec<usize>,
+    side: usize,
+}
+
+impl CellSorted {
+    fn new(positions: &[Vector<2>], edge: Real) -> Self {
+        let side = (1.0 / edge).floor().max(1.0) as usize;
+        let cell = |x: &Vector<2>| {
+            let c = |v: Real| ((v * side as Real) as usize).min(side - 1);
+            c(x[1]) * side + c(x[0])
+        };
+        let mut start = vec![0usize; side * side + 1];
+        positions.iter().for_each(|x| start[cell(x) + 1] += 1);
+        (0..side * side).for_each(|c| start[c + 1] += start[c]);
+        let mut fill = start.clone();
+        let (mut sorted, mut index) = (vec![Vector::<2>::zeros(); positions.len()], vec![0; positions.len()]);
+        for (i, x) in positions.iter().enumerate() {
+            let c = cell(x);
+            (sorted[fill[c]], index[fill[c]]) = (*x, i);
+            fill[c] += 1;
+        }
+        CellSorted { positions: sorted, index, start, side }
+    }
+
+    /// Σ W over the support of every particle, in cell order, into `out`; the cells'
+    /// edge is at least the support over `reach`.
+    fn density(&self, kernel: &Kernel<2>, reach: usize, out: &mut [Real]) {
+        let support2 = kernel.support_radius().powi(2);
+        let (mut squared, mut values) = ([0.0; BATCH], [0.0; BATCH]);
+        for cy in 0..self.side {
+            let rows = cy.saturating_sub(reach)..=(cy + reach).min(self.side - 1);
+            for cx in 0..self.side {
+                let (x0, x1) = (cx.saturating_sub(reach), (cx + reach).min(self.side - 1));
+                let c = cy * self.side + cx;
+                let members = self.start[c]..self.start[c + 1];
+                for (x_i, density) in self.positions[members.clone()].iter().zip(&mut out[members]) {
+                    let mut sum = 0.0;
+                    for row in rows.clone() {
+                        let run =
+                            &self.positions[self.start[row * self.side + x0]..self.start[row * self.side + x1 + 1]];
+                        for batch in run.chunks(BATCH) {
+                            let mut within = 0;
+                            for x_j in batch {
+                                let r2 = (x_i - x_j).norm_squared();
+                                squared[within] = r2;
+                                within += usize::from(r2 < support2);
+                            }
+                            kernel.values_of_squared(&squared[..within], &mut values[..within]);
+                            sum += values[..within].iter().sum::<Real>();
+                        }
+                    }
+                    *density = sum;
+                }
+            }
+        }
+    }
+}
+
+/// Σ_j W_ij at the 20k dam-break column's density (a jittered lattice of 141² at h = √2 dx,
+/// Wendland C2), one sweep over every particle, by lists or by cells; the sweeps'
+/// results agree to rounding (checked before timing). The sort by cell is timed apart
+/// (`cell_sort`): it is what each list rebuild would pay instead of the lists.
+#[divan::bench(args = [
+    Traversal::Lists,
+    Traversal::CellsOfSupportOver1,
+    Traversal::CellsOfSupportOver2,
+    Traversal::CellsOfSupportOver3,
+])]
+fn density_sweep(bencher: Bencher, traversal: Traversal) {
+    let side = 141;
+    let positions = lattice(side);
+    let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, std::f64::consts::SQRT_2 / side as Real);
+    let space = Space::open();
+    let radius = kernel.support_radius() * 1.1;
+    let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
+    cells.rebuild_in(&positions, radius, space);
+    lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
+    let geometry = PairGeometry::default();
+    let pairs = Pairs::new(&positions, &lists, &kernel, &space, &geometry);
+    let by_lists = |out: &mut [Real]| {
+        let mut values = [0.0; BATCH];
+        for (i, density) in out.iter_mut().enumerate() {
+            let mut sum = 0.0;
+            pairs.for_each_batch(i, |near| {
+                let values = &mut values[..near.len()];
+                kernel.values_of_squared(near.squared, values);
+                sum += values.iter().sum::<Real>();
+            });
+            *density = sum;
+        }
+    };
+    let reach = match traversal {
+        Traversal::Lists | Traversal::CellsOfSupportOver1 => 1,
+        Traversal::CellsOfSupportOver2 => 2,
+        Traversal::CellsOfSupportOver3 => 3,
+    };
+    let sorted = CellSorted::new(&positions, kernel.support_radius() / reach as Real);
+    let (mut listed, mut celled) = (vec![0.0; positions.len()], vec![0.0; positions.len()]);
+    by_lists(&mut listed);
+    sorted.density(&kernel, reach, &mut celled);
+    let worst =
+        (celled.iter().zip(&sorted.index)).map(|(c, &i)| ((c - listed[i]) / listed[i]).abs()).fold(0.0, Real::max);
+    assert!(worst < 1e-12, "the two sweeps disagree by {worst:e}");
+    let mut out = vec![0.0; positions.len()];
+    bencher.counter(divan::counter::ItemsCount::new(positions.len())).bench_local(|| match traversal {
+        Traversal::Lists => by_lists(&mut out),
+        _ => sorted.density(&kernel, reach, &mut out),
+    });
+}
+
+/// The sort by cell (edge half the support) [`density_sweep`]'s cells traversal needs at
+/// each step (one thread).
+#[divan::bench]
+fn cell_sort(bencher: Bencher) {
+    let side = 141;
+    let positions = lattice(side);
+    let radius = 2.0 * std::f64::consts::SQRT_2 / side as Real / 2.0;
+    bencher
+        .counter(divan::counter::ItemsCount::new(positions.len()))
+        .bench_local(|| CellSorted::new(&positions, radius));
 }
