@@ -363,7 +363,8 @@ fn micro_benchmarks() -> String {
          distances, and the neighbour search of a jittered lattice (cell binning, index-sorted lists, a count \
          of the pairs within the support; Wendland C2 at h = √2 dx) on the global rayon pool, and a summation-density \
          sweep of a 141² lattice on one thread by the Verlet lists against cell-sorted particles (issue 18's \
-         cell traversal), with the sort by cell it needs.\n\n```\n{}```\n",
+         cell traversal), with the sort by cell it needs, and a pressure-force sweep gathered over whole rows \
+         against half rows scattered to both particles (each pair once).\n\n```\n{}```\n",
         table
     )
 }

@@ -215,3 +215,79 @@ fn cell_sort(bencher: Bencher) {
         .counter(divan::counter::ItemsCount::new(positions.len()))
         .bench_local(|| CellSorted::new(&positions, radius));
 }
+
+/// How a pressure-force sweep (a_i = −Σ_j m (p_i/n_i² + p_j/n_j²) ∇W_ij, the shape of the
+/// interaction pass's main term) uses its pairs: issue 18's lever of evaluating each pair
+/// once, measured on its own (one thread).
+#[derive(Clone, Copy, Debug)]
+enum PairUse {
+    /// The project's way: every particle gathers over its whole list, so each pair is
+    /// evaluated twice, once from each side, and each sum is one particle's own.
+    Gather,
+    /// Each pair once, from the lower index (the entries j > i of each list), its force
+    /// added to i and subtracted from j: half the evaluations, a scattered write each.
+    /// Bitwise equal across thread counts only with a fixed-order reduction of the
+    /// scattered parts, not built here.
+    HalfScatter,
+}
+
+/// See [`PairUse`]: the forces of a 141² jittered lattice (Wendland C2 at h = √2 dx,
+/// Verlet lists with the 10 % skin) with smooth pressures and number densities; the two
+/// agree to rounding (checked before timing).
+#[divan::bench(args = [PairUse::Gather, PairUse::HalfScatter])]
+fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
+    let side = 141;
+    let positions = lattice(side);
+    let n = positions.len();
+    let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, std::f64::consts::SQRT_2 / side as Real);
+    let space = Space::open();
+    let radius = kernel.support_radius() * 1.1;
+    let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
+    cells.rebuild_in(&positions, radius, space);
+    lists.build_sorted(&cells, &positions, 0..n, radius);
+    // p/n² per particle from a smooth field, and a unit mass.
+    let p_over_n2: Vec<Real> = positions.iter().map(|x| (1.0 + x[0] + 0.5 * x[1]) / (1.0 + 0.1 * x[1])).collect();
+    let support2 = kernel.support_radius().powi(2);
+    let sweep = |half: bool, force: &mut [Vector<2>]| {
+        force.iter_mut().for_each(|f| *f = Vector::<2>::zeros());
+        let (mut index, mut offset, mut squared, mut gradient) =
+            ([0u32; BATCH], [Vector::<2>::zeros(); BATCH], [0.0; BATCH], [0.0; BATCH]);
+        for i in 0..n {
+            let x_i = positions[i];
+            let row = lists.of(i);
+            // The lists are ascending: a half row is the tail after i.
+            let row = if half { &row[row.partition_point(|&j| j as usize <= i)..] } else { row };
+            let mut sum = Vector::<2>::zeros();
+            for batch in row.chunks(BATCH) {
+                let mut within = 0;
+                for &j in batch {
+                    let r = x_i - positions[j as usize];
+                    let r2 = r.norm_squared();
+                    (index[within], offset[within], squared[within]) = (j, r, r2);
+                    within += usize::from(r2 < support2 && j as usize != i);
+                }
+                kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
+                for k in 0..within {
+                    let j = index[k] as usize;
+                    let f = offset[k] * (-(p_over_n2[i] + p_over_n2[j]) * gradient[k]);
+                    sum += f;
+                    if half {
+                        force[j] -= f;
+                    }
+                }
+            }
+            force[i] += sum;
+        }
+    };
+    let (mut gathered, mut scattered) = (vec![Vector::<2>::zeros(); n], vec![Vector::<2>::zeros(); n]);
+    sweep(false, &mut gathered);
+    sweep(true, &mut scattered);
+    let scale = gathered.iter().map(|f| f.norm()).fold(0.0, Real::max);
+    let worst = gathered.iter().zip(&scattered).map(|(a, b)| (a - b).norm() / scale).fold(0.0, Real::max);
+    assert!(worst < 1e-12, "the two sweeps disagree by {worst:e} of the largest force");
+    let mut force = vec![Vector::<2>::zeros(); n];
+    bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| match pair_use {
+        PairUse::Gather => sweep(false, &mut force),
+        PairUse::HalfScatter => sweep(true, &mut force),
+    });
+}
