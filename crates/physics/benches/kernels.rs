@@ -216,9 +216,10 @@ fn cell_sort(bencher: Bencher) {
         .bench_local(|| CellSorted::new(&positions, radius));
 }
 
-/// How a pressure-force sweep (a_i = −Σ_j m (p_i/n_i² + p_j/n_j²) ∇W_ij, the shape of the
-/// interaction pass's main term) uses its pairs: issue 18's lever of evaluating each pair
-/// once, measured on its own (one thread).
+/// How a pressure-force sweep (a_i = −Σ_j (p_i/n_i² + p_j/n_j²) ∇W_ij, the shape of the
+/// interaction pass's main term, alone or with a Morris-like viscosity and a conduction
+/// heat, the rest of a thermal fluid's pair) uses its pairs: issue 18's lever of
+/// evaluating each pair once, measured on its own (one thread).
 #[derive(Clone, Copy, Debug)]
 enum PairUse {
     /// The project's way: every particle gathers over its whole list, so each pair is
@@ -229,12 +230,23 @@ enum PairUse {
     /// Bitwise equal across thread counts only with a fixed-order reduction of the
     /// scattered parts, not built here.
     HalfScatter,
+    /// The same two with viscosity and heat in each pair.
+    GatherThermalFluid,
+    HalfScatterThermalFluid,
 }
 
-/// See [`PairUse`]: the forces of a 141² jittered lattice (Wendland C2 at h = √2 dx,
-/// Verlet lists with the 10 % skin) with smooth pressures and number densities; the two
-/// agree to rounding (checked before timing).
-#[divan::bench(args = [PairUse::Gather, PairUse::HalfScatter])]
+/// One particle's sums.
+#[derive(Clone, Copy)]
+struct Rates {
+    force: Vector<2>,
+    heat: Real,
+}
+
+/// See [`PairUse`]: the rates of a 141² jittered lattice (Wendland C2 at h = √2 dx,
+/// Verlet lists with the 10 % skin) with smooth pressure, number density, velocity and
+/// temperature fields; each pair-once sweep agrees with its gather to rounding (checked
+/// before timing).
+#[divan::bench(args = [PairUse::Gather, PairUse::HalfScatter, PairUse::GatherThermalFluid, PairUse::HalfScatterThermalFluid])]
 fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
     let side = 141;
     let positions = lattice(side);
@@ -245,11 +257,21 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
     let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
     cells.rebuild_in(&positions, radius, space);
     lists.build_sorted(&cells, &positions, 0..n, radius);
-    // p/n² per particle from a smooth field, and a unit mass.
-    let p_over_n2: Vec<Real> = positions.iter().map(|x| (1.0 + x[0] + 0.5 * x[1]) / (1.0 + 0.1 * x[1])).collect();
+    let field = |f: fn(&Vector<2>) -> Real| positions.iter().map(f).collect::<Vec<Real>>();
+    let p_over_n2 = field(|x| (1.0 + x[0] + 0.5 * x[1]) / (1.0 + 0.1 * x[1]));
+    let number_density = field(|x| 1.0 + 0.1 * x[1]);
+    let temperature = field(|x| 40.0 + 40.0 * x[0] * x[0]);
+    let velocity: Vec<Vector<2>> = positions.iter().map(|x| Vector::<2>::new(x[1] * x[1], -x[0] * x[1])).collect();
     let support2 = kernel.support_radius().powi(2);
-    let sweep = |half: bool, force: &mut [Vector<2>]| {
-        force.iter_mut().for_each(|f| *f = Vector::<2>::zeros());
+    let eta2 = 0.01 * kernel.smoothing_length * kernel.smoothing_length;
+    let (half, thermal) = match pair_use {
+        PairUse::Gather => (false, false),
+        PairUse::HalfScatter => (true, false),
+        PairUse::GatherThermalFluid => (false, true),
+        PairUse::HalfScatterThermalFluid => (true, true),
+    };
+    let sweep = |half: bool, out: &mut [Rates]| {
+        out.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
         let (mut index, mut offset, mut squared, mut gradient) =
             ([0u32; BATCH], [Vector::<2>::zeros(); BATCH], [0.0; BATCH], [0.0; BATCH]);
         for i in 0..n {
@@ -257,7 +279,7 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
             let row = lists.of(i);
             // The lists are ascending: a half row is the tail after i.
             let row = if half { &row[row.partition_point(|&j| j as usize <= i)..] } else { row };
-            let mut sum = Vector::<2>::zeros();
+            let mut sum = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
             for batch in row.chunks(BATCH) {
                 let mut within = 0;
                 for &j in batch {
@@ -269,25 +291,36 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
                 kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
                 for k in 0..within {
                     let j = index[k] as usize;
-                    let f = offset[k] * (-(p_over_n2[i] + p_over_n2[j]) * gradient[k]);
-                    sum += f;
+                    let mut f = offset[k] * (-(p_over_n2[i] + p_over_n2[j]) * gradient[k]);
+                    let mut q = 0.0;
+                    if thermal {
+                        let weight =
+                            gradient[k] * squared[k] / ((squared[k] + eta2) * number_density[i] * number_density[j]);
+                        f += (velocity[i] - velocity[j]) * (1e-3 * weight);
+                        q = 0.6 * (temperature[i] - temperature[j]) * weight;
+                    }
+                    sum.force += f;
+                    sum.heat += q;
                     if half {
-                        force[j] -= f;
+                        out[j].force -= f;
+                        out[j].heat -= q;
                     }
                 }
             }
-            force[i] += sum;
+            out[i].force += sum.force;
+            out[i].heat += sum.heat;
         }
     };
-    let (mut gathered, mut scattered) = (vec![Vector::<2>::zeros(); n], vec![Vector::<2>::zeros(); n]);
+    let zero = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
+    let (mut gathered, mut scattered) = (vec![zero; n], vec![zero; n]);
     sweep(false, &mut gathered);
     sweep(true, &mut scattered);
-    let scale = gathered.iter().map(|f| f.norm()).fold(0.0, Real::max);
-    let worst = gathered.iter().zip(&scattered).map(|(a, b)| (a - b).norm() / scale).fold(0.0, Real::max);
-    assert!(worst < 1e-12, "the two sweeps disagree by {worst:e} of the largest force");
-    let mut force = vec![Vector::<2>::zeros(); n];
-    bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| match pair_use {
-        PairUse::Gather => sweep(false, &mut force),
-        PairUse::HalfScatter => sweep(true, &mut force),
-    });
+    let largest = |v: fn(&Rates) -> Real| gathered.iter().map(v).fold(0.0, Real::max);
+    let (force_scale, heat_scale) = (largest(|r| r.force.norm()), largest(|r| r.heat.abs()).max(Real::MIN_POSITIVE));
+    for (a, b) in gathered.iter().zip(&scattered) {
+        assert!((a.force - b.force).norm() < 1e-12 * force_scale, "forces disagree");
+        assert!((a.heat - b.heat).abs() < 1e-12 * heat_scale, "heat disagrees");
+    }
+    let mut out = vec![zero; n];
+    bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| sweep(half, &mut out));
 }
