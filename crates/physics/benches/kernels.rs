@@ -233,6 +233,12 @@ enum PairUse {
     /// The same two with viscosity and heat in each pair.
     GatherThermalFluid,
     HalfScatterThermalFluid,
+    /// Each pair once with a reduction whose order does not depend on the thread count
+    /// (what the determinism contract needs): fixed blocks of particles, each block's
+    /// pairs in index order into the block's own sums, the parts bound for a later block
+    /// queued by destination; then each block adds the queues addressed to it in block
+    /// order. Timed on one thread, checked bitwise equal on 1 and 2 threads before timing.
+    HalfBlockedThermalFluid,
 }
 
 /// One particle's sums.
@@ -246,7 +252,13 @@ struct Rates {
 /// Verlet lists with the 10 % skin) with smooth pressure, number density, velocity and
 /// temperature fields; each pair-once sweep agrees with its gather to rounding (checked
 /// before timing).
-#[divan::bench(args = [PairUse::Gather, PairUse::HalfScatter, PairUse::GatherThermalFluid, PairUse::HalfScatterThermalFluid])]
+#[divan::bench(args = [
+    PairUse::Gather,
+    PairUse::HalfScatter,
+    PairUse::GatherThermalFluid,
+    PairUse::HalfScatterThermalFluid,
+    PairUse::HalfBlockedThermalFluid,
+])]
 fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
     let side = 141;
     let positions = lattice(side);
@@ -268,7 +280,7 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
         PairUse::Gather => (false, false),
         PairUse::HalfScatter => (true, false),
         PairUse::GatherThermalFluid => (false, true),
-        PairUse::HalfScatterThermalFluid => (true, true),
+        PairUse::HalfScatterThermalFluid | PairUse::HalfBlockedThermalFluid => (true, true),
     };
     let sweep = |half: bool, out: &mut [Rates]| {
         out.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
@@ -322,5 +334,124 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
         assert!((a.heat - b.heat).abs() < 1e-12 * heat_scale, "heat disagrees");
     }
     let mut out = vec![zero; n];
+    if let PairUse::HalfBlockedThermalFluid = pair_use {
+        let inputs = ThermalPairs {
+            positions: &positions,
+            lists: &lists,
+            kernel: &kernel,
+            p_over_n2: &p_over_n2,
+            number_density: &number_density,
+            temperature: &temperature,
+            velocity: &velocity,
+            support2,
+            eta2,
+        };
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut rates = vec![zero; n];
+            pool.install(|| inputs.blocked(&mut rates));
+            rates
+        };
+        let (one, two) = (on(1), on(2));
+        assert!(one.iter().zip(&two).all(|(a, b)| a.force == b.force && a.heat.to_bits() == b.heat.to_bits()));
+        for (a, b) in gathered.iter().zip(&one) {
+            assert!((a.force - b.force).norm() < 1e-12 * force_scale, "forces disagree");
+            assert!((a.heat - b.heat).abs() < 1e-12 * heat_scale, "heat disagrees");
+        }
+        // Timed on one thread, as the other variants are.
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| pool.install(|| inputs.blocked(&mut out)));
+        return;
+    }
     bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| sweep(half, &mut out));
+}
+
+/// What [`PairUse::HalfBlockedThermalFluid`] reads.
+struct ThermalPairs<'a> {
+    positions: &'a [Vector<2>],
+    lists: &'a NeighbourLists,
+    kernel: &'a Kernel<2>,
+    p_over_n2: &'a [Real],
+    number_density: &'a [Real],
+    temperature: &'a [Real],
+    velocity: &'a [Vector<2>],
+    support2: Real,
+    eta2: Real,
+}
+
+/// A block's parts for each later block (`[k]`: block b + 1 + k), by particle.
+type LaterParts = Vec<Vec<(u32, Rates)>>;
+
+/// Particles a block of [`ThermalPairs::blocked`] holds (fixed: the order of every sum
+/// follows from it, never from the thread count).
+const PAIR_BLOCK: usize = 2048;
+
+impl ThermalPairs<'_> {
+    /// The pair's force on i and heat into i (j's are their negatives).
+    #[inline(always)]
+    fn pair(&self, i: usize, j: usize, r: Vector<2>, r2: Real, gradient: Real) -> (Vector<2>, Real) {
+        let weight = gradient * r2 / ((r2 + self.eta2) * self.number_density[i] * self.number_density[j]);
+        let f = r * (-(self.p_over_n2[i] + self.p_over_n2[j]) * gradient)
+            + (self.velocity[i] - self.velocity[j]) * (1e-3 * weight);
+        (f, 0.6 * (self.temperature[i] - self.temperature[j]) * weight)
+    }
+
+    /// One block's half rows: its own sums into `own` (zeroed here), and the parts for
+    /// later blocks by destination.
+    fn block(&self, b: usize, own: &mut [Rates]) -> LaterParts {
+        let (first, end) = (b * PAIR_BLOCK, b * PAIR_BLOCK + own.len());
+        own.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
+        let mut later = LaterParts::new();
+        let (mut index, mut offset, mut squared, mut gradient) =
+            ([0u32; BATCH], [Vector::<2>::zeros(); BATCH], [0.0; BATCH], [0.0; BATCH]);
+        for i in first..end {
+            let x_i = self.positions[i];
+            let row = self.lists.of(i);
+            let row = &row[row.partition_point(|&j| j as usize <= i)..];
+            for batch in row.chunks(BATCH) {
+                let mut within = 0;
+                for &j in batch {
+                    let r = x_i - self.positions[j as usize];
+                    let r2 = r.norm_squared();
+                    (index[within], offset[within], squared[within]) = (j, r, r2);
+                    within += usize::from(r2 < self.support2);
+                }
+                self.kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
+                for k in 0..within {
+                    let j = index[k] as usize;
+                    let (f, q) = self.pair(i, j, offset[k], squared[k], gradient[k]);
+                    own[i - first].force += f;
+                    own[i - first].heat += q;
+                    if j < end {
+                        own[j - first].force -= f;
+                        own[j - first].heat -= q;
+                    } else {
+                        let slot = j / PAIR_BLOCK - b - 1;
+                        if later.len() <= slot {
+                            later.resize_with(slot + 1, Vec::new);
+                        }
+                        later[slot].push((j as u32, Rates { force: -f, heat: -q }));
+                    }
+                }
+            }
+        }
+        later
+    }
+
+    /// Every particle's rates, each pair evaluated once, bitwise the same on any thread
+    /// count, into `out`.
+    fn blocked(&self, out: &mut [Rates]) {
+        use rayon::prelude::*;
+        let later: Vec<LaterParts> =
+            out.par_chunks_mut(PAIR_BLOCK).enumerate().map(|(b, own)| self.block(b, own)).collect();
+        out.par_chunks_mut(PAIR_BLOCK).enumerate().for_each(|(c, own)| {
+            for (b, parts) in later.iter().enumerate().take(c) {
+                for &(j, part) in parts.get(c - b - 1).map_or(&[][..], |v| v.as_slice()) {
+                    let slot = &mut own[j as usize - c * PAIR_BLOCK];
+                    slot.force += part.force;
+                    slot.heat += part.heat;
+                }
+            }
+        });
+    }
 }
