@@ -274,99 +274,72 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
     let number_density = field(|x| 1.0 + 0.1 * x[1]);
     let temperature = field(|x| 40.0 + 40.0 * x[0] * x[0]);
     let velocity: Vec<Vector<2>> = positions.iter().map(|x| Vector::<2>::new(x[1] * x[1], -x[0] * x[1])).collect();
-    let support2 = kernel.support_radius().powi(2);
-    let eta2 = 0.01 * kernel.smoothing_length * kernel.smoothing_length;
     let (half, thermal) = match pair_use {
         PairUse::Gather => (false, false),
         PairUse::HalfScatter => (true, false),
         PairUse::GatherThermalFluid => (false, true),
         PairUse::HalfScatterThermalFluid | PairUse::HalfBlockedThermalFluid => (true, true),
     };
-    let sweep = |half: bool, out: &mut [Rates]| {
-        out.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
-        let (mut index, mut offset, mut squared, mut gradient) =
-            ([0u32; BATCH], [Vector::<2>::zeros(); BATCH], [0.0; BATCH], [0.0; BATCH]);
-        for i in 0..n {
-            let x_i = positions[i];
-            let row = lists.of(i);
-            // The lists are ascending: a half row is the tail after i.
-            let row = if half { &row[row.partition_point(|&j| j as usize <= i)..] } else { row };
-            let mut sum = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
-            for batch in row.chunks(BATCH) {
-                let mut within = 0;
-                for &j in batch {
-                    let r = x_i - positions[j as usize];
-                    let r2 = r.norm_squared();
-                    (index[within], offset[within], squared[within]) = (j, r, r2);
-                    within += usize::from(r2 < support2 && j as usize != i);
-                }
-                kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
-                for k in 0..within {
-                    let j = index[k] as usize;
-                    let mut f = offset[k] * (-(p_over_n2[i] + p_over_n2[j]) * gradient[k]);
-                    let mut q = 0.0;
-                    if thermal {
-                        let weight =
-                            gradient[k] * squared[k] / ((squared[k] + eta2) * number_density[i] * number_density[j]);
-                        f += (velocity[i] - velocity[j]) * (1e-3 * weight);
-                        q = 0.6 * (temperature[i] - temperature[j]) * weight;
-                    }
-                    sum.force += f;
-                    sum.heat += q;
-                    if half {
-                        out[j].force -= f;
-                        out[j].heat -= q;
-                    }
-                }
-            }
-            out[i].force += sum.force;
-            out[i].heat += sum.heat;
-        }
+    let inputs = ThermalPairs {
+        positions: &positions,
+        lists: &lists,
+        kernel: &kernel,
+        p_over_n2: &p_over_n2,
+        number_density: &number_density,
+        temperature: &temperature,
+        velocity: &velocity,
+        support2: kernel.support_radius().powi(2),
+        eta2: 0.01 * kernel.smoothing_length * kernel.smoothing_length,
+        thermal,
     };
     let zero = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
-    let (mut gathered, mut scattered) = (vec![zero; n], vec![zero; n]);
-    sweep(false, &mut gathered);
-    sweep(true, &mut scattered);
+    let on = |threads: usize, half: bool, blocked: bool| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let mut rates = vec![zero; n];
+        pool.install(|| if blocked { inputs.blocked(&mut rates) } else { inputs.sweep(half, &mut rates) });
+        rates
+    };
+    let blocked = matches!(pair_use, PairUse::HalfBlockedThermalFluid);
+    let (gathered, tried) = (on(1, false, false), on(1, half, blocked));
     let largest = |v: fn(&Rates) -> Real| gathered.iter().map(v).fold(0.0, Real::max);
     let (force_scale, heat_scale) = (largest(|r| r.force.norm()), largest(|r| r.heat.abs()).max(Real::MIN_POSITIVE));
-    for (a, b) in gathered.iter().zip(&scattered) {
+    for (a, b) in gathered.iter().zip(&tried) {
         assert!((a.force - b.force).norm() < 1e-12 * force_scale, "forces disagree");
         assert!((a.heat - b.heat).abs() < 1e-12 * heat_scale, "heat disagrees");
     }
-    let mut out = vec![zero; n];
-    if let PairUse::HalfBlockedThermalFluid = pair_use {
-        let inputs = ThermalPairs {
-            positions: &positions,
-            lists: &lists,
-            kernel: &kernel,
-            p_over_n2: &p_over_n2,
-            number_density: &number_density,
-            temperature: &temperature,
-            velocity: &velocity,
-            support2,
-            eta2,
-        };
-        let on = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            let mut rates = vec![zero; n];
-            pool.install(|| inputs.blocked(&mut rates));
-            rates
-        };
-        let (one, two) = (on(1), on(2));
-        assert!(one.iter().zip(&two).all(|(a, b)| a.force == b.force && a.heat.to_bits() == b.heat.to_bits()));
-        for (a, b) in gathered.iter().zip(&one) {
-            assert!((a.force - b.force).norm() < 1e-12 * force_scale, "forces disagree");
-            assert!((a.heat - b.heat).abs() < 1e-12 * heat_scale, "heat disagrees");
-        }
-        // Timed on one thread, as the other variants are.
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| pool.install(|| inputs.blocked(&mut out)));
-        return;
+    if blocked {
+        let two = on(2, half, blocked);
+        assert!(tried.iter().zip(&two).all(|(a, b)| a.force == b.force && a.heat.to_bits() == b.heat.to_bits()));
     }
-    bencher.counter(divan::counter::ItemsCount::new(n)).bench_local(|| sweep(half, &mut out));
+    // Timed on one thread (the blocked reduction's rayon calls run on a pool of one).
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let mut out = vec![zero; n];
+    bencher
+        .counter(divan::counter::ItemsCount::new(n))
+        .bench_local(|| pool.install(|| if blocked { inputs.blocked(&mut out) } else { inputs.sweep(half, &mut out) }));
 }
 
-/// What [`PairUse::HalfBlockedThermalFluid`] reads.
+/// The candidates of one batch of a row, kept across rows (zeroing them per row costs
+/// as much as a short row's walk).
+struct Batch {
+    index: [u32; BATCH],
+    offset: [Vector<2>; BATCH],
+    squared: [Real; BATCH],
+    gradient: [Real; BATCH],
+}
+
+impl Batch {
+    fn new() -> Self {
+        Batch {
+            index: [0; BATCH],
+            offset: [Vector::<2>::zeros(); BATCH],
+            squared: [0.0; BATCH],
+            gradient: [0.0; BATCH],
+        }
+    }
+}
+
+/// What [`pressure_sweep`] reads.
 struct ThermalPairs<'a> {
     positions: &'a [Vector<2>],
     lists: &'a NeighbourLists,
@@ -377,10 +350,23 @@ struct ThermalPairs<'a> {
     velocity: &'a [Vector<2>],
     support2: Real,
     eta2: Real,
+    /// With viscosity and heat, or the pressure force alone.
+    thermal: bool,
 }
 
 /// A block's parts for each later block (`[k]`: block b + 1 + k), by particle.
 type LaterParts = Vec<Vec<(u32, Rates)>>;
+
+/// Queues `part` for particle `j` of the later block `slot` (kept out of the pair loop,
+/// whose every iteration it would otherwise weigh on).
+#[cold]
+#[inline(never)]
+fn queue(later: &mut LaterParts, slot: usize, j: usize, part: Rates) {
+    if later.len() <= slot {
+        later.resize_with(slot + 1, Vec::new);
+    }
+    later[slot].push((j as u32, part));
+}
 
 /// Particles a block of [`ThermalPairs::blocked`] holds (fixed: the order of every sum
 /// follows from it, never from the thread count).
@@ -389,53 +375,108 @@ const PAIR_BLOCK: usize = 2048;
 impl ThermalPairs<'_> {
     /// The pair's force on i and heat into i (j's are their negatives).
     #[inline(always)]
-    fn pair(&self, i: usize, j: usize, r: Vector<2>, r2: Real, gradient: Real) -> (Vector<2>, Real) {
+    fn pair<const THERMAL: bool>(
+        &self,
+        i: usize,
+        j: usize,
+        r: Vector<2>,
+        r2: Real,
+        gradient: Real,
+    ) -> (Vector<2>, Real) {
+        let pressure = r * (-(self.p_over_n2[i] + self.p_over_n2[j]) * gradient);
+        if !THERMAL {
+            return (pressure, 0.0);
+        }
         let weight = gradient * r2 / ((r2 + self.eta2) * self.number_density[i] * self.number_density[j]);
-        let f = r * (-(self.p_over_n2[i] + self.p_over_n2[j]) * gradient)
-            + (self.velocity[i] - self.velocity[j]) * (1e-3 * weight);
-        (f, 0.6 * (self.temperature[i] - self.temperature[j]) * weight)
+        let viscous = (self.velocity[i] - self.velocity[j]) * (1e-3 * weight);
+        (pressure + viscous, 0.6 * (self.temperature[i] - self.temperature[j]) * weight)
+    }
+
+    /// Every particle's rates in index order on this thread: gathered over whole rows
+    /// (`half` false), or over half rows with each pair's negatives scattered to j.
+    fn sweep(&self, half: bool, out: &mut [Rates]) {
+        if self.thermal { self.sweep_with::<true>(half, out) } else { self.sweep_with::<false>(half, out) }
+    }
+
+    fn sweep_with<const THERMAL: bool>(&self, half: bool, out: &mut [Rates]) {
+        out.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
+        let mut scratch = Batch::new();
+        for i in 0..self.positions.len() {
+            let row = self.lists.of(i);
+            // The lists are ascending: a half row is the tail after i.
+            let row = if half { &row[row.partition_point(|&j| j as usize <= i)..] } else { row };
+            let mut sum = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
+            self.for_each_pair::<THERMAL>(i, row, &mut scratch, |j, f, q| {
+                sum.force += f;
+                sum.heat += q;
+                if half {
+                    out[j].force -= f;
+                    out[j].heat -= q;
+                }
+            });
+            out[i].force += sum.force;
+            out[i].heat += sum.heat;
+        }
+    }
+
+    /// `each(j, force, heat)` for the entries of `row` within the support (i itself
+    /// excluded), in row order, filtered and weighed in batches of `scratch`.
+    #[inline(always)]
+    fn for_each_pair<const THERMAL: bool>(
+        &self,
+        i: usize,
+        row: &[u32],
+        scratch: &mut Batch,
+        mut each: impl FnMut(usize, Vector<2>, Real),
+    ) {
+        let Batch { index, offset, squared, gradient } = scratch;
+        let x_i = self.positions[i];
+        for batch in row.chunks(BATCH) {
+            let mut within = 0;
+            for &j in batch {
+                let r = x_i - self.positions[j as usize];
+                let r2 = r.norm_squared();
+                (index[within], offset[within], squared[within]) = (j, r, r2);
+                within += usize::from(r2 < self.support2 && j as usize != i);
+            }
+            self.kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
+            for k in 0..within {
+                let j = index[k] as usize;
+                let (f, q) = self.pair::<THERMAL>(i, j, offset[k], squared[k], gradient[k]);
+                each(j, f, q);
+            }
+        }
     }
 
     /// One block's half rows: its own sums into `own` (zeroed here), and the parts for
     /// later blocks by destination.
-    fn block(&self, b: usize, own: &mut [Rates]) -> LaterParts {
+    fn block<const THERMAL: bool>(&self, b: usize, own: &mut [Rates]) -> LaterParts {
         let (first, end) = (b * PAIR_BLOCK, b * PAIR_BLOCK + own.len());
         own.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
-        let mut later = LaterParts::new();
-        let (mut index, mut offset, mut squared, mut gradient) =
-            ([0u32; BATCH], [Vector::<2>::zeros(); BATCH], [0.0; BATCH], [0.0; BATCH]);
+        let (mut later, mut scratch) = (LaterParts::new(), Batch::new());
         for i in first..end {
-            let x_i = self.positions[i];
             let row = self.lists.of(i);
             let row = &row[row.partition_point(|&j| j as usize <= i)..];
-            for batch in row.chunks(BATCH) {
-                let mut within = 0;
-                for &j in batch {
-                    let r = x_i - self.positions[j as usize];
-                    let r2 = r.norm_squared();
-                    (index[within], offset[within], squared[within]) = (j, r, r2);
-                    within += usize::from(r2 < self.support2);
+            // i's own sum in registers, added once at the end of its row.
+            let mut sum = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
+            self.for_each_pair::<THERMAL>(i, row, &mut scratch, |j, f, q| {
+                sum.force += f;
+                sum.heat += q;
+                if j < end {
+                    own[j - first].force -= f;
+                    own[j - first].heat -= q;
+                } else {
+                    queue(&mut later, j / PAIR_BLOCK - b - 1, j, Rates { force: -f, heat: -q });
                 }
-                self.kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
-                for k in 0..within {
-                    let j = index[k] as usize;
-                    let (f, q) = self.pair(i, j, offset[k], squared[k], gradient[k]);
-                    own[i - first].force += f;
-                    own[i - first].heat += q;
-                    if j < end {
-                        own[j - first].force -= f;
-                        own[j - first].heat -= q;
-                    } else {
-                        let slot = j / PAIR_BLOCK - b - 1;
-                        if later.len() <= slot {
-                            later.resize_with(slot + 1, Vec::new);
-                        }
-                        later[slot].push((j as u32, Rates { force: -f, heat: -q }));
-                    }
-                }
-            }
+            });
+            own[i - first].force += sum.force;
+            own[i - first].heat += sum.heat;
         }
         later
+    }
+
+    fn block_any(&self, b: usize, own: &mut [Rates]) -> LaterParts {
+        if self.thermal { self.block::<true>(b, own) } else { self.block::<false>(b, own) }
     }
 
     /// Every particle's rates, each pair evaluated once, bitwise the same on any thread
@@ -443,7 +484,7 @@ impl ThermalPairs<'_> {
     fn blocked(&self, out: &mut [Rates]) {
         use rayon::prelude::*;
         let later: Vec<LaterParts> =
-            out.par_chunks_mut(PAIR_BLOCK).enumerate().map(|(b, own)| self.block(b, own)).collect();
+            out.par_chunks_mut(PAIR_BLOCK).enumerate().map(|(b, own)| self.block_any(b, own)).collect();
         out.par_chunks_mut(PAIR_BLOCK).enumerate().for_each(|(c, own)| {
             for (b, parts) in later.iter().enumerate().take(c) {
                 for &(j, part) in parts.get(c - b - 1).map_or(&[][..], |v| v.as_slice()) {
