@@ -38,6 +38,10 @@ pub(super) struct ComputedRows {
     pub position: Vec<u32>,
     /// The material rows this process sums (all, unless a rank kept its own).
     pub kept: Option<Vec<bool>>,
+    /// The material rows with a column on a fixed-temperature face, found by the first
+    /// face-heat record (the scene never moves, so they never change): later records
+    /// compute only these rows, a few hundredths of a plate's.
+    pub face_rows: std::sync::OnceLock<Vec<bool>>,
 }
 
 /// What one walker (a parallel task) reuses from group to group.
@@ -78,7 +82,7 @@ impl ComputedRows {
         for (k, &i) in cells.sorted().iter().enumerate() {
             position[i as usize] = k as u32;
         }
-        ComputedRows { number_density, mass_density, start, cell, position, kept: None }
+        ComputedRows { number_density, mass_density, start, cell, position, kept: None, face_rows: Default::default() }
     }
 
     /// How many groups there are.

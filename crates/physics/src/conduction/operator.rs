@@ -414,12 +414,18 @@ impl<const D: usize> StaticConduction<D> {
                 let add = |found: &mut Vec<_>, i, row: &[(u32, Real)]| {
                     found.extend(faces_of(i, &mut columns(row)).map(|f| (i, f)));
                 };
-                let mut found: Vec<(usize, [Real; 6])> = self
-                    .pairing(particles, computed)
-                    .fold_groups(|i| i < first_ghost, Vec::new, add)
-                    .flatten_iter()
-                    .collect();
+                // Every row the first time, then only those that had a face column.
+                let known = computed.face_rows.get();
+                let wanted = |i: usize| i < first_ghost && known.is_none_or(|rows| rows[i]);
+                let mut found: Vec<(usize, [Real; 6])> =
+                    self.pairing(particles, computed).fold_groups(wanted, Vec::new, add).flatten_iter().collect();
                 found.sort_unstable_by_key(|&(i, _)| i);
+                if known.is_none() {
+                    let mut rows = vec![false; first_ghost];
+                    found.iter().for_each(|&(i, _)| rows[i] = true);
+                    // Another thread may have set the same rows first: either is right.
+                    let _ = computed.face_rows.set(rows);
+                }
                 found
             }
         };
