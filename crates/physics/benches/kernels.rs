@@ -152,6 +152,28 @@ impl CellSorted {
     }
 }
 
+/// The sweeps' scene: a jittered lattice of 141² (the 20k dam-break column's count),
+/// Wendland C2 at h = √2 dx (25 pairs a particle), and its index-sorted Verlet lists with
+/// the project's 10 % skin.
+struct Column {
+    positions: Vec<Vector<2>>,
+    kernel: Kernel<2>,
+    lists: NeighbourLists,
+}
+
+impl Column {
+    fn new() -> Self {
+        let side = 141;
+        let positions = lattice(side);
+        let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, std::f64::consts::SQRT_2 / side as Real);
+        let radius = kernel.support_radius() * 1.1;
+        let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
+        cells.rebuild_in(&positions, radius, Space::open());
+        lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
+        Column { positions, kernel, lists }
+    }
+}
+
 /// Σ_j W_ij at the 20k dam-break column's density (a jittered lattice of 141² at h = √2 dx,
 /// Wendland C2), one sweep over every particle, by lists or by cells; the sweeps'
 /// results agree to rounding (checked before timing). The sort by cell is timed apart
@@ -163,14 +185,8 @@ impl CellSorted {
     Traversal::CellsOfSupportOver3,
 ])]
 fn density_sweep(bencher: Bencher, traversal: Traversal) {
-    let side = 141;
-    let positions = lattice(side);
-    let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, std::f64::consts::SQRT_2 / side as Real);
+    let Column { positions, kernel, lists } = Column::new();
     let space = Space::open();
-    let radius = kernel.support_radius() * 1.1;
-    let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
-    cells.rebuild_in(&positions, radius, space);
-    lists.build_sorted(&cells, &positions, 0..positions.len(), radius);
     let geometry = PairGeometry::default();
     let pairs = Pairs::new(&positions, &lists, &kernel, &space, &geometry);
     let by_lists = |out: &mut [Real]| {
@@ -260,15 +276,8 @@ struct Rates {
     PairUse::HalfBlockedThermalFluid,
 ])]
 fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
-    let side = 141;
-    let positions = lattice(side);
+    let Column { positions, kernel, lists } = Column::new();
     let n = positions.len();
-    let kernel = Kernel::<2>::new(KernelChoice::WendlandC2, std::f64::consts::SQRT_2 / side as Real);
-    let space = Space::open();
-    let radius = kernel.support_radius() * 1.1;
-    let (mut cells, mut lists) = (CellList::default(), NeighbourLists::default());
-    cells.rebuild_in(&positions, radius, space);
-    lists.build_sorted(&cells, &positions, 0..n, radius);
     let field = |f: fn(&Vector<2>) -> Real| positions.iter().map(f).collect::<Vec<Real>>();
     let p_over_n2 = field(|x| (1.0 + x[0] + 0.5 * x[1]) / (1.0 + 0.1 * x[1]));
     let number_density = field(|x| 1.0 + 0.1 * x[1]);
