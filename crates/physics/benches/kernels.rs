@@ -1,13 +1,14 @@
 //! Micro-benchmarks (divan): the kernel evaluations every pair pays, the neighbour
-//! search that finds the pairs, and a pair sweep by lists against one over cell-sorted
-//! particles. `cargo bench -p sph-physics`; `cargo xtask bench`
+//! search that finds the pairs, and issue 18's two traversal levers measured alone: a
+//! density sweep by lists against one over cell-sorted particles, and a pressure-force
+//! sweep with each pair evaluated twice against once. `cargo bench -p sph-physics`; `cargo xtask bench`
 //! includes the table in its report.
 
 use divan::Bencher;
 use sph_core::{KernelChoice, Real, Space, Vector};
 use sph_neighbours::{CellList, NeighbourLists};
 use sph_physics::Kernel;
-use sph_physics::geometry::{BATCH, PairGeometry, Pairs};
+use sph_physics::geometry::{BATCH, PairGeometry, Pairs, for_each_batch_within};
 
 fn main() {
     divan::main();
@@ -224,12 +225,9 @@ fn density_sweep(bencher: Bencher, traversal: Traversal) {
 /// each step (one thread).
 #[divan::bench]
 fn cell_sort(bencher: Bencher) {
-    let side = 141;
-    let positions = lattice(side);
-    let radius = 2.0 * std::f64::consts::SQRT_2 / side as Real / 2.0;
-    bencher
-        .counter(divan::counter::ItemsCount::new(positions.len()))
-        .bench_local(|| CellSorted::new(&positions, radius));
+    let Column { positions, kernel, .. } = Column::new();
+    let edge = kernel.support_radius() / 2.0;
+    bencher.counter(divan::counter::ItemsCount::new(positions.len())).bench_local(|| CellSorted::new(&positions, edge));
 }
 
 /// How a pressure-force sweep (a_i = −Σ_j (p_i/n_i² + p_j/n_j²) ∇W_ij, the shape of the
@@ -257,8 +255,8 @@ enum PairUse {
     HalfBlockedThermalFluid,
 }
 
-/// One particle's sums.
-#[derive(Clone, Copy)]
+/// One particle's sums (zero by default).
+#[derive(Clone, Copy, Default)]
 struct Rates {
     force: Vector<2>,
     heat: Real,
@@ -301,10 +299,9 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
         eta2: 0.01 * kernel.smoothing_length * kernel.smoothing_length,
         thermal,
     };
-    let zero = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
     let on = |threads: usize, half: bool, blocked: bool| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let mut rates = vec![zero; n];
+        let mut rates = vec![Rates::default(); n];
         pool.install(|| if blocked { inputs.blocked(&mut rates) } else { inputs.sweep(half, &mut rates) });
         rates
     };
@@ -322,30 +319,10 @@ fn pressure_sweep(bencher: Bencher, pair_use: PairUse) {
     }
     // Timed on one thread (the blocked reduction's rayon calls run on a pool of one).
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    let mut out = vec![zero; n];
+    let mut out = vec![Rates::default(); n];
     bencher
         .counter(divan::counter::ItemsCount::new(n))
         .bench_local(|| pool.install(|| if blocked { inputs.blocked(&mut out) } else { inputs.sweep(half, &mut out) }));
-}
-
-/// The candidates of one batch of a row, kept across rows (zeroing them per row costs
-/// as much as a short row's walk).
-struct Batch {
-    index: [u32; BATCH],
-    offset: [Vector<2>; BATCH],
-    squared: [Real; BATCH],
-    gradient: [Real; BATCH],
-}
-
-impl Batch {
-    fn new() -> Self {
-        Batch {
-            index: [0; BATCH],
-            offset: [Vector::<2>::zeros(); BATCH],
-            squared: [0.0; BATCH],
-            gradient: [0.0; BATCH],
-        }
-    }
 }
 
 /// What [`pressure_sweep`] reads.
@@ -408,14 +385,13 @@ impl ThermalPairs<'_> {
     }
 
     fn sweep_with<const THERMAL: bool>(&self, half: bool, out: &mut [Rates]) {
-        out.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
-        let mut scratch = Batch::new();
+        out.iter_mut().for_each(|r| *r = Rates::default());
         for i in 0..self.positions.len() {
             let row = self.lists.of(i);
             // The lists are ascending: a half row is the tail after i.
             let row = if half { &row[row.partition_point(|&j| j as usize <= i)..] } else { row };
-            let mut sum = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
-            self.for_each_pair::<THERMAL>(i, row, &mut scratch, |j, f, q| {
+            let mut sum = Rates::default();
+            self.for_each_pair::<THERMAL>(i, row, |j, f, q| {
                 sum.force += f;
                 sum.heat += q;
                 if half {
@@ -429,46 +405,37 @@ impl ThermalPairs<'_> {
     }
 
     /// `each(j, force, heat)` for the entries of `row` within the support (i itself
-    /// excluded), in row order, filtered and weighed in batches of `scratch`.
+    /// excluded), in row order, filtered in the project's batches
+    /// ([`for_each_batch_within`]) and weighed a batch at a time.
     #[inline(always)]
-    fn for_each_pair<const THERMAL: bool>(
-        &self,
-        i: usize,
-        row: &[u32],
-        scratch: &mut Batch,
-        mut each: impl FnMut(usize, Vector<2>, Real),
-    ) {
-        let Batch { index, offset, squared, gradient } = scratch;
-        let x_i = self.positions[i];
-        for batch in row.chunks(BATCH) {
-            let mut within = 0;
-            for &j in batch {
-                let r = x_i - self.positions[j as usize];
-                let r2 = r.norm_squared();
-                (index[within], offset[within], squared[within]) = (j, r, r2);
-                within += usize::from(r2 < self.support2 && j as usize != i);
+    fn for_each_pair<const THERMAL: bool>(&self, i: usize, row: &[u32], mut each: impl FnMut(usize, Vector<2>, Real)) {
+        let mut gradient = [0.0; BATCH];
+        let space = Space::open();
+        for_each_batch_within(&self.positions[i], row, self.positions, &space, self.support2, |near| {
+            let gradient = &mut gradient[..near.len()];
+            self.kernel.derivatives_over_r_of_squared(near.squared, gradient);
+            for (k, &g) in gradient.iter().enumerate() {
+                let j = near.index[k] as usize;
+                if j != i {
+                    let (f, q) = self.pair::<THERMAL>(i, j, near.offset[k], near.squared[k], g);
+                    each(j, f, q);
+                }
             }
-            self.kernel.derivatives_over_r_of_squared(&squared[..within], &mut gradient[..within]);
-            for k in 0..within {
-                let j = index[k] as usize;
-                let (f, q) = self.pair::<THERMAL>(i, j, offset[k], squared[k], gradient[k]);
-                each(j, f, q);
-            }
-        }
+        });
     }
 
     /// One block's half rows: its own sums into `own` (zeroed here), and the parts for
     /// later blocks by destination.
     fn block<const THERMAL: bool>(&self, b: usize, own: &mut [Rates]) -> LaterParts {
         let (first, end) = (b * PAIR_BLOCK, b * PAIR_BLOCK + own.len());
-        own.iter_mut().for_each(|r| *r = Rates { force: Vector::<2>::zeros(), heat: 0.0 });
-        let (mut later, mut scratch) = (LaterParts::new(), Batch::new());
+        own.iter_mut().for_each(|r| *r = Rates::default());
+        let mut later = LaterParts::new();
         for i in first..end {
             let row = self.lists.of(i);
             let row = &row[row.partition_point(|&j| j as usize <= i)..];
             // i's own sum in registers, added once at the end of its row.
-            let mut sum = Rates { force: Vector::<2>::zeros(), heat: 0.0 };
-            self.for_each_pair::<THERMAL>(i, row, &mut scratch, |j, f, q| {
+            let mut sum = Rates::default();
+            self.for_each_pair::<THERMAL>(i, row, |j, f, q| {
                 sum.force += f;
                 sum.heat += q;
                 if j < end {
